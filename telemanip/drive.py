@@ -1,0 +1,91 @@
+"""Drive data of the PUMA 560: gearing, motor inertia, friction and limits, reflected to the joints."""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError
+
+
+@dataclass(frozen=True, eq=False)
+class DriveData:
+    """Per-joint drive parameters, all referred to the joint (output) side.
+
+    Attributes:
+        gear_ratio: motor-to-joint gear ratio G (signed) [-].
+        armature: reflected motor inertia Jm G^2 [kg m^2].
+        viscous: viscous friction coefficient B G^2 [N m s/rad].
+        coulomb_positive: Coulomb friction |G| Tc+ for positive joint speed [N m] (>= 0).
+        coulomb_negative: Coulomb friction |G| Tc- for negative joint speed [N m] (<= 0).
+        torque_limit: peak joint torque the drive can deliver [N m].
+        velocity_limit: joint speed limit [rad/s].
+        encoder_resolution: joint angle of one encoder count [rad].
+        assumptions: text stating what the limits rest on.
+    """
+
+    gear_ratio: np.ndarray
+    armature: np.ndarray
+    viscous: np.ndarray
+    coulomb_positive: np.ndarray
+    coulomb_negative: np.ndarray
+    torque_limit: np.ndarray
+    velocity_limit: np.ndarray
+    encoder_resolution: np.ndarray
+    assumptions: tuple[str, ...] = ()
+
+    @classmethod
+    def from_json(cls, path: Path) -> "DriveData":
+        """Read motor-side data from a JSON file and reflect it to the joints.
+
+        Args:
+            path: file with the keys of ``assets/puma560/drive.json``.
+        """
+        raw = json.loads(Path(path).read_text())
+        try:
+            gear = np.array(raw["gear_ratio"], float)
+            motor_inertia = np.array(raw["motor_inertia_kg_m2"], float)
+            viscous = np.array(raw["viscous_friction_N_m_s_per_rad"], float)
+            tc_pos = np.array(raw["coulomb_friction_positive_N_m"], float)
+            tc_neg = np.array(raw["coulomb_friction_negative_N_m"], float)
+            peak = np.array(raw["motor_peak_torque_N_m"], float)
+            speed = np.array(raw["motor_max_speed_rad_per_s"], float)
+            counts = np.array(raw["encoder_counts_per_motor_rev"], float)
+        except KeyError as missing:
+            raise ConfigurationError(f"drive data {path} lacks the key {missing}") from None
+        abs_gear = np.abs(gear)
+        for name, values in (("gear_ratio", abs_gear), ("motor_peak_torque_N_m", peak), ("motor_max_speed", speed)):
+            if values.shape != (6,) or not np.all(values > 0):
+                raise ConfigurationError(f"drive data {path}: {name} must be six positive numbers, got {values}")
+        return cls(
+            gear_ratio=gear,
+            armature=motor_inertia * gear**2,
+            viscous=viscous * gear**2,
+            coulomb_positive=abs_gear * tc_pos,
+            coulomb_negative=abs_gear * tc_neg,
+            torque_limit=peak * abs_gear,
+            velocity_limit=speed / abs_gear,
+            encoder_resolution=2.0 * np.pi / (counts * abs_gear),
+            assumptions=tuple(raw.get("assumptions", ())),
+        )
+
+    def friction_torque(self, v: np.ndarray, smoothing: np.ndarray | float | None = None) -> np.ndarray:
+        """Torque the drive must supply to overcome friction at joint speed ``v`` (opposes motion).
+
+        Args:
+            v: joint velocities [rad/s].
+            smoothing: None for the reference model (Coulomb friction switches at zero
+                speed and is zero at rest, as in Corke's toolbox); otherwise the speed
+                [rad/s] over which Coulomb friction is blended in with ``tanh``.
+
+        Returns:
+            Friction torque [N m], positive for positive speed.
+        """
+        v = np.asarray(v, float)
+        level = np.where(v > 0.0, self.coulomb_positive, -self.coulomb_negative)
+        if smoothing is None:
+            coulomb = level * np.sign(v)
+        else:
+            coulomb = level * np.tanh(v / smoothing)
+        return self.viscous * v + coulomb
