@@ -1,0 +1,82 @@
+"""Joint references for the controller, derived from a tip trajectory through the trocar."""
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+
+from telemanip.errors import UnreachableTargetError
+from telemanip.trajectory import TipTrajectory
+from telemanip.trocar import JointReference, TrocarKinematics
+
+
+class ReferenceSource(ABC):
+    """Where the controller's reference comes from, one sample per control step."""
+
+    @abstractmethod
+    def at(self, step: int) -> JointReference:
+        """The reference at control step ``step`` (time ``step * dt``)."""
+
+    @property
+    @abstractmethod
+    def initial_q(self) -> np.ndarray:
+        """Joint angles the run starts at [rad]."""
+
+    def prepare(self, steps: int, progress: Callable[[float], None] | None = None) -> None:  # noqa: B027
+        """Compute (and so validate) the first ``steps`` samples before a run. Optional."""
+
+
+class TrajectoryReference(ReferenceSource):
+    """The joint reference of a tip trajectory, solved sample by sample and cached.
+
+    Each sample is solved from the previous one (IK continuation), so the roll stays
+    continuous and the IK branch never changes; velocities and accelerations come
+    from the constraint Jacobian (:meth:`TrocarKinematics.joint_reference`).
+
+    Args:
+        kinematics: trocar kinematics of the nominal robot.
+        trajectory: the tip trajectory.
+        dt: control period [s].
+        q_seed: joints to solve the first sample from [rad]; the trocar's home if None.
+
+    Raises:
+        UnreachableTargetError: the first sample cannot be reached.
+    """
+
+    def __init__(
+        self,
+        kinematics: TrocarKinematics,
+        trajectory: TipTrajectory,
+        dt: float,
+        q_seed: np.ndarray | None = None,
+    ) -> None:
+        self.kinematics = kinematics
+        self.trajectory = trajectory
+        self.dt = dt
+        seed = kinematics.home() if q_seed is None else np.asarray(q_seed, float)
+        self._samples: list[JointReference] = [self._solve(0, seed)]
+
+    def _solve(self, step: int, seed: np.ndarray) -> JointReference:
+        t = step * self.dt
+        p, v, a = self.trajectory.sample(t)
+        try:
+            return self.kinematics.reference(seed, p, v, a)
+        except UnreachableTargetError as error:
+            raise UnreachableTargetError(f"scenario refused at t = {t:.3f} s: {error}") from None
+
+    @property
+    def initial_q(self) -> np.ndarray:
+        return self._samples[0].q.copy()
+
+    def at(self, step: int) -> JointReference:
+        samples = self._samples
+        while len(samples) <= step:
+            samples.append(self._solve(len(samples), samples[-1].q))
+        return samples[step]
+
+    def prepare(self, steps: int, progress: Callable[[float], None] | None = None) -> None:
+        chunk = max(1, steps // 20)
+        for start in range(len(self._samples), steps + 1, chunk):
+            self.at(min(start + chunk - 1, steps))
+            if progress is not None:
+                progress(min(start + chunk, steps + 1) / (steps + 1))
