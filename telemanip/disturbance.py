@@ -22,7 +22,8 @@ def parse_amplitude(text: str | float | tuple | list | np.ndarray) -> np.ndarray
         try:
             values = [float(part) for part in text.split(",")]
         except ValueError:
-            raise ConfigurationError(f"disturbance amplitude {text!r} is not one or six comma-separated numbers") from None
+            message = f"disturbance amplitude {text!r} is not one or six comma-separated numbers"
+            raise ConfigurationError(message) from None
     else:
         values = list(np.atleast_1d(np.asarray(text, float)))
     if len(values) == 1:

@@ -52,9 +52,7 @@ def _arm_model() -> pin.Model:
 
 def _scaled(inertia: pin.Inertia, mass_factor: float, inertia_factor: float) -> pin.Inertia:
     """An inertia with its mass and its rotational inertia about the CoM scaled; CoM kept."""
-    return pin.Inertia(
-        inertia.mass * mass_factor, inertia.lever.copy(), inertia.inertia * inertia_factor
-    )
+    return pin.Inertia(inertia.mass * mass_factor, inertia.lever.copy(), inertia.inertia * inertia_factor)
 
 
 class Robot:

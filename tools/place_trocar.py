@@ -31,7 +31,8 @@ def main() -> None:
     sphere = 0.03 * directions / np.linalg.norm(directions, axis=1)[:, None] + np.array([0.0, 0.0, 0.10])
     seeds = [np.array(s) for s in itertools.product([0.0], [0.4, 1.0], [-2.4, -3.3], [0.0], [-0.9], [0.0])]
     rows = []
-    for x, y, z, tilt_deg in itertools.product([0.42, 0.5, 0.58], [-0.05, 0.05, 0.15], [0.2, 0.28, 0.36], [0, 10, 20, 30]):
+    grid = itertools.product([0.42, 0.5, 0.58], [-0.05, 0.05, 0.15], [0.2, 0.28, 0.36], [0, 10, 20, 30])
+    for x, y, z, tilt_deg in grid:
         kin = kinematics_at(robot, np.array([x, y, z]), np.radians(tilt_deg))
         for seed in seeds:
             try:

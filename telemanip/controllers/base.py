@@ -87,7 +87,7 @@ class Controller(ABC):
                 return
         raise ConfigurationError(f"{self.name} has no gain {name!r}")
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, stateless laws keep it empty
         """Forget internal state (adaptive parameters, filters). Stateless laws do nothing."""
 
     @abstractmethod

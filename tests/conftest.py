@@ -1,0 +1,35 @@
+"""Shared fixtures. Tests import the package from the checkout (installed editable)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))  # for the independent reference model dh_dynamics
+
+
+@pytest.fixture(scope="session")
+def arm():
+    from telemanip.robot import puma560
+
+    return puma560(tool=None)
+
+
+@pytest.fixture(scope="session")
+def robot():
+    from telemanip.robot import puma560
+
+    return puma560()
+
+
+@pytest.fixture(scope="session")
+def kinematics(robot):
+    from telemanip.trocar import TrocarKinematics, default_trocar
+
+    return TrocarKinematics(robot, default_trocar())
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)

@@ -1,0 +1,111 @@
+"""``telemanip run``: JSON schema, defaults, and a one-line error for every bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from telemanip.cli import main
+
+KEYS = [
+    "joint_error_mean_rad",
+    "joint_error_max_rad",
+    "tip_error_rms_mm",
+    "tip_error_max_mm",
+    "rcm_error_rms_mm",
+    "rcm_error_max_mm",
+    "torque_rms_Nm",
+    "chattering_Nm",
+    "saturated_fraction",
+    "steps",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+]
+
+
+def test_json_file_has_every_key_and_the_configuration(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    assert main(["run", "--duration", "0.5", "--json", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "tip error" in table and "mm" in table and "[rad]" in table
+    record = json.loads(out.read_text())
+    for key in KEYS:
+        assert key in record, key
+    assert len(record["joint_error_mean_rad"]) == 6 and len(record["torque_rms_Nm"]) == 6
+    assert record["steps"] == 500 and record["sim_time_s"] == pytest.approx(0.5)
+    config = record["configuration"]
+    assert config["controller"] == "pd_ctc" and config["scenario"] == "circle"
+    assert config["radius"] == 0.02 and config["period"] == 4.0 and config["depth"] == 0.1
+    assert config["uncertainty"] == 0.2 and config["friction"] is True and config["seed"] == 0
+    assert config["disturbance"] == "sine" and config["disturbance_amplitude"] == [5, 5, 2, 0.5, 0.5, 0.2]
+    assert config["duration"] == 0.5
+
+
+def test_json_to_stdout_is_pure_json(capsys):
+    assert main(["run", "--duration", "0.3", "--json", "-", "--disturbance-amplitude", "1"]) == 0
+    captured = capsys.readouterr()
+    record = json.loads(captured.out)
+    assert record["configuration"]["disturbance_amplitude"] == [1.0] * 6
+    assert "tip error" in captured.err  # the table goes to stderr
+
+
+def test_path_scenario_runs_from_csv(tmp_path, capsys):
+    csv = tmp_path / "path.csv"
+    csv.write_text("t,x,y,z\n0,0,0,0.1\n0.5,0.01,0,0.1\n1.0,0.01,0.01,0.11\n")
+    assert main(["run", "--scenario", "path", "--path", str(csv), "--duration", "1.0", "--json", "-"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["configuration"]["path"] == str(csv)
+    assert record["tip_error_max_mm"] < 20.0
+
+
+@pytest.mark.parametrize(
+    ("arguments", "named"),
+    [
+        (["--controller", "magic"], "'magic'"),
+        (["--radius", "-0.01"], "-0.01"),
+        (["--radius", "0.2"], "200.0"),
+        (["--duration", "-3"], "-3"),
+        (["--scenario", "spiral"], "'spiral'"),
+        (["--disturbance", "wind"], "'wind'"),
+        (["--disturbance-amplitude", "1,2,3"], "'1,2,3'"),
+        (["--uncertainty", "1.5"], "1.5"),
+        (["--scenario", "path", "--path", "MISSING.csv"], "MISSING.csv"),
+        (["--scenario", "path"], "--path"),
+        (["--radius", "wide"], "'wide'"),
+    ],
+)
+def test_bad_input_gives_one_line_and_no_file(tmp_path, capsys, arguments, named):
+    out = tmp_path / "out.json"
+    assert main(["run", "--duration", "0.2", "--json", str(out), *arguments]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("telemanip: error:")
+    assert named in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("content", "named"),
+    [("t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"), (b"\xff\xfe\x81", "cannot be read")],
+)
+def test_bad_csv_gives_one_line_and_no_file(tmp_path, capsys, content, named):
+    csv = tmp_path / "bad.csv"
+    csv.write_bytes(content if isinstance(content, bytes) else content.encode())
+    out = tmp_path / "out.json"
+    assert main(["run", "--scenario", "path", "--path", str(csv), "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and named in err
+    assert not out.exists()
+
+
+def test_console_script_prints_json():
+    completed = subprocess.run(
+        [sys.executable, "-m", "telemanip.cli", "run", "--duration", "0.2", "--json", "-", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert set(KEYS) <= set(json.loads(completed.stdout))
