@@ -84,8 +84,8 @@ class MetricsAccumulator:
 
     def tip_and_rcm(self, q: np.ndarray) -> tuple[np.ndarray, float]:
         """Tip position in the trocar frame [m] and RCM error [m] at joints ``q``."""
-        pin.framesForwardKinematics(self._model, self._data, q)
-        placement = self._data.oMf[self._tip_id]
+        pin.forwardKinematics(self._model, self._data, q)
+        placement = pin.updateFramePlacement(self._model, self._data, self._tip_id)
         tip = placement.translation
         w = self._trocar_origin - tip
         z = placement.rotation[:, 2]

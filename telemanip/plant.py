@@ -17,6 +17,7 @@ Numerical choices, all derived from the sub-step ``h = dt / substeps``:
   ``0.25 A_j / h^2`` and damping ``0.5 A_j / h``, the stiffest the step tolerates.
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -155,6 +156,7 @@ class Plant:
         self._upper = robot.joint_upper
         self._torque_limit = drive.torque_limit
         self._runaway = config.runaway_factor * drive.velocity_limit
+        self._inverse_runaway = 1.0 / self._runaway
         self._sensor_rng = np.random.default_rng(config.seed)
         self.disturbance = config.disturbance
         self.reset(q0, v0)
@@ -181,13 +183,10 @@ class Plant:
         tau = np.zeros(6)
         if self.config.friction:
             tau -= self.robot.drive.friction_torque(v, self.friction_smoothing)
-        if self.config.joint_stops:
-            over = np.maximum(q - self._upper, 0.0)
-            under = np.minimum(q - self._lower, 0.0)
-            penetration = over + under
-            if np.any(penetration):
-                outside = penetration != 0.0
-                tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
+        if self.config.joint_stops and ((q - self._upper).max() > 0.0 or (self._lower - q).max() > 0.0):
+            penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
+            outside = penetration != 0.0
+            tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
         return tau
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -209,7 +208,7 @@ class Plant:
         tau_command = np.asarray(tau_command, float)
         if tau_command.shape != (6,):
             raise ConfigurationError(f"torque command must be six numbers, got shape {tau_command.shape}")
-        if not np.all(np.isfinite(tau_command)):
+        if not math.isfinite(tau_command.sum()):  # one scalar test: any NaN or inf spoils the sum
             j = int(np.argmax(~np.isfinite(tau_command)))
             raise PlantDivergenceError(
                 f"non-finite torque command {tau_command[j]!r} at joint {j + 1}, t = {self.t:.4f} s; plant not stepped"
@@ -239,7 +238,8 @@ class Plant:
                 v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.steps += 1
         self.t = self.steps * self.config.dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.abs(v) < self._runaway)):
+        # NaN fails every comparison, so this one test catches NaN, inf and runaway speed.
+        if not ((np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())):
             bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)
             j = int(np.argmax(bad))
             raise PlantDivergenceError(

@@ -6,6 +6,7 @@ period: measure, look up the reference, compute the torque, let the hooks check
 it, step the plant, update the metrics.
 """
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -111,7 +112,7 @@ class Simulation:
         tau = self.controller(measurement, reference)
         for hook in self.hooks:
             tau = hook(measurement, reference, tau)
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(tau.sum()):
             j = int(np.argmax(~np.isfinite(tau)))
             raise PlantDivergenceError(
                 f"controller {self.controller.name} commanded {tau[j]!r} N m at joint {j + 1}, "
@@ -134,7 +135,17 @@ class Simulation:
             raise ConfigurationError(f"duration {duration!r} s must be positive")
         steps = int(round(duration / self.dt))
         start_step = self.plant.steps
-        self.reference.prepare(start_step + steps)  # refuses an unreachable scenario before it runs
+        start = time.perf_counter()
+        last_report = start
+
+        def preparing(fraction: float) -> None:
+            nonlocal last_report
+            now = time.perf_counter()
+            if progress is not None and now - last_report > 2.0:
+                last_report = now
+                progress(f"solving the joint reference through the trocar: {100 * fraction:3.0f} %")
+
+        self.reference.prepare(start_step + steps, preparing)  # refuses an unreachable scenario before it runs
         start = time.perf_counter()
         last_report = start
         for i in range(steps):
