@@ -100,8 +100,10 @@ class Simulation:
 
     def set_controller(self, controller: Controller) -> None:
         """Swap the law while running; the plant and the new law's own state are kept (bumpless)."""
-        if controller.model is not self.controller.model and controller.model.nq != self.plant.robot.nq:
-            raise ConfigurationError("the new controller's model does not match the robot")
+        if controller.model.nq != self.plant.robot.nq:
+            raise ConfigurationError(
+                f"the new controller's model has {controller.model.nq} joints, the robot {self.plant.robot.nq}"
+            )
         self.controller = controller
 
     def step(self) -> None:
