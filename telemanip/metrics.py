@@ -3,7 +3,6 @@
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from telemanip.trocar import JointReference, TrocarKinematics
 
@@ -58,11 +57,7 @@ class MetricsAccumulator:
 
     def __init__(self, kinematics: TrocarKinematics) -> None:
         self._kinematics = kinematics
-        self._model = kinematics.robot.model
-        self._data = kinematics.robot.model.createData()
-        self._tip_id = kinematics.robot.frame_id("tip")
-        self._trocar_origin = kinematics.trocar.origin
-        self._trocar_rotation = kinematics.trocar.pose[:3, :3]
+        self._data = kinematics.robot.model.createData()  # own workspace: snapshots may come from the UI thread
         self.reset()
 
     def reset(self) -> None:
@@ -84,13 +79,7 @@ class MetricsAccumulator:
 
     def tip_and_rcm(self, q: np.ndarray) -> tuple[np.ndarray, float]:
         """Tip position in the trocar frame [m] and RCM error [m] at joints ``q``."""
-        pin.forwardKinematics(self._model, self._data, q)
-        placement = pin.updateFramePlacement(self._model, self._data, self._tip_id)
-        tip = placement.translation
-        w = self._trocar_origin - tip
-        z = placement.rotation[:, 2]
-        lateral = w - (w @ z) * z  # component of (c - tip) across the shaft
-        return (tip - self._trocar_origin) @ self._trocar_rotation, float(np.sqrt(lateral @ lateral))
+        return self._kinematics.tip_and_rcm(q, self._data)
 
     def update(self, q: np.ndarray, reference: JointReference, tau: np.ndarray, saturated: bool) -> None:
         """Add one step.

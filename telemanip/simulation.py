@@ -137,8 +137,7 @@ class Simulation:
             raise ConfigurationError(f"duration {duration!r} s must be positive")
         steps = int(round(duration / self.dt))
         start_step = self.plant.steps
-        start = time.perf_counter()
-        last_report = start
+        last_report = time.perf_counter()
 
         def preparing(fraction: float) -> None:
             nonlocal last_report

@@ -247,16 +247,30 @@ class TrocarKinematics:
         residual[4] = -(w @ R[:, 0])
         return residual
 
+    def tip_and_rcm(self, q: np.ndarray, data: pin.Data | None = None) -> tuple[np.ndarray, float]:
+        """Tip position in the trocar frame [m] and RCM error [m] at joints ``q``.
+
+        Args:
+            q: joint angles [rad].
+            data: a pinocchio workspace of the robot's model to use instead of this
+                object's own (so another thread or loop can call it safely).
+        """
+        data = self._data if data is None else data
+        pin.forwardKinematics(self._model, data, np.asarray(q, float))
+        placement = pin.updateFramePlacement(self._model, data, self._tip_id)
+        tip = placement.translation
+        w = self.trocar.origin - tip
+        z = placement.rotation[:, 2]
+        lateral = w - (w @ z) * z  # component of (c - tip) across the shaft: its length is the RCM error
+        return (tip - self.trocar.origin) @ self.trocar.pose[:3, :3], float(np.sqrt(lateral @ lateral))
+
     def rcm_error(self, q: np.ndarray) -> float:
         """Distance from the trocar point to the shaft line at ``q`` [m]."""
-        pin.framesForwardKinematics(self._model, self._data, np.asarray(q, float))
-        placement = self._data.oMf[self._tip_id]
-        return float(np.linalg.norm(_cross(self.trocar.origin - placement.translation, placement.rotation[:, 2])))
+        return self.tip_and_rcm(q)[1]
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """Tip position in the trocar frame at ``q`` [m]."""
-        pin.framesForwardKinematics(self._model, self._data, np.asarray(q, float))
-        return self.trocar.to_trocar(self._data.oMf[self._tip_id].translation)
+        return self.tip_and_rcm(q)[0]
 
     def tip_error(self, q: np.ndarray, target: np.ndarray) -> float:
         """Distance from the tip at ``q`` to a target in the trocar frame [m]."""
@@ -392,6 +406,10 @@ class TrocarKinematics:
         """
         tip, R, J = self._kinematics(q)
         A = self._constraint_jacobian(tip, R, J)
+        return self._velocity_solution(A, tip_velocity)
+
+    def _velocity_solution(self, A: np.ndarray, tip_velocity: np.ndarray) -> np.ndarray:
+        """Minimum-norm qd with A qd = [tip velocity (world); 0, 0]."""
         rhs = np.concatenate([self.trocar.vector_to_world(tip_velocity), np.zeros(2)])
         return A.T @ np.linalg.solve(A @ A.T, rhs)
 
@@ -414,7 +432,9 @@ class TrocarKinematics:
         Returns:
             (qd [rad/s], qdd [rad/s^2]).
         """
-        qd = self.joint_rates(q, tip_velocity)
+        tip, R, J = self._kinematics(q)  # copies: they outlive the next forwardKinematics
+        A = self._constraint_jacobian(tip, R, J)
+        qd = self._velocity_solution(A, tip_velocity)
         model, data = self._model, self._data
         pin.forwardKinematics(model, data, q, qd, np.zeros(6))
         pin.updateFramePlacements(model, data)
@@ -423,8 +443,6 @@ class TrocarKinematics:
         drift = pin.getFrameClassicalAcceleration(model, data, self._tip_id, frame)
         v, omega = velocity.linear, velocity.angular
         a0, alpha0 = drift.linear, drift.angular
-        tip, R, J = self._kinematics(q)
-        A = self._constraint_jacobian(tip, R, J)
         z = R[:, 2]
         w = self.trocar.origin - tip
         z_dot = _cross(omega, z)
