@@ -1,4 +1,5 @@
-"""Command line: ``telemanip run`` (headless experiment) and, once the app exists, ``telemanip serve``.
+"""Command line: ``telemanip run`` (one headless experiment), ``telemanip gains`` (what each law
+accepts) and ``telemanip compare`` (the paper's comparison).
 
 Bad input gives one line on stderr that names the value, exit status 2, and no output file.
 """
@@ -69,9 +70,40 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--payload", type=_float, default=0.0, help="unknown tip payload [kg] (default 0)")
     run.add_argument("--substeps", type=_int, default=1, help="plant sub-steps per 1 ms control period")
     run.add_argument("--integrator", default="semi_implicit_euler", help="semi_implicit_euler | rk4")
+    run.add_argument(
+        "--gain",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a gain of the law: one number or six comma-separated ones (repeatable; see `telemanip gains`)",
+    )
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
+
+    gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
+    gains.add_argument("--controller", default=None, help="only this law")
+
+    compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
+    compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
+    compare.add_argument("--no-robustness", action="store_true", help="skip the other circles and seeds")
+    compare.add_argument("--no-figures", action="store_true", help="write no PNG files")
+    compare.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
+
+
+def parse_gains(items: list[str]) -> dict[str, float | list[float]]:
+    """``["K_D=100", "lambda=1,2,3,4,5,6"]`` -> {"K_D": 100.0, "lambda": [1, ..., 6]}."""
+    gains: dict[str, float | list[float]] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise _UsageError(f"--gain {item!r} must read NAME=VALUE")
+        try:
+            values = [float(v) for v in text.split(",")]
+        except ValueError:
+            raise _UsageError(f"--gain {item!r}: {text!r} is not one number or six comma-separated ones") from None
+        gains[name.strip()] = values[0] if len(values) == 1 else values
+    return gains
 
 
 def _config_from(args: argparse.Namespace) -> ExperimentConfig:
@@ -93,6 +125,7 @@ def _config_from(args: argparse.Namespace) -> ExperimentConfig:
         payload_mass=args.payload,
         substeps=args.substeps,
         integrator=args.integrator,
+        gains=parse_gains(args.gain),
     )
 
 
@@ -108,7 +141,8 @@ def format_table(metrics: RunMetrics, config: ExperimentConfig) -> str:
         f"{'torque RMS [N m]':26}" + "".join(f"{v:11.3f}" for v in metrics.torque_rms_Nm),
         f"tip error          RMS {metrics.tip_error_rms_mm:8.4f} mm   max {metrics.tip_error_max_mm:8.4f} mm",
         f"RCM (trocar) error RMS {metrics.rcm_error_rms_mm:8.4f} mm   max {metrics.rcm_error_max_mm:8.4f} mm",
-        f"chattering {metrics.chattering_Nm:.5f} N m/step, saturated {100 * metrics.saturated_fraction:.2f} % of steps",
+        f"chattering {metrics.chattering_Nm:.5f} N m/step, ripple {metrics.torque_ripple_Nm:.5f} N m/step, "
+        f"saturated {100 * metrics.saturated_fraction:.2f} % of steps",
         f"{metrics.steps} steps in {metrics.wall_time_s:.2f} s wall time, {metrics.real_time_factor:.1f}x real time",
     ]
     return "\n".join(lines)
@@ -164,6 +198,50 @@ def run_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def gains_command(args: argparse.Namespace) -> int:
+    """``telemanip gains``: the declared gains of every law."""
+    names = [args.controller] if args.controller else list(CONTROLLERS)
+    for name in names:
+        if name not in CONTROLLERS:
+            raise _UsageError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+        print(f"{name}: {CONTROLLERS[name].__doc__.strip().splitlines()[0]}")
+        for gain in CONTROLLERS[name].gains_spec:
+            default = gain.default if isinstance(gain.default, float) else ",".join(f"{v:g}" for v in gain.default)
+            bounds = f"[{gain.unit}] in [{gain.low:g}, {gain.high:g}]"
+            print(f"  {gain.name:18} {bounds}, default {default}: {gain.description}")
+    return 0
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    """``telemanip compare``: run, print the table, write JSON, CSV and figures."""
+    from telemanip.compare import format_comparison, run_comparison, write_csv
+
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    if out is not None and not args.no_figures:
+        from telemanip.report_figures import _pyplot
+
+        _pyplot()  # fail now, not after the runs, if matplotlib is missing
+
+    def progress(line: str) -> None:
+        if not args.quiet:
+            print(line, file=sys.stderr, flush=True)
+
+    result = run_comparison(robustness=not args.no_robustness, progress=progress)
+    print(format_comparison(result))
+    if out is not None:
+        _write_json_atomically(out / "comparison.json", _finite(result.to_dict()))
+        write_csv(result, out / "comparison.csv")
+        written = [out / "comparison.json", out / "comparison.csv"]
+        if not args.no_figures:
+            from telemanip.report_figures import write_figures
+
+            written += write_figures(result, out)
+        print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``telemanip`` console script."""
     parser = build_parser()
@@ -174,6 +252,10 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         if args.command == "run":
             return run_command(args)
+        if args.command == "gains":
+            return gains_command(args)
+        if args.command == "compare":
+            return compare_command(args)
     except _UsageError as error:
         print(f"telemanip: error: {error}", file=sys.stderr)
         return 2

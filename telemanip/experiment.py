@@ -95,11 +95,16 @@ def make_trajectory(config: ExperimentConfig) -> TipTrajectory:
     return PathTrajectory.from_csv(config.path)
 
 
-def build_simulation(config: ExperimentConfig) -> Simulation:
+def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | None = None) -> Simulation:
     """Build the nominal model, the true robot, the plant, the reference and the controller.
 
     The controller gets the nominal model only: no friction, no disturbance, no
     perturbation, no payload.
+
+    Args:
+        config: the run's configuration.
+        reference: a joint reference already solved for this scenario and ``dt``
+            (e.g. from an earlier run), reused instead of solving it again.
 
     Raises:
         ConfigurationError: a bad option.
@@ -109,7 +114,10 @@ def build_simulation(config: ExperimentConfig) -> Simulation:
     nominal = puma560()
     true_robot = nominal.perturbed(config.uncertainty, seed=config.seed, payload_mass=config.payload_mass)
     kinematics = TrocarKinematics(nominal, default_trocar())
-    reference = TrajectoryReference(kinematics, make_trajectory(config), config.dt)
+    if reference is None:
+        reference = TrajectoryReference(kinematics, make_trajectory(config), config.dt)
+    elif reference.dt != config.dt:
+        raise ConfigurationError(f"the reused reference has dt {reference.dt!r} s, the run {config.dt!r} s")
     plant_config = PlantConfig(
         dt=config.dt,
         substeps=config.substeps,
@@ -125,5 +133,5 @@ def build_simulation(config: ExperimentConfig) -> Simulation:
         seed=config.seed,
     )
     plant = Plant(true_robot, plant_config, reference.initial_q)
-    controller = make_controller(config.controller, nominal, **config.gains)
+    controller = make_controller(config.controller, nominal, dt=config.dt, **config.gains)
     return Simulation(plant, controller, reference, kinematics)

@@ -21,6 +21,9 @@ class RunMetrics:
         torque_rms_Nm: RMS applied torque per joint [N m].
         chattering_Nm: mean |tau(k) - tau(k-1)| over steps and joints [N m].
         chattering_per_joint_Nm: the same per joint [N m].
+        torque_ripple_Nm: mean |tau(k) - 2 tau(k-1) + tau(k-2)| over steps and joints [N m]:
+            the high-frequency part of the torque alone (a smooth torque change, however
+            fast, is nearly linear over two steps; switching is not).
         saturated_fraction: fraction of steps in which any joint torque was clipped.
         steps: control steps run.
         sim_time_s: simulated time [s].
@@ -37,6 +40,7 @@ class RunMetrics:
     torque_rms_Nm: list[float]
     chattering_Nm: float
     chattering_per_joint_Nm: list[float]
+    torque_ripple_Nm: float
     saturated_fraction: float
     steps: int
     sim_time_s: float
@@ -71,7 +75,9 @@ class MetricsAccumulator:
         self._rcm_max = 0.0
         self._tau_sq_sum = np.zeros(6)
         self._dtau_abs_sum = np.zeros(6)
+        self._ripple_abs_sum = np.zeros(6)
         self._previous_tau: np.ndarray | None = None
+        self._previous_dtau: np.ndarray | None = None
         self._saturated_steps = 0
         self.last_tip_error = 0.0
         self.last_rcm_error = 0.0
@@ -103,7 +109,11 @@ class MetricsAccumulator:
         self._rcm_max = max(self._rcm_max, rcm)
         self._tau_sq_sum += tau * tau
         if self._previous_tau is not None:
-            self._dtau_abs_sum += np.abs(tau - self._previous_tau)
+            dtau = tau - self._previous_tau
+            self._dtau_abs_sum += np.abs(dtau)
+            if self._previous_dtau is not None:
+                self._ripple_abs_sum += np.abs(dtau - self._previous_dtau)
+            self._previous_dtau = dtau
         self._previous_tau = tau
         self._saturated_steps += bool(saturated)
         self.steps += 1
@@ -127,6 +137,7 @@ class MetricsAccumulator:
             torque_rms_Nm=np.sqrt(self._tau_sq_sum / n).tolist(),
             chattering_Nm=float(chattering.mean()),
             chattering_per_joint_Nm=chattering.tolist(),
+            torque_ripple_Nm=float(self._ripple_abs_sum.mean() / max(self.steps - 2, 1)),
             saturated_fraction=self._saturated_steps / n,
             steps=self.steps,
             sim_time_s=sim_time,

@@ -123,12 +123,21 @@ class Simulation:
         applied = self.plant.step(tau)
         self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, bool(self.plant.last_saturated.any()))
 
-    def run(self, duration: float, progress: Callable[[str], None] | None = None) -> RunMetrics:
+    def run(
+        self,
+        duration: float,
+        progress: Callable[[str], None] | None = None,
+        observer: Callable[["Simulation"], None] | None = None,
+        observe_every: int = 10,
+    ) -> RunMetrics:
         """Run for ``duration`` seconds of simulated time as fast as possible.
 
         Args:
             duration: simulated time to run [s].
             progress: called with a one-line status now and then (about every 2 s of wall time).
+            observer: called with the simulation after every ``observe_every``-th step
+                (and once before the first), e.g. to record a trace for plots.
+            observe_every: steps between observer calls.
 
         Returns:
             The metrics of everything run so far.
@@ -147,10 +156,16 @@ class Simulation:
                 progress(f"solving the joint reference through the trocar: {100 * fraction:3.0f} %")
 
         self.reference.prepare(start_step + steps, preparing)  # refuses an unreachable scenario before it runs
+        if observe_every < 1:
+            raise ConfigurationError(f"observe_every {observe_every!r} must be >= 1")
+        if observer is not None:
+            observer(self)
         start = time.perf_counter()
         last_report = start
         for i in range(steps):
             self.step()
+            if observer is not None and (i + 1) % observe_every == 0:
+                observer(self)
             if progress is not None and (i & 255) == 0:
                 now = time.perf_counter()
                 if now - last_report > 2.0:

@@ -1,15 +1,37 @@
 """Control laws, by name. ``CONTROLLERS`` is what the CLI and the app offer."""
 
+from telemanip.controllers.afsmc_ctc import AdaptiveFuzzySlidingComputedTorque
 from telemanip.controllers.base import ComputedTorqueController, Controller, Gain
+from telemanip.controllers.fuzzy_smc_ctc import FuzzySlidingComputedTorque
 from telemanip.controllers.pd_ctc import PDComputedTorque
+from telemanip.controllers.pd_gravity import PDGravity
+from telemanip.controllers.slotine_li import SlotineLiAdaptive
+from telemanip.controllers.smc_ctc import SlidingModeComputedTorque
 from telemanip.errors import ConfigurationError
 from telemanip.robot import Robot
 
-CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (PDComputedTorque,)}
+#: Registered laws in the order the CLI and the app list them.
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls
+    for cls in (
+        PDComputedTorque,
+        SlidingModeComputedTorque,
+        FuzzySlidingComputedTorque,
+        AdaptiveFuzzySlidingComputedTorque,
+        PDGravity,
+        SlotineLiAdaptive,
+    )
+}
 
 
-def make_controller(name: str, model: Robot, **gains: float) -> Controller:
+def make_controller(name: str, model: Robot, dt: float = 1e-3, **gains: float) -> Controller:
     """Build a registered controller on a nominal model.
+
+    Args:
+        name: registered law name.
+        model: the nominal model the law uses.
+        dt: control period [s].
+        **gains: gain values by name; omitted ones take their defaults.
 
     Raises:
         ConfigurationError: unknown name or bad gains.
@@ -18,7 +40,19 @@ def make_controller(name: str, model: Robot, **gains: float) -> Controller:
         cls = CONTROLLERS[name]
     except KeyError:
         raise ConfigurationError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}") from None
-    return cls(model, **gains)
+    return cls(model, dt=dt, **gains)
 
 
-__all__ = ["CONTROLLERS", "ComputedTorqueController", "Controller", "Gain", "PDComputedTorque", "make_controller"]
+__all__ = [
+    "CONTROLLERS",
+    "AdaptiveFuzzySlidingComputedTorque",
+    "ComputedTorqueController",
+    "Controller",
+    "FuzzySlidingComputedTorque",
+    "Gain",
+    "PDComputedTorque",
+    "PDGravity",
+    "SlidingModeComputedTorque",
+    "SlotineLiAdaptive",
+    "make_controller",
+]

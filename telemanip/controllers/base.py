@@ -48,7 +48,8 @@ class Gain:
         if np.any(bad):
             j = int(np.argmax(bad))
             raise ConfigurationError(
-                f"gain {self.name} = {array[j]!r} {self.unit} at joint {j + 1} is outside [{self.low}, {self.high}]"
+                f"gain {self.name} = {float(array[j])!r} {self.unit} at joint {j + 1} "
+                f"is outside [{self.low:g}, {self.high:g}]"
             )
         return array
 
@@ -58,14 +59,18 @@ class Controller(ABC):
 
     Args:
         model: the controller's nominal robot model.
+        dt: control period [s] (laws with internal dynamics integrate over it).
         **gains: values for the gains in :attr:`gains_spec`; omitted ones take their default.
     """
 
     name: ClassVar[str] = ""
     gains_spec: ClassVar[tuple[Gain, ...]] = ()
 
-    def __init__(self, model: Robot, **gains: float | np.ndarray) -> None:
+    def __init__(self, model: Robot, dt: float = 1e-3, **gains: float | np.ndarray) -> None:
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ConfigurationError(f"control period {dt!r} s must be positive")
         self.model = model
+        self.dt = float(dt)
         self._pin_model = model.model
         self._pin_data = model.model.createData()  # our own workspace, not shared with the plant
         known = {gain.name: gain for gain in self.gains_spec}

@@ -1,0 +1,84 @@
+"""Adaptive fuzzy sliding computed torque (paper eq. 37-58, cleaned up in DESIGN.md section 4).
+
+    tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat
+    F_hat_j = theta_j^T xi(x_j),      theta_j' = Gamma_j s_j xi(x_j)   (projected onto |theta| <= theta_max)
+
+F_hat learns what the nominal model lacks. On this arm that is mostly Coulomb and
+viscous friction (a function of the joint's velocity that flips sign at every
+reversal) and a slowly varying gravity mismatch. So the fuzzy input of joint j is
+the *reference* velocity qd_d_j, which the controller knows exactly and ahead of
+the measured one, and the basis is a normalised Gaussian partition of it with
+centres spaced geometrically from 0: fine near zero where friction switches, coarse
+where it saturates. Because the basis sums to one, a constant (the gravity
+mismatch, a disturbance's slow part) is learned as well. The paper's third input
+(measured acceleration) is not available on a real robot and is not used.
+
+Lyapunov function (eq. 50): V = 1/2 s^T M s + 1/2 sum_j theta_tilde_j^T theta_tilde_j / Gamma_j.
+With the adaptation above, V' = -s^T K_D s - W |s| + s^T (approximation error), so V
+decreases wherever |s_j| > phi and W bounds the approximation error. Projection onto
+the box never increases |theta_tilde| when the ideal theta lies inside it.
+"""
+
+import numpy as np
+
+from telemanip.controllers.base import Gain
+from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
+from telemanip.controllers.tuning import adaptation_gain, boundary_layer, switching_gain
+from telemanip.fuzzy_basis import NormalisedGaussianBasis, symmetric_centres, widths_from_spacing
+from telemanip.plant import Measurement
+from telemanip.trocar import JointReference
+
+#: Switching gain: a tenth of the SMC's, since the fuzzy term carries the bulk of the unmodelled torque [N m].
+_W = tuple(round(0.1 * k, 2) for k in switching_gain())
+
+#: Projection bound: twice the SMC's switching gain, the torque the fuzzy term may ever claim [N m].
+_THETA_MAX = tuple(2.0 * k for k in switching_gain())
+
+#: Centres of the velocity partition: 0 and +-0.005 * 3^k rad/s, k = 0..4 (up to 0.405 rad/s).
+VELOCITY_CENTRES = symmetric_centres(scale=0.005, ratio=3.0, count=5)
+
+
+class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
+    """AFSMC-CTC: sliding computed torque plus an adaptive fuzzy estimate of the unmodelled torque."""
+
+    name = "afsmc_ctc"
+    gains_spec = (
+        LAMBDA_GAIN,
+        DAMPING_GAIN,
+        Gain("W", _W, 0.0, 200.0, "N m", "robust switching gain, bound of the fuzzy approximation error"),
+        Gain("phi", boundary_layer(_W), 0.0, 10.0, "rad/s", "boundary-layer width of the switching term (0: sign)"),
+        Gain("Gamma", adaptation_gain(), 0.0, 1e7, "N m/rad", "adaptation rate"),
+        Gain("theta_max", _THETA_MAX, 0.0, 500.0, "N m", "projection bound of each fuzzy weight"),
+    )
+
+    def __init__(self, model, **gains) -> None:
+        centres = np.tile(VELOCITY_CENTRES, (model.nq, 1))
+        self.basis = NormalisedGaussianBasis([centres], [widths_from_spacing(centres)])
+        super().__init__(model, **gains)
+
+    def reset(self) -> None:
+        """Forget the learned fuzzy weights (theta = 0)."""
+        super().reset()
+        self.theta = np.zeros((6, self.basis.size))
+        self._last_f = np.zeros(6)
+
+    def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
+        g = self.gains
+        sv = self.surface(measurement, reference)
+        xi = self.basis(reference.qd)
+        f_hat = np.einsum("jk,jk->j", self.theta, xi)
+        tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
+        tau += g["W"] * saturation(sv.s, g["phi"]) + f_hat
+        # adaptation over the step that follows (explicit Euler), then projection onto the box
+        self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
+        np.clip(self.theta, -g["theta_max"][:, None], g["theta_max"][:, None], out=self.theta)
+        self._last_f = f_hat
+        return tau
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        return {
+            "s": self._last_s.copy(),
+            "fuzzy_torque": self._last_f.copy(),
+            "theta_norm": np.linalg.norm(self.theta, axis=1),
+        }

@@ -1,0 +1,36 @@
+"""PD plus gravity compensation: tau = Kp e + Kd e_dot + g_hat(q).
+
+The classic model-light baseline: no inertia or Coriolis feedforward, so its error
+grows with the reference's acceleration. Gains are in torque units, set by the
+shared loop shape (``controllers/tuning.py``) on the nominal inertia at home.
+"""
+
+import numpy as np
+import pinocchio as pin
+
+from telemanip.controllers.base import Controller, Gain
+from telemanip.controllers.tuning import NOMINAL_INERTIA_AT_HOME, pd_gains
+from telemanip.plant import Measurement
+from telemanip.trocar import JointReference
+
+_KP, _KV = pd_gains()
+
+
+def _per_joint(value: float) -> tuple[float, ...]:
+    return tuple(float(f"{v:.3g}") for v in value * NOMINAL_INERTIA_AT_HOME)
+
+
+class PDGravity(Controller):
+    """PD on the joint error with the nominal gravity torque added."""
+
+    name = "pd_gravity"
+    gains_spec = (
+        Gain("Kp", _per_joint(_KP), 0.0, 1e7, "N m/rad", "joint stiffness"),
+        Gain("Kd", _per_joint(_KV), 0.0, 1e5, "N m s/rad", "joint damping"),
+    )
+
+    def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
+        e = reference.q - measurement.q
+        e_dot = reference.qd - measurement.qd
+        gravity = pin.computeGeneralizedGravity(self._pin_model, self._pin_data, measurement.q)
+        return self.gains["Kp"] * e + self.gains["Kd"] * e_dot + gravity

@@ -1,0 +1,65 @@
+"""The sliding surface every sliding-mode law shares (DESIGN.md section 4).
+
+With e = q_d - q and e_dot = qd_d - qd, the surface is s = e_dot + lambda e and the
+reference acceleration qdd_r = qdd_d + lambda e_dot. On s = 0 the error decays as
+e' = -lambda e. The laws built on it add feedback on s to the computed torque
+M_hat qdd_r + N_hat; with K_D s in torque units the Lyapunov function
+V = 1/2 s^T M s decreases as V' = -s^T K_D s - (robustness terms) (Slotine & Li).
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from telemanip.controllers.base import ComputedTorqueController, Gain
+from telemanip.controllers.tuning import LAMBDA, damping_gain
+from telemanip.plant import Measurement
+from telemanip.trocar import JointReference
+
+LAMBDA_GAIN = Gain("lambda", LAMBDA, 0.0, 500.0, "1/s", "slope of the sliding surface s = e' + lambda e")
+DAMPING_GAIN = Gain("K_D", damping_gain(), 0.0, 1e4, "N m s/rad", "linear feedback on s, torque per unit of s")
+
+
+class SurfaceState(NamedTuple):
+    """The sliding variables of one control step.
+
+    Attributes:
+        e: joint error q_d - q [rad].
+        e_dot: joint rate error [rad/s].
+        s: sliding variable e_dot + lambda e [rad/s].
+        qd_r: reference velocity qd_d + lambda e [rad/s].
+        qdd_r: reference acceleration qdd_d + lambda e_dot [rad/s^2].
+    """
+
+    e: np.ndarray
+    e_dot: np.ndarray
+    s: np.ndarray
+    qd_r: np.ndarray
+    qdd_r: np.ndarray
+
+
+def saturation(s: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """sat(s / phi) per joint; the sign function where phi is 0 (the pure switching law)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(phi > 0.0, s / np.where(phi > 0.0, phi, 1.0), np.sign(s))
+    return np.clip(ratio, -1.0, 1.0)
+
+
+class SlidingSurfaceController(ComputedTorqueController):
+    """Base of the sliding laws: tau = M_hat qdd_r + N_hat + K_D s + robust(s) + adaptive terms."""
+
+    def surface(self, measurement: Measurement, reference: JointReference) -> SurfaceState:
+        """The sliding variables for this step (also kept for :attr:`signals`)."""
+        lam = self.gains["lambda"]
+        e = reference.q - measurement.q
+        e_dot = reference.qd - measurement.qd
+        state = SurfaceState(e, e_dot, e_dot + lam * e, reference.qd + lam * e, reference.qdd + lam * e_dot)
+        self._last_s = state.s
+        return state
+
+    def reset(self) -> None:
+        self._last_s = np.zeros(6)
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"s": self._last_s.copy()}

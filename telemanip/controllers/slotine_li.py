@@ -1,0 +1,92 @@
+"""Slotine-Li adaptive computed torque with pinocchio's joint-torque regressor.
+
+    tau = Y(q, qd, qd_r, qdd_r) theta_hat + K_D s,      theta_hat' = Gamma Y^T s
+
+theta holds the ten standard inertial parameters of each body (what
+``pin.computeJointTorqueRegressor`` multiplies) plus, per joint, a viscous and a
+Coulomb friction coefficient; it starts at the nominal model (friction 0). The
+rotor inertias (armature) are taken as known.
+
+Slotine and Li need M(q) qdd_r + C(q, qd) qd_r + g(q) with the Christoffel C, not
+the rnea's C(q, qd) qd. Since C(q, qd) w is the symmetric bilinear form
+B(qd, w) of the Coriolis term h(v) = C(q, v) v, polarisation gives its regressor
+from four ordinary ones:
+
+    Y_B(qd, w) = 1/2 [Y(q, qd + w, 0) - Y(q, qd, 0) - Y(q, w, 0) + Y(q, 0, 0)]
+
+and Y(q, 0, qdd_r) supplies M qdd_r + g. With that C, M' - 2C is skew, and
+V = 1/2 s^T M s + 1/2 theta_tilde^T Gamma^-1 theta_tilde gives V' = -s^T K_D s.
+The friction columns use the reference velocity qd_d (smooth sign, known ahead).
+"""
+
+import numpy as np
+import pinocchio as pin
+
+from telemanip.controllers.base import Gain
+from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController
+from telemanip.controllers.tuning import adaptation_gain
+from telemanip.plant import Measurement
+from telemanip.robot import Robot
+from telemanip.trocar import JointReference
+
+#: Speed over which the Coulomb column switches sign [rad/s].
+COULOMB_SMOOTHING = 0.005
+
+
+class SlotineLiAdaptive(SlidingSurfaceController):
+    """Model-based adaptive computed torque (Slotine & Li 1987) with friction columns."""
+
+    name = "slotine_li"
+    gains_spec = (
+        LAMBDA_GAIN,
+        DAMPING_GAIN,
+        Gain("gamma_inertial", 0.05, 0.0, 1e3, "(param unit)^2/(N m rad)", "adaptation rate of the body parameters"),
+        Gain("gamma_friction", adaptation_gain(), 0.0, 1e7, "N m/rad", "adaptation rate of the Coulomb coefficients"),
+    )
+
+    def __init__(self, model: Robot, dt: float = 1e-3, **gains) -> None:
+        pin_model = model.model
+        self._nominal_theta = np.concatenate(
+            [pin_model.inertias[i].toDynamicParameters() for i in range(1, pin_model.njoints)]
+            + [np.zeros(2 * pin_model.nv)]
+        )
+        self._armature = np.array(pin_model.armature)
+        super().__init__(model, dt=dt, **gains)
+
+    def reset(self) -> None:
+        """Back to the nominal parameters, friction 0."""
+        super().reset()
+        self.theta = self._nominal_theta.copy()
+
+    def regressor(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray, qd_d: np.ndarray):
+        """Y with Y theta = M qdd_r + C(q, qd) qd_r + g + B qd_d + Fc tanh(qd_d / eps), armature excluded."""
+        m, d, n = self._pin_model, self._pin_data, self._pin_model.nv
+        zero = np.zeros(n)
+        inertial = pin.computeJointTorqueRegressor(m, d, q, zero, qdd_r).copy()
+        coriolis = pin.computeJointTorqueRegressor(m, d, q, qd + qd_r, zero).copy()
+        coriolis -= pin.computeJointTorqueRegressor(m, d, q, qd, zero)
+        coriolis -= pin.computeJointTorqueRegressor(m, d, q, qd_r, zero)
+        coriolis += pin.computeJointTorqueRegressor(m, d, q, zero, zero)
+        friction = np.hstack([np.diag(qd_d), np.diag(np.tanh(qd_d / COULOMB_SMOOTHING))])
+        return np.hstack([inertial + 0.5 * coriolis, friction])
+
+    def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
+        g = self.gains
+        sv = self.surface(measurement, reference)
+        Y = self.regressor(measurement.q, measurement.qd, sv.qd_r, sv.qdd_r, reference.qd)
+        tau = Y @ self.theta + self._armature * sv.qdd_r + g["K_D"] * sv.s
+        n = self._pin_model.nv
+        rates = np.concatenate([np.repeat(g["gamma_inertial"], 10), g["gamma_friction"] * 1e-3, g["gamma_friction"]])
+        self.theta += self.dt * rates * (Y.T @ sv.s)
+        del n
+        return tau
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        n = self._pin_model.nv
+        inertial = self.theta[: 10 * n] - self._nominal_theta[: 10 * n]
+        return {
+            "s": self._last_s.copy(),
+            "theta_change_norm": np.linalg.norm(inertial.reshape(n, 10), axis=1),
+            "coulomb_estimate": self.theta[-n:].copy(),
+        }

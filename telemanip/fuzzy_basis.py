@@ -1,0 +1,93 @@
+"""Normalised Gaussian fuzzy basis functions (paper eq. 38/41).
+
+For inputs x = (x_1, ..., x_d) with Gaussian terms mu_{i,k}(x_i) on each input, the
+basis has one function per combination of terms (one per rule of a product-AND
+rule base with singleton consequents):
+
+    xi_l(x) = prod_i mu_{i,k_i(l)}(x_i) / sum_l' prod_i mu_{i,k_i(l')}(x_i)
+
+so that sum_l xi_l = 1 (a constant is represented exactly) and a fuzzy system with
+singleton consequents theta reads F(x) = theta^T xi(x), linear in theta: what an
+adaptive law can learn.
+
+Evaluation is batched over *channels* (the six joints): each channel has its own
+centres and widths.
+"""
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError
+
+
+def symmetric_centres(scale: float, ratio: float, count: int) -> np.ndarray:
+    """Centres 0, +-scale, +-scale*ratio, ..., ``count`` on each side (geometric spacing).
+
+    Args:
+        scale: innermost non-zero centre.
+        ratio: growth factor between neighbouring centres (> 1).
+        count: centres on each side of zero.
+    """
+    if not (scale > 0.0 and ratio > 1.0 and count >= 1):
+        raise ConfigurationError(f"centres need scale > 0, ratio > 1, count >= 1; got {scale!r}, {ratio!r}, {count!r}")
+    side = scale * ratio ** np.arange(count)
+    return np.concatenate([-side[::-1], [0.0], side])
+
+
+def widths_from_spacing(centres: np.ndarray, overlap: float = 0.6) -> np.ndarray:
+    """Gaussian sigmas equal to ``overlap`` times the distance to the nearer neighbour."""
+    gaps = np.diff(centres, axis=-1)
+    left = np.concatenate([gaps[..., :1], gaps], axis=-1)
+    right = np.concatenate([gaps, gaps[..., -1:]], axis=-1)
+    return overlap * np.minimum(left, right)
+
+
+class NormalisedGaussianBasis:
+    """xi(x) per channel: product of Gaussian terms over the inputs, normalised to sum 1.
+
+    Args:
+        centres: per input, an array (channels, terms_i) of Gaussian centres.
+        sigmas: per input, the matching widths (> 0), same shapes.
+
+    Raises:
+        ConfigurationError: mismatched shapes or non-positive widths.
+    """
+
+    def __init__(self, centres: Sequence[np.ndarray], sigmas: Sequence[np.ndarray]) -> None:
+        self.centres = [np.atleast_2d(np.asarray(c, float)) for c in centres]
+        self.sigmas = [np.atleast_2d(np.asarray(s, float)) for s in sigmas]
+        if not self.centres or len(self.centres) != len(self.sigmas):
+            raise ConfigurationError(
+                f"need one centre array and one sigma array per input, got {len(centres)} and {len(sigmas)}"
+            )
+        channels = self.centres[0].shape[0]
+        for i, (c, s) in enumerate(zip(self.centres, self.sigmas, strict=True)):
+            if c.shape != s.shape or c.shape[0] != channels:
+                raise ConfigurationError(
+                    f"input {i}: centres {c.shape} and sigmas {s.shape} must match, {channels} channels"
+                )
+            if not np.all(np.isfinite(s) & (s > 0.0)):
+                raise ConfigurationError(f"input {i}: sigmas must be positive and finite, got {s.min()!r}")
+        self.channels = channels
+        self.size = int(np.prod([c.shape[1] for c in self.centres]))
+        self._inv_two_var = [0.5 / s**2 for s in self.sigmas]
+
+    def __call__(self, *inputs: np.ndarray) -> np.ndarray:
+        """xi for one crisp value per channel and input: shape (channels, size).
+
+        Args:
+            *inputs: one (channels,) array per input.
+        """
+        if len(inputs) != len(self.centres):
+            raise ConfigurationError(f"expected {len(self.centres)} inputs, got {len(inputs)}")
+        product = None
+        for x, c, k in zip(inputs, self.centres, self._inv_two_var, strict=True):
+            d = np.asarray(x, float)[:, None] - c
+            # subtract the channel's smallest exponent: normalisation cancels it, and far
+            # from every centre the basis stays finite instead of 0/0
+            exponent = d * d * k
+            exponent -= exponent.min(axis=1, keepdims=True)
+            grade = np.exp(-exponent)
+            product = grade if product is None else (product[:, :, None] * grade[:, None, :]).reshape(self.channels, -1)
+        return product / product.sum(axis=1, keepdims=True)
