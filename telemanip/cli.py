@@ -85,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
     compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
+    compare.add_argument("--duration", type=_float, default=8.0, help="simulated time of every run [s] (default 8)")
     compare.add_argument("--no-robustness", action="store_true", help="skip the other circles and seeds")
     compare.add_argument("--no-figures", action="store_true", help="write no PNG files")
     compare.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -136,8 +137,8 @@ def format_table(metrics: RunMetrics, config: ExperimentConfig) -> str:
         f"controller {config.controller}, scenario {config.scenario}, {metrics.sim_time_s:g} s simulated, "
         f"uncertainty {config.uncertainty:g}, disturbance {config.disturbance}, seed {config.seed}",
         f"{'':26}{joints}",
-        f"{'mean |e| [rad]':26}" + "".join(f"{v:11.6f}" for v in metrics.joint_error_mean_rad),
-        f"{'max |e| [rad]':26}" + "".join(f"{v:11.6f}" for v in metrics.joint_error_max_rad),
+        f"{'mean |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_mean_rad),
+        f"{'max |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_max_rad),
         f"{'torque RMS [N m]':26}" + "".join(f"{v:11.3f}" for v in metrics.torque_rms_Nm),
         f"tip error          RMS {metrics.tip_error_rms_mm:8.4f} mm   max {metrics.tip_error_max_mm:8.4f} mm",
         f"RCM (trocar) error RMS {metrics.rcm_error_rms_mm:8.4f} mm   max {metrics.rcm_error_max_mm:8.4f} mm",
@@ -228,7 +229,9 @@ def compare_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
-    result = run_comparison(robustness=not args.no_robustness, progress=progress)
+    base = ExperimentConfig(duration=args.duration)
+    base.validate()
+    result = run_comparison(base, robustness=not args.no_robustness, progress=progress)
     print(format_comparison(result))
     if out is not None:
         _write_json_atomically(out / "comparison.json", _finite(result.to_dict()))

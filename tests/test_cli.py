@@ -109,3 +109,53 @@ def test_console_script_prints_json():
     )
     assert completed.returncode == 0, completed.stderr
     assert set(KEYS) <= set(json.loads(completed.stdout))
+
+
+@pytest.mark.parametrize("name", ["pd_ctc", "smc_ctc", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"])
+def test_run_works_for_every_law(name, capsys):
+    assert main(["run", "--controller", name, "--duration", "0.5", "--quiet", "--json", "-"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["configuration"]["controller"] == name
+    assert record["tip_error_max_mm"] < 1.0
+
+
+def test_gain_flag_reaches_the_law(capsys):
+    argv = ["run", "--controller", "smc_ctc", "--duration", "0.5", "--quiet", "--json", "-"]
+    assert main([*argv, "--gain", "phi=0", "--gain", "K=1,2,3,4,5,6"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["configuration"]["gains"] == {"phi": 0.0, "K": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]}
+    assert record["chattering_Nm"] > 0.5  # the sign law chatters: the gain really was applied
+
+
+@pytest.mark.parametrize(
+    ("gain", "named"), [("K_D=-4", "-4.0"), ("nope=1", "'nope'"), ("K_D", "NAME=VALUE"), ("K_D=1,2", "[1.0, 2.0]")]
+)
+def test_bad_gain_flag_is_one_line(gain, named, capsys):
+    assert main(["run", "--controller", "smc_ctc", "--duration", "0.5", "--gain", gain]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and named in err
+
+
+def test_gains_lists_every_law_with_units(capsys):
+    assert main(["gains"]) == 0
+    out = capsys.readouterr().out
+    for name in ("pd_ctc", "smc_ctc", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
+        assert f"{name}:" in out
+    assert "[N m s/rad]" in out and "[N m/rad]" in out
+
+
+def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--duration", "1.0", "--no-robustness", "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    for label in ("pd_ctc", "smc_ctc sign", "smc_ctc layer", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
+        assert label in text
+    record = json.loads((out / "comparison.json").read_text())
+    assert set(record["conditions"]) == {"exact", "uncertain", "uncertain_disturbed"}
+    assert len(record["conditions"]["uncertain"]) == 7
+    rows = (out / "comparison.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 7 and rows[0].startswith("condition,law,joint1_mean_rad")
+    for condition in ("exact", "uncertain", "uncertain_disturbed"):
+        for stem in ("tip_xyz", "errors"):
+            png = out / f"{stem}_{condition}.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
