@@ -1,5 +1,5 @@
-"""Command line: ``telemanip run`` (one headless experiment), ``telemanip gains`` (what each law
-accepts) and ``telemanip compare`` (the paper's comparison).
+"""Command line: ``telemanip serve`` (the browser app), ``telemanip run`` (one headless experiment),
+``telemanip gains`` (what each law accepts) and ``telemanip compare`` (the paper's comparison).
 
 Bad input gives one line on stderr that names the value, exit status 2, and no output file.
 """
@@ -82,6 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
+
+    serve = commands.add_parser("serve", help="start the browser teleoperation app")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
+    serve.add_argument("--port", type=_int, default=8080, help="TCP port (default 8080; the next free one if taken)")
 
     compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
     compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
@@ -255,6 +259,10 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         if args.command == "run":
             return run_command(args)
+        if args.command == "serve":
+            from app.main import serve  # the viewer is imported only by this command
+
+            return serve(args.host, args.port)
         if args.command == "gains":
             return gains_command(args)
         if args.command == "compare":

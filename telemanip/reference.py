@@ -80,3 +80,61 @@ class TrajectoryReference(ReferenceSource):
             self.at(min(start + chunk - 1, steps))
             if progress is not None:
                 progress(min(start + chunk, steps + 1) / (steps + 1))
+
+
+class StreamingTrajectoryReference(ReferenceSource):
+    """The joint reference of a tip trajectory solved one sample ahead and never stored.
+
+    For runs without an end (the app's circle loops for as long as it is shown):
+    memory stays constant, at the price of one trocar solve per control step.
+
+    Args:
+        kinematics: trocar kinematics of the nominal robot.
+        trajectory: the tip trajectory (sampled at ``(step - start_step) * dt``).
+        dt: control period [s].
+        start_step: control step at which the trajectory's time is 0.
+        q_seed: joints to solve the first sample from [rad]; the trocar's home if None.
+    """
+
+    def __init__(
+        self,
+        kinematics: TrocarKinematics,
+        trajectory: TipTrajectory,
+        dt: float,
+        start_step: int = 0,
+        q_seed: np.ndarray | None = None,
+    ) -> None:
+        self.kinematics = kinematics
+        self.trajectory = trajectory
+        self.dt = dt
+        self.start_step = start_step
+        seed = kinematics.home() if q_seed is None else np.asarray(q_seed, float)
+        self._window: dict[int, JointReference] = {start_step: self._solve(start_step, seed)}
+
+    def _solve(self, step: int, seed: np.ndarray) -> JointReference:
+        t = (step - self.start_step) * self.dt
+        p, v, a = self.trajectory.sample(min(t, self.trajectory.duration))
+        if t >= self.trajectory.duration:
+            v, a = np.zeros(3), np.zeros(3)  # a finished path holds its last point
+        try:
+            return self.kinematics.reference(seed, p, v, a)
+        except UnreachableTargetError as error:
+            raise UnreachableTargetError(f"trajectory refused at t = {t:.3f} s: {error}") from None
+
+    @property
+    def initial_q(self) -> np.ndarray:
+        return self._window[self.start_step].q.copy()
+
+    def at(self, step: int) -> JointReference:
+        window = self._window
+        if step in window:
+            return window[step]
+        latest = max(window)
+        if step < latest:
+            raise IndexError(f"step {step} was dropped; the reference keeps only the latest samples")
+        while latest < step:
+            window[latest + 1] = self._solve(latest + 1, window[latest].q)
+            latest += 1
+        for old in [k for k in window if k < step - 2]:
+            del window[old]
+        return window[step]

@@ -87,6 +87,9 @@ class Simulation:
         self.hooks = list(hooks)
         self.metrics = MetricsAccumulator(kinematics)
         self._wall_time = 0.0
+        self._blend_pending = False
+        self._blend_offset: np.ndarray | None = None
+        self._blend_decay = 0.0
 
     @property
     def dt(self) -> float:
@@ -98,12 +101,24 @@ class Simulation:
         """Simulated time [s]."""
         return self.plant.t
 
-    def set_controller(self, controller: Controller) -> None:
-        """Swap the law while running; the plant and the new law's own state are kept (bumpless)."""
+    def set_controller(self, controller: Controller, blend_time: float = 0.0) -> None:
+        """Swap the law while running; the plant and the new law's own state are kept.
+
+        Args:
+            controller: the new law.
+            blend_time: with 0 the torque may jump by the two laws' difference at that instant.
+                With T > 0 (bumpless transfer) that difference is added to the new law's
+                torque and decays as exp(-t / T), so the applied torque is continuous [s].
+        """
         if controller.model.nq != self.plant.robot.nq:
             raise ConfigurationError(
                 f"the new controller's model has {controller.model.nq} joints, the robot {self.plant.robot.nq}"
             )
+        if not (np.isfinite(blend_time) and blend_time >= 0.0):
+            raise ConfigurationError(f"blend time {blend_time!r} s must be >= 0")
+        if controller is not self.controller and blend_time > 0.0:
+            self._blend_pending = True
+            self._blend_decay = math.exp(-self.dt / blend_time)
         self.controller = controller
 
     def step(self) -> None:
@@ -112,6 +127,8 @@ class Simulation:
         measurement = self.plant.measure()
         reference = self.reference.at(k)
         tau = self.controller(measurement, reference)
+        if self._blend_pending or self._blend_offset is not None:
+            tau = self._blended(tau)
         for hook in self.hooks:
             tau = hook(measurement, reference, tau)
         if not math.isfinite(tau.sum()):
@@ -122,6 +139,19 @@ class Simulation:
             )
         applied = self.plant.step(tau)
         self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, bool(self.plant.last_saturated.any()))
+
+    def _blended(self, tau: np.ndarray) -> np.ndarray:
+        """Bumpless transfer: the new law's torque plus the decaying difference to the old one's."""
+        if self._blend_pending:
+            self._blend_pending = False
+            self._blend_offset = self.plant.last_torque - tau if self.plant.steps else None
+        if self._blend_offset is None:
+            return tau
+        tau = tau + self._blend_offset
+        self._blend_offset = self._blend_offset * self._blend_decay
+        if np.abs(self._blend_offset).max() < 1e-6:
+            self._blend_offset = None
+        return tau
 
     def run(
         self,

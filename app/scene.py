@@ -1,0 +1,133 @@
+"""The 3D scene: the arm posed from pinocchio, the room, the master handle, the tip ghost and trail."""
+
+import numpy as np
+import pinocchio as pin
+import viser
+
+from app.environment import operating_room
+from telemanip.robot import Robot
+from telemanip.trocar import Trocar
+from telemanip.visual_model import RobotVisuals
+
+#: Shaft colours as the RCM error passes 1 mm and 2 mm.
+SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED = (60, 190, 90), (240, 170, 30), (220, 50, 40)
+
+#: Tip positions kept in the trail, and the trail's colour at its newest end.
+TRAIL_POINTS = 200
+TRAIL_COLOR = np.array([80, 200, 255], float)
+BACKGROUND = np.array([245, 245, 245], float)
+
+
+def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
+    """Green below 1 mm of RCM error, amber below 2 mm, red above."""
+    if rcm_error_mm < 1.0:
+        return SHAFT_GREEN
+    if rcm_error_mm < 2.0:
+        return SHAFT_AMBER
+    return SHAFT_RED
+
+
+def _wxyz(pose: np.ndarray) -> np.ndarray:
+    return pin.Quaternion(pose[:3, :3]).coeffs()[[3, 0, 1, 2]]
+
+
+class ArmScene:
+    """Everything in the 3D view, updated from the session's published state.
+
+    Args:
+        server: the viser server.
+        robot: the robot to draw.
+        trocar: the trocar (room placement).
+        handle_position: where the master handle starts (world) [m].
+    """
+
+    def __init__(self, server: viser.ViserServer, robot: Robot, trocar: Trocar, handle_position: np.ndarray) -> None:
+        self.server = server
+        self.trocar = trocar
+        scene = server.scene
+        scene.set_up_direction("+z")
+        # no HDRI: it blocks a software-rendered page for many seconds; light the room ourselves
+        scene.configure_environment_map(hdri=None)
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.add_light_ambient("/lights/ambient", intensity=0.6)
+        for part in operating_room(trocar):
+            scene.add_mesh_simple(
+                f"/room/{part.name}",
+                part.mesh.vertices,
+                part.mesh.faces,
+                color=part.color,
+                opacity=part.opacity if part.opacity < 1.0 else None,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+        self.visuals = RobotVisuals(robot)
+        self.frames = []
+        self.shaft = None
+        for part in self.visuals.parts:
+            frame = scene.add_frame(f"/robot/{part.name}", show_axes=False)
+            mesh = scene.add_mesh_simple(
+                f"/robot/{part.name}/mesh", part.mesh.vertices, part.mesh.faces, color=part.color, cast_shadow=False
+            )
+            if part.name == "endoscope_shaft":
+                self.shaft = mesh
+            self.frames.append(frame)
+        self.handle = scene.add_transform_controls(
+            "/master_handle", scale=0.12, disable_rotations=True, position=tuple(handle_position), depth_test=False
+        )
+        self.ghost = scene.add_icosphere("/tip_command", radius=0.004, color=(255, 120, 0), opacity=0.6)
+        self._trail = np.zeros((0, 3))
+        self.trail = None
+        self._shaft_color = SHAFT_GREEN
+
+    def set_robot(self, q: np.ndarray) -> None:
+        """Pose every part for joints ``q`` [rad]."""
+        for frame, pose in zip(self.frames, self.visuals.poses(q), strict=True):
+            frame.position = pose[:3, 3]
+            frame.wxyz = _wxyz(pose)
+
+    def set_rcm_error(self, rcm_error_mm: float) -> None:
+        """Colour the shaft by the RCM error."""
+        color = shaft_color(rcm_error_mm)
+        if color != self._shaft_color and self.shaft is not None:
+            self.shaft.color = color
+            self._shaft_color = color
+
+    def set_tip_command(self, tip_trocar: np.ndarray) -> None:
+        """Move the ghost marker to the commanded tip (trocar frame) [m]."""
+        self.ghost.position = self.trocar.to_world(tip_trocar)
+
+    def add_trail_point(self, tip_world: np.ndarray) -> None:
+        """Append the actual tip (world) to the trail; older points fade into the background."""
+        self._trail = np.vstack([self._trail, tip_world])[-TRAIL_POINTS:]
+
+    def draw_trail(self) -> None:
+        """Redraw the fading trail."""
+        points = self._trail
+        if len(points) < 2:
+            return
+        segments = np.stack([points[:-1], points[1:]], axis=1)
+        fade = np.linspace(0.0, 1.0, len(segments))[:, None]
+        colors = (BACKGROUND + fade * (TRAIL_COLOR - BACKGROUND)).astype(np.uint8)
+        colors = np.repeat(colors[:, None, :], 2, axis=1)
+        if self.trail is None:
+            self.trail = self.server.scene.add_line_segments(
+                "/tip_trail", segments, colors, thickness=3.0, thickness_units="screen"
+            )
+        else:
+            self.trail.points = segments
+            self.trail.colors = colors
+
+    def clear_trail(self) -> None:
+        """Forget the trail (after a reset)."""
+        self._trail = np.zeros((0, 3))
+
+    @staticmethod
+    def endoscope_camera(tip_pose: np.ndarray, optics_deg: float) -> tuple[np.ndarray, np.ndarray]:
+        """Camera (wxyz, position) looking out of the tip along the shaft, tilted by the optics angle.
+
+        viser cameras follow the OpenCV convention (look along +z, up is -y); the tip frame's
+        z points out of the scope, so the camera is the tip frame turned about its x axis.
+        """
+        tilt = pin.utils.rotate("x", np.radians(optics_deg))
+        rotation = tip_pose[:3, :3] @ tilt
+        return pin.Quaternion(rotation).coeffs()[[3, 0, 1, 2]], tip_pose[:3, 3].copy()
