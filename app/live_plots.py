@@ -6,6 +6,9 @@ import viser.uplot as uplot
 
 from telemanip.history import History
 
+#: Points per chart and series sent to the browser.
+PLOT_POINTS = 250
+
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
 
@@ -60,10 +63,17 @@ class LivePlots:
             )
 
     def update(self, history: History) -> None:
-        """Push the history's current window to the charts."""
+        """Push the history's current window to the charts, thinned to at most :data:`PLOT_POINTS` points.
+
+        A software-rendered browser redraws every chart on each update; 1000 points x 5 charts
+        at 10 Hz took a third of its frame budget, 250 points do not.
+        """
         t, data = history.snapshot()
         if len(t) < 2:
             return
+        stride = max(1, -(-len(t) // PLOT_POINTS))
+        t = t[::stride]
+        data = {name: values[::stride] for name, values in data.items()}
         ones = np.ones_like(t)
         self.errors.data = (t, data["tip_error_mm"][:, 0], data["rcm_error_mm"][:, 0])
         e, tau, norm = data["joint_error_rad"], data["torque_Nm"], data["adaptive_norm"]

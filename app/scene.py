@@ -76,11 +76,17 @@ class ArmScene:
         )
         self.ghost = scene.add_icosphere("/tip_command", radius=0.004, color=(255, 120, 0), opacity=0.6)
         self._trail = np.zeros((0, 3))
+        self._trail_changed = False
         self.trail = None
         self._shaft_color = SHAFT_GREEN
+        self._last_q: np.ndarray | None = None
+        self._last_ghost: np.ndarray | None = None
 
     def set_robot(self, q: np.ndarray) -> None:
-        """Pose every part for joints ``q`` [rad]."""
+        """Pose every part for joints ``q`` [rad] (nothing is sent if the arm has not moved)."""
+        if self._last_q is not None and np.abs(q - self._last_q).max() < 1e-7:
+            return
+        self._last_q = np.array(q, float)
         for frame, pose in zip(self.frames, self.visuals.poses(q), strict=True):
             frame.position = pose[:3, 3]
             frame.wxyz = _wxyz(pose)
@@ -94,17 +100,24 @@ class ArmScene:
 
     def set_tip_command(self, tip_trocar: np.ndarray) -> None:
         """Move the ghost marker to the commanded tip (trocar frame) [m]."""
+        if self._last_ghost is not None and np.array_equal(tip_trocar, self._last_ghost):
+            return
+        self._last_ghost = np.array(tip_trocar, float)
         self.ghost.position = self.trocar.to_world(tip_trocar)
 
     def add_trail_point(self, tip_world: np.ndarray) -> None:
         """Append the actual tip (world) to the trail; older points fade into the background."""
+        if len(self._trail) and np.abs(self._trail[-1] - tip_world).max() < 1e-6:
+            return  # the tip rests: the trail stays as it is
         self._trail = np.vstack([self._trail, tip_world])[-TRAIL_POINTS:]
+        self._trail_changed = True
 
     def draw_trail(self) -> None:
         """Redraw the fading trail."""
         points = self._trail
-        if len(points) < 2:
+        if len(points) < 2 or not self._trail_changed:
             return
+        self._trail_changed = False
         segments = np.stack([points[:-1], points[1:]], axis=1)
         fade = np.linspace(0.0, 1.0, len(segments))[:, None]
         colors = (BACKGROUND + fade * (TRAIL_COLOR - BACKGROUND)).astype(np.uint8)

@@ -24,6 +24,7 @@ import numpy as np
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.history import History
 from telemanip.robot import puma560
+from telemanip.safety import SafetyLimits
 from telemanip.teleop_session import HISTORY_RATE_HZ, HISTORY_SECONDS, PlantSettings, SessionState, TeleopSession
 from telemanip.trocar import default_trocar
 
@@ -54,11 +55,11 @@ ALLOWED = frozenset(
 PUBLISH_PERIOD_S = 1.0 / 30.0
 
 
-def _engine_main(connection, controller: str, plant: PlantSettings) -> None:
+def _engine_main(connection, controller: str, plant: PlantSettings, safety_limits: SafetyLimits | None) -> None:
     """The child process: run the session in real time, serve calls, publish state."""
     # hand the GIL to the control loop within 0.2 ms instead of Python's default 5 ms
     sys.setswitchinterval(2e-4)
-    session = TeleopSession(controller=controller, plant=plant)
+    session = TeleopSession(controller=controller, plant=plant, safety_limits=safety_limits)
     session.runner.realtime_priority = True  # granted only with the rights for it; logged either way
     session.start()
     time.sleep(0.05)
@@ -103,9 +104,15 @@ class RemoteSession:
     Args:
         controller: initial law.
         plant: initial plant settings.
+        safety_limits: thresholds of the safety supervisor (defaults if None).
     """
 
-    def __init__(self, controller: str = "afsmc_ctc", plant: PlantSettings | None = None) -> None:
+    def __init__(
+        self,
+        controller: str = "afsmc_ctc",
+        plant: PlantSettings | None = None,
+        safety_limits: SafetyLimits | None = None,
+    ) -> None:
         self.nominal = puma560()
         self.trocar = default_trocar()
         self.plant_settings = plant or PlantSettings()
@@ -123,7 +130,10 @@ class RemoteSession:
         self._reply_ready = threading.Condition()
         self._next_request = 0
         self._process = context.Process(
-            target=_engine_main, args=(child, controller, self.plant_settings), name="telemanip-engine", daemon=True
+            target=_engine_main,
+            args=(child, controller, self.plant_settings, safety_limits),
+            name="telemanip-engine",
+            daemon=True,
         )
         self.latest: SessionState | None = None
         self._receiver: threading.Thread | None = None

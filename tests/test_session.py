@@ -1,8 +1,8 @@
 """The live session headless: master motion through the trocar, switching, clutch, faults, recorder, soak."""
 
 import gc
-import threading
 import os
+import threading
 
 import numpy as np
 import pytest

@@ -1,0 +1,65 @@
+"""Playwright helpers: Debian's chromium, and sending viser client messages from inside the page."""
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+
+# The viser client keeps its websocket inside a Web Worker and asks it to send with
+# postMessage({type: "send", message}); the worker msgpack-encodes the message. We keep a
+# reference to that worker, so a test can send exactly what a drag of the gizmo sends.
+CAPTURE_SOCKETS = """
+(() => {
+  const Native = window.Worker;
+  window.__workers = [];
+  window.Worker = function (...args) { const w = new Native(...args); window.__workers.push(w); return w; };
+  window.Worker.prototype = Native.prototype;
+  window.__viserSend = (message) => {
+    for (const w of window.__workers) w.postMessage({ type: "send", message });
+    return window.__workers.length;
+  };
+})();
+"""
+
+
+def launch_chromium(playwright):
+    """Chromium from apt. Missing: a failure under CI=true, a skip elsewhere."""
+    if not (os.path.exists(CHROMIUM) or shutil.which("chromium")):
+        message = f"{CHROMIUM} is missing (apt-get install -y chromium)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+
+
+DRAG_SCRIPT = """
+async ([name, start, offset, steps]) => {
+  window.__viserSend({ type: "TransformControlsDragStartMessage", name, owner: "" });
+  for (let i = 1; i <= steps; i++) {
+    const position = start.map((s, k) => s + offset[k] * i / steps);
+    window.__viserSend({ type: "TransformControlsUpdateMessage", name, wxyz: [1, 0, 0, 0], position, owner: "" });
+    await new Promise((resolve) => setTimeout(resolve, 20));
+  }
+  window.__viserSend({ type: "TransformControlsDragEndMessage", name, owner: "" });
+}
+"""
+
+
+def send_drag(page, name, start, offset, steps=10):
+    """Drag the transform control ``name`` from ``start`` by ``offset`` [m] in ``steps`` updates 20 ms apart,
+    sending the messages the viser client sends for a drag of the gizmo (paced inside the page)."""
+    page.evaluate(DRAG_SCRIPT, [name, [float(v) for v in start], [float(v) for v in offset], steps])
