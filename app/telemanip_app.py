@@ -64,6 +64,10 @@ class TelemanipApp:
         self._endoscope_view: dict[int, float | None] = {}
         self.frames_drawn = 0
         self.last_frame_time = 0.0
+        self._motion_probe: tuple[float, np.ndarray] | None = None
+        self._probe_armed = False
+        #: per drag: wall time from its first handle message to the first drawn frame with the arm moved [s]
+        self.drag_latencies: list[float] = []
         session = self.session
         self.scene = ArmScene(self.server, session.nominal, session.trocar, session.handle_position)
         self.scene.set_robot(session.latest.snapshot.q)
@@ -312,6 +316,11 @@ class TelemanipApp:
                 self._allowed(event.client_id, "move the handle")
             handle.position = self.session.handle_position  # snap back: only the holder moves the arm
             return
+        if event.phase == "start":
+            self._probe_armed = True
+        elif event.phase == "update" and self._probe_armed and self.session.latest is not None:
+            self._probe_armed = False  # from the first position of a drag to the first frame that shows it
+            self._motion_probe = (time.perf_counter(), self.session.latest.snapshot.q.copy())
         if event.phase == "end":
             self.session.move_handle(np.array(handle.position, float), dragging=False)
             self.session.end_drag()
@@ -376,21 +385,20 @@ class TelemanipApp:
 
     # --- display ----------------------------------------------------------------------------
     def _display_loop(self) -> None:
+        """Draw each new state as it arrives from a remote engine (or at DISPLAY_HZ from a local one)."""
         period = 1.0 / DISPLAY_HZ
-        next_time = time.perf_counter()
+        wait_for_state = getattr(self.session, "wait_for_state", None)
         frame = 0
         while not self._stop.is_set():
-            next_time += period
+            if wait_for_state is not None:
+                wait_for_state(2.0 * period)
+            else:
+                self._stop.wait(period)
             try:
                 self.draw(slow=frame % 3 == 0)
             except Exception as error:  # the display must never take the control loop down
                 self.session.log("warning", "display", f"{type(error).__name__}: {error}")
             frame += 1
-            delay = next_time - time.perf_counter()
-            if delay > 0:
-                self._stop.wait(delay)
-            else:
-                next_time = time.perf_counter()
 
     def draw(self, slow: bool = True) -> None:
         """Update the scene (and, if ``slow``, the plots, trail, status and event log) from the session."""
@@ -411,6 +419,10 @@ class TelemanipApp:
                 client.camera.position = position
         self.frames_drawn += 1
         self.last_frame_time = time.perf_counter()
+        probe = self._motion_probe
+        if probe is not None and np.abs(snap.q - probe[1]).max() > 1e-6:
+            self.drag_latencies.append(self.last_frame_time - probe[0])
+            self._motion_probe = None
         if slow:
             self.scene.draw_trail()
             self.plots.update(self.session.history)

@@ -13,6 +13,7 @@ itself, and the viewer talks to it through a pipe:
 :class:`RemoteSession` offers the subset of :class:`TeleopSession` the app uses.
 """
 
+import gc
 import multiprocessing as mp
 import sys
 import threading
@@ -52,7 +53,9 @@ ALLOWED = frozenset(
     }
 )
 
-PUBLISH_PERIOD_S = 1.0 / 30.0
+#: How often the engine publishes its state [s]: a little faster than 30 Hz, so that the app
+#: draws at least 30 frames a second after its own overhead.
+PUBLISH_PERIOD_S = 1.0 / 36.0
 
 
 def _engine_main(connection, controller: str, plant: PlantSettings, safety_limits: SafetyLimits | None) -> None:
@@ -61,6 +64,14 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
     sys.setswitchinterval(2e-4)
     session = TeleopSession(controller=controller, plant=plant, safety_limits=safety_limits)
     session.runner.realtime_priority = True  # granted only with the rights for it; logged either way
+    # this thread too: if the OS parked it while it holds the GIL (the browser keeps the cores
+    # busy), the control loop would wait for the GIL however high its own priority
+    session.runner.request_realtime_priority(priority=5)
+    # what exists now lives for the whole session: keep it out of the collector's sweeps, and
+    # collect the young generation less often, so a collection never stalls the loop for long
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 20, 100)
     session.start()
     time.sleep(0.05)
     session.log("info", "scheduling", session.runner.priority_note)
@@ -136,6 +147,7 @@ class RemoteSession:
             daemon=True,
         )
         self.latest: SessionState | None = None
+        self._new_state = threading.Event()
         self._receiver: threading.Thread | None = None
         self._started = False
 
@@ -181,6 +193,7 @@ class RemoteSession:
                     del self.events[:-500]
                 self._controller_name = state.snapshot.controller
                 self.latest = state
+                self._new_state.set()
             else:
                 _, request_id, result, error = message
                 with self._reply_ready:
@@ -203,6 +216,12 @@ class RemoteSession:
         if error is not None:
             raise error
         return result
+
+    def wait_for_state(self, timeout: float) -> bool:
+        """Block until a new state arrives (or ``timeout`` [s]); True if one did."""
+        arrived = self._new_state.wait(timeout)
+        self._new_state.clear()
+        return arrived
 
     # --- the TeleopSession interface the app uses -----------------------------------------
     @property

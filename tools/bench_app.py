@@ -1,0 +1,96 @@
+"""Benchmark of the browser app with one real browser connected (issue 4's performance figures).
+
+    python tools/bench_app.py [--seconds 60]
+
+Starts the app as `telemanip serve` does (engine in its own process), opens one headless
+Debian chromium page, takes control, and drags the master handle in random strokes for
+the given time. It prints:
+
+* control loop: steps, late steps (started more than 1 ms after due) and their fraction,
+  the start-lag histogram, achieved control rate and real-time factor (from the engine);
+* scene updates: frames the server drew and sent per second, and the frames per second the
+  page actually rendered (requestAnimationFrame count);
+* drag to motion: per stroke, the wall time from the first handle message reaching the
+  server to the first frame sent with the arm moved (median, 95th percentile, max), and the
+  page's median frame time, which the browser adds before the pixels change.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, launch_chromium  # noqa: E402
+
+RAF_COUNTER = """() => { window.__frames = []; const f = (t) => { window.__frames.push(t); requestAnimationFrame(f); };
+requestAnimationFrame(f); }"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="length of the random drag session [s]")
+    args = parser.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    from app.telemanip_app import TelemanipApp
+
+    app = TelemanipApp(port=0)
+    app.start()
+    rng = np.random.default_rng(4)
+    try:
+        with sync_playwright() as playwright:
+            browser = launch_chromium(playwright)
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.add_init_script(CAPTURE_SOCKETS)
+            page.goto(app.url)
+            page.get_by_role("button", name="Take control").click()
+            while app.lock.holder is None:
+                time.sleep(0.05)
+            time.sleep(1.0)
+            page.evaluate(RAF_COUNTER)
+            first = app.session.latest.stats
+            frames0, t0 = app.frames_drawn, time.perf_counter()
+            strokes = 0
+            while time.perf_counter() - t0 < args.seconds:
+                start = np.array(app.session.handle_position, float)
+                offset = rng.normal(scale=0.02, size=3)
+                home = app.session.home_handle_position()
+                offset = np.clip(start + offset - home, -0.08, 0.08) + home - start
+                page.evaluate(DRAG_SCRIPT, ["/master_handle", start.tolist(), offset.tolist(), 15])
+                strokes += 1
+                time.sleep(rng.uniform(0.3, 1.0))  # hand still between strokes
+            elapsed = time.perf_counter() - t0
+            last = app.session.latest.stats
+            frames = np.array(page.evaluate("() => window.__frames"))
+            browser.close()
+    finally:
+        app.stop()
+    steps = last.steps - first.steps
+    late = last.late_steps - first.late_steps
+    histogram = np.array(last.lag_histogram) - np.array(first.lag_histogram)
+    latencies = 1e3 * np.array(app.drag_latencies)
+    frame_ms = np.diff(frames)
+    print(f"benchmark: {elapsed:.0f} s of random drags, {strokes} strokes, one chromium page 1280 x 800")
+    print(f"control loop   {steps} steps, {late} late ({100 * late / steps:.3f} %), max lag {last.max_lag_ms:.1f} ms")
+    print(f"               rate {last.control_rate_hz:.1f} Hz, real-time factor {last.real_time_factor:.3f}")
+    bins = ("<0.1", "<0.25", "<0.5", "<1", "<2", "<5", "<10", ">=10")
+    print("               start lag [ms]: " + ", ".join(f"{b}: {n}" for b, n in zip(bins, histogram, strict=True)))
+    print(f"scene updates  server drew and sent {(app.frames_drawn - frames0) / elapsed:.1f} frames/s")
+    print(
+        f"               page rendered {len(frames) / elapsed:.1f} frames/s, median frame {np.median(frame_ms):.1f} ms"
+    )
+    if len(latencies):
+        print(
+            f"drag->motion   server: median {np.median(latencies):.1f} ms, p95 {np.percentile(latencies, 95):.1f} ms, "
+            f"max {latencies.max():.1f} ms over {len(latencies)} strokes; "
+            f"+ one page frame ({np.median(frame_ms):.1f} ms) until shown"
+        )
+    print(f"               scheduling: {[e.message for e in app.session.events if e.kind == 'scheduling']}")
+
+
+if __name__ == "__main__":
+    main()
