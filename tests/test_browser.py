@@ -4,12 +4,18 @@ Under CI=true a missing browser fails these tests instead of skipping them.
 """
 
 import io
+import os
 import time
 
 import numpy as np
 import pytest
 
-playwright_api = pytest.importorskip("playwright.sync_api")
+try:
+    import playwright.sync_api as playwright_api
+except ImportError:  # a failure in CI, a skip on a machine without the test extra
+    if os.environ.get("CI", "").lower() == "true":
+        raise
+    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
 from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium, send_drag  # noqa: E402
 
