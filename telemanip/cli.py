@@ -83,6 +83,24 @@ def build_parser() -> argparse.ArgumentParser:
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
 
+    bench = commands.add_parser("bench", help="microseconds per control step for every law, and vs Robotics Toolbox")
+    bench.add_argument("--json", dest="json_out", default=None, help="write the figures to FILE")
+    bench.add_argument("--steps", type=_int, default=2000, help="steps per timed repeat (default 2000)")
+    bench.add_argument("--repeats", type=_int, default=7, help="timed repeats per law (default 7)")
+    bench.add_argument("--profile", default=None, metavar="LAW", help="also print where LAW's step spends its time")
+
+    sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
+    sweep.add_argument("--laws", default="pd_ctc,afsmc_ctc", help="comma-separated laws (default pd_ctc,afsmc_ctc)")
+    sweep.add_argument("--uncertainty", default="0,0.2", help="comma-separated uncertainty levels (default 0,0.2)")
+    sweep.add_argument("--amplitude", default="1", help="comma-separated sine-disturbance scales x default (1)")
+    sweep.add_argument("--seeds", type=_int, default=5, help="seeds per cell (default 5)")
+    sweep.add_argument("--duration", type=_float, default=4.0, help="simulated time per trial [s] (default 4)")
+    sweep.add_argument("--workers", type=_int, default=0, help="processes (default: all cores)")
+    sweep.add_argument("--out", required=True, help="results folder (trials.csv, summary.csv, box_plots.png)")
+    sweep.add_argument("--backend", default="local", help="local | ray (default local)")
+    sweep.add_argument("--address", default=None, help="Ray cluster address to join (default: a local Ray)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+
     serve = commands.add_parser("serve", help="start the browser teleoperation app")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
     serve.add_argument("--port", type=_int, default=8080, help="TCP port (default 8080; the next free one if taken)")
@@ -217,6 +235,63 @@ def gains_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def bench_command(args: argparse.Namespace) -> int:
+    """``telemanip bench``: time every law, print the table, optionally write JSON and a profile."""
+    from telemanip.bench import format_bench, profile_law, run_bench
+
+    if args.steps < 100 or args.repeats < 1:
+        raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
+    if args.profile is not None and args.profile not in CONTROLLERS:
+        raise _UsageError(f"unknown controller {args.profile!r}; known: {', '.join(CONTROLLERS)}")
+    result = run_bench(steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr))
+    print(format_bench(result))
+    if args.profile:
+        print(profile_law(args.profile))
+    if args.json_out:
+        _write_json_atomically(Path(args.json_out), _finite(result))
+    return 0
+
+
+def _list(text: str, convert, what: str) -> list:
+    try:
+        return [convert(item.strip()) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise _UsageError(f"{what} {text!r} must be comma-separated values") from None
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """``telemanip sweep``: run the grid (resuming), print and write the summary and box plots."""
+    from telemanip.sweep import format_summary, make_grid, run_sweep, summarise, write_box_plots, write_summary
+
+    trials = make_grid(
+        _list(args.laws, str, "--laws"),
+        _list(args.uncertainty, float, "--uncertainty"),
+        _list(args.amplitude, float, "--amplitude"),
+        args.seeds,
+        args.duration,
+    )
+    out = Path(args.out)
+
+    def progress(line: str) -> None:
+        if not args.quiet:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+
+    report = run_sweep(trials, out, args.workers, args.backend, args.address, progress)
+    if not args.quiet and report["ran"]:
+        print(file=sys.stderr)
+    summary = summarise(out)
+    write_summary(summary, out)
+    print(format_summary(summary))
+    print(
+        f"{report['ran']} trials run, {report['skipped']} already done; {report['wall_time_s']:.1f} s wall time, "
+        f"{report['trials_per_s']:.2f} trials/s with {report['workers']} workers ({args.backend})"
+    )
+    plot = write_box_plots(out)
+    if plot:
+        print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {plot}")
+    return 0
+
+
 def compare_command(args: argparse.Namespace) -> int:
     """``telemanip compare``: run, print the table, write JSON, CSV and figures."""
     from telemanip.compare import format_comparison, run_comparison, write_csv
@@ -263,6 +338,10 @@ def main(argv: list[str] | None = None) -> int:
             from app.main import serve  # the viewer is imported only by this command
 
             return serve(args.host, args.port)
+        if args.command == "sweep":
+            return sweep_command(args)
+        if args.command == "bench":
+            return bench_command(args)
         if args.command == "gains":
             return gains_command(args)
         if args.command == "compare":
