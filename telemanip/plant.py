@@ -155,6 +155,18 @@ class Plant:
         self._lower = robot.joint_lower
         self._upper = robot.joint_upper
         self._torque_limit = drive.torque_limit
+        self._negative_limit = -drive.torque_limit
+        # the config's switches and the friction model as plain attributes: read every step
+        self._friction = config.friction
+        self._joint_stops = config.joint_stops
+        self._saturate = config.torque_saturation
+        self._substeps = config.substeps
+        self._semi_implicit = config.integrator == "semi_implicit_euler"
+        self._dt = config.dt
+        self._viscous = drive.viscous
+        self._coulomb_positive = drive.coulomb_positive
+        self._coulomb_negative_magnitude = -drive.coulomb_negative
+        self._inverse_smoothing = 1.0 / self.friction_smoothing
         self._runaway = config.runaway_factor * drive.velocity_limit
         self._inverse_runaway = 1.0 / self._runaway
         self._sensor_rng = np.random.default_rng(config.seed)
@@ -180,10 +192,13 @@ class Plant:
 
     def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction and joint-stop torques acting on the joints at (q, v) [N m]."""
-        tau = np.zeros(6)
-        if self.config.friction:
-            tau -= self.robot.drive.friction_torque(v, self.friction_smoothing)
-        if self.config.joint_stops and ((q - self._upper).max() > 0.0 or (self._lower - q).max() > 0.0):
+        if self._friction:
+            # DriveData.friction_torque with the smoothing, inlined: this runs every sub-step
+            level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative_magnitude)
+            tau = -(self._viscous * v + level * np.tanh(v * self._inverse_smoothing))
+        else:
+            tau = np.zeros(6)
+        if self._joint_stops and not ((q < self._upper).all() and (q > self._lower).all()):
             penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
             outside = penetration != 0.0
             tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
@@ -205,28 +220,31 @@ class Plant:
             PlantDivergenceError: the command is not finite (the plant is not stepped)
                 or the state became non-finite or ran away.
         """
-        tau_command = np.asarray(tau_command, float)
-        if tau_command.shape != (6,):
-            raise ConfigurationError(f"torque command must be six numbers, got shape {tau_command.shape}")
+        if type(tau_command) is not np.ndarray or tau_command.shape != (6,):
+            tau_command = np.asarray(tau_command, float)
+            if tau_command.shape != (6,):
+                raise ConfigurationError(f"torque command must be six numbers, got shape {tau_command.shape}")
         if not math.isfinite(tau_command.sum()):  # one scalar test: any NaN or inf spoils the sum
             j = int(np.argmax(~np.isfinite(tau_command)))
             raise PlantDivergenceError(
                 f"non-finite torque command {tau_command[j]!r} at joint {j + 1}, t = {self.t:.4f} s; plant not stepped"
             )
-        if self.config.torque_saturation:
-            tau = np.clip(tau_command, -self._torque_limit, self._torque_limit)
+        if self._saturate:
+            tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
             self.last_saturated = tau != tau_command
         else:
             tau = tau_command
         self.last_torque = tau
-        tau_total = tau + self.disturbance.torque(self.t, self.config.dt)
+        disturbance = self.disturbance
+        tau_total = tau if disturbance.kind == "none" else tau + disturbance.torque(self.t, self._dt)
         q, v, h = self.q, self.v, self._h
-        if self.config.integrator == "semi_implicit_euler":
-            for _ in range(self.config.substeps):
-                v = v + h * self._acceleration(q, v, tau_total)
+        if self._semi_implicit:
+            model, data = self._model, self._data
+            for _ in range(self._substeps):
+                v = v + h * pin.aba(model, data, q, v, tau_total + self._external(q, v))
                 q = q + h * v
         else:
-            for _ in range(self.config.substeps):
+            for _ in range(self._substeps):
                 a1 = self._acceleration(q, v, tau_total)
                 q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
                 a2 = self._acceleration(q2, v2, tau_total)
@@ -237,7 +255,7 @@ class Plant:
                 q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
                 v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.steps += 1
-        self.t = self.steps * self.config.dt
+        self.t = self.steps * self._dt
         # NaN fails every comparison, so this one test catches NaN, inf and runaway speed.
         if not ((np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())):
             bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)

@@ -18,6 +18,7 @@ accelerations come from the same 5x6 constraint Jacobian, so ``q``, ``qd`` and
 ``qdd`` are consistent without any finite differences.
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -208,6 +209,8 @@ class TrocarKinematics:
         self._model = robot.model
         self._data = robot.model.createData()  # our own workspace: the robot's may be in use elsewhere
         self._tip_id = robot.frame_id("tip")
+        self._origin = trocar.origin.copy()
+        self._trocar_rotation = trocar.pose[:3, :3].copy()
         margin = np.radians(trocar.limits.joint_margin_deg)
         self._lower = robot.joint_lower + margin
         self._upper = robot.joint_upper - margin
@@ -257,12 +260,13 @@ class TrocarKinematics:
         """
         data = self._data if data is None else data
         pin.forwardKinematics(self._model, data, np.asarray(q, float))
-        placement = pin.updateFramePlacement(self._model, data, self._tip_id)
-        tip = placement.translation
-        w = self.trocar.origin - tip
-        z = placement.rotation[:, 2]
-        lateral = w - (w @ z) * z  # component of (c - tip) across the shaft: its length is the RCM error
-        return (tip - self.trocar.origin) @ self.trocar.pose[:3, :3], float(np.sqrt(lateral @ lateral))
+        pose = pin.updateFramePlacement(self._model, data, self._tip_id).homogeneous  # one copy out of C++
+        d = pose[:3, 3] - self._origin
+        z = pose[:3, 2]
+        # the RCM error is the part of (tip - trocar) across the shaft (not |d|^2 - (d.z)^2, which
+        # cancels to a 1e-9 m floor)
+        lateral = d - (d @ z) * z
+        return d @ self._trocar_rotation, math.sqrt(lateral @ lateral)
 
     def rcm_error(self, q: np.ndarray) -> float:
         """Distance from the trocar point to the shaft line at ``q`` [m]."""

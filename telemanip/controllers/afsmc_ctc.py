@@ -66,12 +66,14 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         g = self.gains
         sv = self.surface(measurement, reference)
         xi = self.basis(reference.qd)
-        f_hat = np.einsum("jk,jk->j", self.theta, xi)
+        f_hat = (self.theta * xi).sum(axis=1)
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
         tau += g["W"] * saturation(sv.s, g["phi"]) + f_hat
         # adaptation over the step that follows (explicit Euler), then projection onto the box
         self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
-        np.clip(self.theta, -g["theta_max"][:, None], g["theta_max"][:, None], out=self.theta)
+        bound = g["theta_max"][:, None]
+        np.minimum(self.theta, bound, out=self.theta)
+        np.maximum(self.theta, -bound, out=self.theta)
         self._last_f = f_hat
         return tau
 

@@ -38,11 +38,16 @@ class SurfaceState(NamedTuple):
     qdd_r: np.ndarray
 
 
+#: 1/phi stands in for phi = 0: sat(s / phi) is then sign(s) for every |s| above 1e-15 rad/s.
+_SIGN_SLOPE = 1e15
+
+
 def saturation(s: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """sat(s / phi) per joint; the sign function where phi is 0 (the pure switching law)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(phi > 0.0, s / np.where(phi > 0.0, phi, 1.0), np.sign(s))
-    return np.clip(ratio, -1.0, 1.0)
+    slope = np.divide(1.0, phi, out=np.full(phi.shape, _SIGN_SLOPE), where=phi > 0.0)
+    ratio = s * slope
+    np.minimum(ratio, 1.0, out=ratio)
+    return np.maximum(ratio, -1.0, out=ratio)
 
 
 class SlidingSurfaceController(ComputedTorqueController):
