@@ -1,5 +1,6 @@
 """Metrics of a run: joint, tip and trocar (RCM) errors, torque use and chattering."""
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -52,8 +53,16 @@ class RunMetrics:
         return asdict(self)
 
 
+#: Steps buffered before the per-joint sums are folded in (one numpy pass per chunk, not per step).
+CHUNK = 256
+
+
 class MetricsAccumulator:
     """Running sums and maxima, updated once per control step at a few microseconds a step.
+
+    The tip and RCM errors are computed every step (they are scalars). The per-joint
+    quantities (|e|, tau^2, |dtau|, |d2tau|) are buffered for :data:`CHUNK` steps and
+    reduced together, which costs a few numpy calls per chunk instead of a dozen per step.
 
     Args:
         kinematics: trocar kinematics (for the tip and RCM errors of the true joints).
@@ -62,6 +71,8 @@ class MetricsAccumulator:
     def __init__(self, kinematics: TrocarKinematics) -> None:
         self._kinematics = kinematics
         self._data = kinematics.robot.model.createData()  # own workspace: snapshots may come from the UI thread
+        self._errors = np.empty((CHUNK, 6))
+        self._torques = np.empty((CHUNK + 2, 6))  # two leading rows carry the previous chunk's last torques
         self.reset()
 
     def reset(self) -> None:
@@ -76,8 +87,8 @@ class MetricsAccumulator:
         self._tau_sq_sum = np.zeros(6)
         self._dtau_abs_sum = np.zeros(6)
         self._ripple_abs_sum = np.zeros(6)
-        self._previous_tau: np.ndarray | None = None
-        self._previous_dtau: np.ndarray | None = None
+        self._fill = 0
+        self._carried = 0  # valid torque rows carried in front of the buffer (0, 1 or 2)
         self._saturated_steps = 0
         self.last_tip_error = 0.0
         self.last_rcm_error = 0.0
@@ -96,27 +107,47 @@ class MetricsAccumulator:
             tau: torque applied during the step [N m].
             saturated: whether any joint torque was clipped.
         """
-        abs_error = np.abs(reference.q - q)
-        self._abs_error_sum += abs_error
-        np.maximum(self._abs_error_max, abs_error, out=self._abs_error_max)
-        tip, rcm = self.tip_and_rcm(q)
+        i = self._fill
+        np.subtract(reference.q, q, out=self._errors[i])
+        self._torques[i + 2] = tau
+        tip, rcm = self._kinematics.tip_and_rcm(q, self._data)
         d = tip - reference.tip
-        tip_error = float(np.sqrt(d @ d))
+        tip_error = math.sqrt(d @ d)
         self.last_tip, self.last_tip_error, self.last_rcm_error = tip, tip_error, rcm
         self._tip_sq_sum += tip_error * tip_error
-        self._tip_max = max(self._tip_max, tip_error)
+        if tip_error > self._tip_max:
+            self._tip_max = tip_error
         self._rcm_sq_sum += rcm * rcm
-        self._rcm_max = max(self._rcm_max, rcm)
-        self._tau_sq_sum += tau * tau
-        if self._previous_tau is not None:
-            dtau = tau - self._previous_tau
-            self._dtau_abs_sum += np.abs(dtau)
-            if self._previous_dtau is not None:
-                self._ripple_abs_sum += np.abs(dtau - self._previous_dtau)
-            self._previous_dtau = dtau
-        self._previous_tau = tau
-        self._saturated_steps += bool(saturated)
+        if rcm > self._rcm_max:
+            self._rcm_max = rcm
+        if saturated:
+            self._saturated_steps += 1
         self.steps += 1
+        self._fill = i + 1
+        if self._fill == CHUNK:
+            self._fold()
+
+    def _fold(self) -> None:
+        """Reduce the buffered steps into the per-joint sums and maxima."""
+        n = self._fill
+        if n == 0:
+            return
+        errors = np.abs(self._errors[:n])
+        self._abs_error_sum += errors.sum(axis=0)
+        np.maximum(self._abs_error_max, errors.max(axis=0), out=self._abs_error_max)
+        fresh = self._torques[2 : n + 2]
+        self._tau_sq_sum += (fresh * fresh).sum(axis=0)
+        # each new step's dtau needs one torque before it, its d2tau two: windows that count every
+        # difference exactly once across chunk boundaries
+        one_back = self._torques[2 - min(self._carried, 1) : n + 2]
+        if len(one_back) > 1:
+            self._dtau_abs_sum += np.abs(np.diff(one_back, axis=0)).sum(axis=0)
+        two_back = self._torques[2 - self._carried : n + 2]
+        if len(two_back) > 2:
+            self._ripple_abs_sum += np.abs(np.diff(two_back, n=2, axis=0)).sum(axis=0)
+        self._torques[:2] = self._torques[n : n + 2]
+        self._carried = min(2, self._carried + n)
+        self._fill = 0
 
     def summary(self, sim_time: float, wall_time: float) -> RunMetrics:
         """The metrics so far.
@@ -125,6 +156,7 @@ class MetricsAccumulator:
             sim_time: simulated time covered [s].
             wall_time: wall-clock time it took [s].
         """
+        self._fold()
         n = max(self.steps, 1)
         chattering = self._dtau_abs_sum / max(self.steps - 1, 1)
         return RunMetrics(

@@ -169,6 +169,7 @@ class Plant:
         self._inverse_smoothing = 1.0 / self.friction_smoothing
         self._runaway = config.runaway_factor * drive.velocity_limit
         self._inverse_runaway = 1.0 / self._runaway
+        self._runaway_floor = float(self._runaway.min())
         self._sensor_rng = np.random.default_rng(config.seed)
         self.disturbance = config.disturbance
         self.reset(q0, v0)
@@ -256,8 +257,12 @@ class Plant:
                 v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.steps += 1
         self.t = self.steps * self._dt
-        # NaN fails every comparison, so this one test catches NaN, inf and runaway speed.
-        if not ((np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())):
+        # NaN fails every comparison, so this one test catches NaN, inf and runaway speed (the
+        # slowest joint's runaway speed first, the exact per-joint test only past it); a finite
+        # speed keeps a finite q finite.
+        if not (np.abs(v).max() < self._runaway_floor) and not (
+            (np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())
+        ):
             bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)
             j = int(np.argmax(bad))
             raise PlantDivergenceError(
