@@ -451,4 +451,6 @@ class TelemanipApp:
             lines.append("recording the master path")
         holder = self.lock.holder
         lines.append("control: free" if holder is None else f"control: client {holder}")
+        if not getattr(self.session, "alive", True):
+            lines.insert(0, "**The simulation engine has stopped**: restart `telemanip serve`.")
         return "  \n".join(lines)

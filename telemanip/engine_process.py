@@ -150,6 +150,8 @@ class RemoteSession:
         self._new_state = threading.Event()
         self._receiver: threading.Thread | None = None
         self._started = False
+        #: False once the engine process has gone away
+        self.alive = True
 
     # --- life cycle -------------------------------------------------------------------------
     def start(self, timeout: float = 60.0) -> None:
@@ -181,6 +183,7 @@ class RemoteSession:
             try:
                 message = self._connection.recv()
             except (EOFError, OSError):
+                self.alive = False  # the engine process ended (or was killed)
                 return
             if message[0] == "state":
                 _, state, t, channels, events = message

@@ -35,8 +35,9 @@ class LookupSurface:
             raise ConfigurationError(f"a lookup surface needs at least 2 points per axis, got {points!r}")
         self.x = np.linspace(*x_range, points)
         self.y = np.linspace(*y_range, points)
-        gx, gy = np.meshgrid(self.x, self.y, indexing="ij")
-        self.table = np.asarray(system(gx, gy), float).reshape(points, points)
+        # one row of the grid per call: a Mamdani batch holds rules x universe values per point,
+        # so the whole grid at once would need gigabytes
+        self.table = np.array([np.asarray(system(np.full(points, x), self.y), float) for x in self.x])
         self._low = np.array([self.x[0], self.y[0]])
         self._step = np.array([self.x[1] - self.x[0], self.y[1] - self.y[0]])
         self._points = points

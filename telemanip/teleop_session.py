@@ -134,7 +134,10 @@ class TeleopSession:
         self.kinematics = TrocarKinematics(self.nominal, self.trocar)
         self.plant_settings = plant or PlantSettings()
         self.plant_settings.validate()
-        self._controllers: dict[str, Controller] = {}
+        # every law built now (about 0.15 s, the fuzzy table most of it), so a live switch costs nothing
+        self._controllers: dict[str, Controller] = {
+            name: make_controller(name, self.nominal, dt=dt) for name in CONTROLLERS
+        }
         self.teleop_reference = TeleopReference(self.kinematics, dt, max_speed=max_tip_speed)
         self._master_lock = threading.Lock()
         self.mapping = MasterMapping(self.trocar, self.teleop_reference.target, limits=master_limits)
