@@ -68,7 +68,7 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         xi = self.basis(reference.qd)
         f_hat = (self.theta * xi).sum(axis=1)
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
-        tau += g["W"] * saturation(sv.s, g["phi"]) + f_hat
+        tau += g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi")) + f_hat
         # adaptation over the step that follows (explicit Euler), then projection onto the box
         self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
         bound = g["theta_max"][:, None]

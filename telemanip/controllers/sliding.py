@@ -42,10 +42,20 @@ class SurfaceState(NamedTuple):
 _SIGN_SLOPE = 1e15
 
 
-def saturation(s: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """sat(s / phi) per joint; the sign function where phi is 0 (the pure switching law)."""
-    slope = np.divide(1.0, phi, out=np.full(phi.shape, _SIGN_SLOPE), where=phi > 0.0)
-    ratio = s * slope
+def saturation_slope(phi: np.ndarray) -> np.ndarray:
+    """1 / phi per joint, and a slope that makes sat(s / phi) the sign function where phi is 0."""
+    return np.divide(1.0, phi, out=np.full(phi.shape, _SIGN_SLOPE), where=phi > 0.0)
+
+
+def saturation(s: np.ndarray, phi: np.ndarray, slope: np.ndarray | None = None) -> np.ndarray:
+    """sat(s / phi) per joint; the sign function where phi is 0 (the pure switching law).
+
+    Args:
+        s: sliding variable [rad/s].
+        phi: boundary-layer widths [rad/s].
+        slope: :func:`saturation_slope` of ``phi``, if the caller keeps it (saves a division a step).
+    """
+    ratio = s * (saturation_slope(phi) if slope is None else slope)
     np.minimum(ratio, 1.0, out=ratio)
     return np.maximum(ratio, -1.0, out=ratio)
 
@@ -62,8 +72,18 @@ class SlidingSurfaceController(ComputedTorqueController):
         self._last_s = state.s
         return state
 
+    def slope_of(self, name: str) -> np.ndarray:
+        """:func:`saturation_slope` of the boundary-layer gain ``name``, kept until that gain changes."""
+        phi = self.gains[name]
+        cached = self._slopes.get(name)
+        if cached is None or cached[0] is not phi:
+            cached = (phi, saturation_slope(phi))
+            self._slopes[name] = cached
+        return cached[1]
+
     def reset(self) -> None:
         self._last_s = np.zeros(6)
+        self._slopes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def signals(self) -> dict[str, np.ndarray]:

@@ -32,4 +32,4 @@ class SlidingModeComputedTorque(SlidingSurfaceController):
         g = self.gains
         sv = self.surface(measurement, reference)
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r)
-        return tau + g["K_D"] * sv.s + g["K"] * saturation(sv.s, g["phi"])
+        return tau + g["K_D"] * sv.s + g["K"] * saturation(sv.s, g["phi"], self.slope_of("phi"))
