@@ -18,6 +18,7 @@ import multiprocessing as mp
 import sys
 import threading
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -253,8 +254,6 @@ class RemoteSession:
 
     def set_plant(self, **changes) -> None:
         self._call("set_plant", **changes)
-        from dataclasses import replace
-
         self.plant_settings = replace(self.plant_settings, **changes)
 
     def set_scenario(self, name: str, path: str | None = None) -> None:

@@ -232,8 +232,10 @@ class TeleopSession:
         self.latest = self._state()
 
     def _tick(self) -> None:
-        if self.scenario == "teleoperation" and self.safety.master_stale():
-            pass  # the target stays where the last input put it; the next input re-anchors
+        if self.scenario == "teleoperation":
+            # trips (and logs) the watchdog on stale input during a drag: the target then stays
+            # where the last input put it, and the next input re-anchors the mapping
+            self.safety.master_stale()
         simulation = self.simulation
         simulation.step()
         k = simulation.plant.steps
