@@ -1,5 +1,6 @@
 """External disturbance torques on the joints: none, sine, step or band-limited noise."""
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,7 +79,7 @@ class Disturbance:
         if self.kind == "none":
             return np.zeros(6)
         if self.kind == "sine":
-            return self.amplitude * np.sin(2.0 * np.pi * self.frequency * t)
+            return self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
         if self.kind == "step":
             return self.amplitude if t >= self.step_time else np.zeros(6)
         # Unit-variance AR(1): x' = a x + sqrt(1 - a^2) w keeps the variance at 1.

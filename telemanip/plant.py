@@ -187,6 +187,7 @@ class Plant:
         self.steps = 0
         self.last_torque = np.zeros(6)
         self.last_saturated = np.zeros(6, bool)
+        self.last_saturated_any = False
         self.disturbance.reset()
 
     # ---- dynamics ---------------------------------------------------------------------
@@ -233,6 +234,7 @@ class Plant:
         if self._saturate:
             tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
             self.last_saturated = tau != tau_command
+            self.last_saturated_any = bool(self.last_saturated.any())
         else:
             tau = tau_command
         self.last_torque = tau
@@ -283,7 +285,8 @@ class Plant:
         if sensor.quantize:
             resolution = self.robot.drive.encoder_resolution
             q = np.round(q / resolution) * resolution
-        return Measurement(self.t, q.copy(), qd.copy())
+        # no copies needed: the plant never writes into its state arrays, it replaces them
+        return Measurement(self.t, q, qd)
 
     def energy(self) -> float:
         """Kinetic plus potential energy of the true robot [J] (armature included in the kinetic part)."""

@@ -138,7 +138,7 @@ class Simulation:
                 f"t = {self.plant.t:.4f} s; the plant was not stepped"
             )
         applied = self.plant.step(tau)
-        self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, bool(self.plant.last_saturated.any()))
+        self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, self.plant.last_saturated_any)
 
     def _blended(self, tau: np.ndarray) -> np.ndarray:
         """Bumpless transfer: the new law's torque plus the decaying difference to the old one's."""
