@@ -66,6 +66,7 @@ class TelemanipApp:
         self.last_frame_time = 0.0
         self._motion_probe: tuple[float, np.ndarray] | None = None
         self._probe_armed = False
+        self._recording = False
         #: per drag: wall time from its first handle message to the first drawn frame with the arm moved [s]
         self.drag_latencies: list[float] = []
         session = self.session
@@ -300,10 +301,12 @@ class TelemanipApp:
         self.scene.handle.position = self.session.home_handle_position()
 
     def _toggle_recording(self) -> None:
-        if not self.session.latest.recording and self.record_button.label.startswith("Start"):
+        if not self._recording:
             self.session.start_recording()
+            self._recording = True
             self.record_button.label = "Stop and save the master path"
             return
+        self._recording = False
         self.record_button.label = "Start recording the master path"
         rows = self.session.stop_recording(Path(self.path_text.value))
         self.session.log("info", "recorded", f"{rows} samples saved to {self.path_text.value}")

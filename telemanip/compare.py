@@ -95,18 +95,17 @@ class ComparisonResult:
                 f"d {1e3 * record['depth']:g} mm, seed {record['seed']}"
             )
             a = record["afsmc_ctc"]
-            checks.append((f"{tag}: max tip error [mm]", a["tip_error_max_mm"], TARGET_TIP_MAX_MM, None))
-            checks.append((f"{tag}: max RCM error [mm]", a["rcm_error_max_mm"], TARGET_RCM_MAX_MM, None))
+            checks.append((f"{tag}: max tip error [mm]", a["tip_error_max_mm"], TARGET_TIP_MAX_MM))
+            checks.append((f"{tag}: max RCM error [mm]", a["rcm_error_max_mm"], TARGET_RCM_MAX_MM))
             for j, paper in enumerate(PAPER_MEAN_ERROR_JOINTS_1_3):
-                checks.append((f"{tag}: mean |e| joint {j + 1} [rad]", a["joint_error_mean_rad"][j], paper / 10, None))
-            checks.append((f"{tag}: saturated fraction", a["saturated_fraction"], TARGET_SATURATED_FRACTION, None))
+                checks.append((f"{tag}: mean |e| joint {j + 1} [rad]", a["joint_error_mean_rad"][j], paper / 10))
+            checks.append((f"{tag}: saturated fraction", a["saturated_fraction"], TARGET_SATURATED_FRACTION))
             layer = record["smc_ctc layer"]
             checks.append(
                 (
                     f"{tag}: chattering mean|dtau| [N m], limit = smc layer",
                     a["chattering_Nm"],
                     layer["chattering_Nm"],
-                    None,
                 )
             )
             checks.append(
@@ -114,10 +113,9 @@ class ComparisonResult:
                     f"{tag}: ripple mean|d2tau| [N m], limit = smc layer",
                     a["torque_ripple_Nm"],
                     layer["torque_ripple_Nm"],
-                    None,
                 )
             )
-        return [(what, value, limit, value <= limit) for what, value, limit, _ in checks]
+        return [(what, value, limit, value <= limit) for what, value, limit in checks]
 
     def to_dict(self) -> dict:
         """JSON-ready record."""

@@ -81,12 +81,6 @@ class NormalisedGaussianBasis:
         """
         if len(inputs) != len(self.centres):
             raise ConfigurationError(f"expected {len(self.centres)} inputs, got {len(inputs)}")
-        if len(inputs) == 1:  # the common case, without the product's bookkeeping
-            d = inputs[0][:, None] - self.centres[0]
-            exponent = d * d * self._inv_two_var[0]
-            exponent -= exponent.min(axis=1, keepdims=True)
-            grade = np.exp(-exponent)
-            return grade / grade.sum(axis=1, keepdims=True)
         product = None
         for x, c, k in zip(inputs, self.centres, self._inv_two_var, strict=True):
             d = np.asarray(x, float)[:, None] - c

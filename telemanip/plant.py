@@ -163,10 +163,7 @@ class Plant:
         self._substeps = config.substeps
         self._semi_implicit = config.integrator == "semi_implicit_euler"
         self._dt = config.dt
-        self._viscous = drive.viscous
-        self._coulomb_positive = drive.coulomb_positive
-        self._coulomb_negative_magnitude = -drive.coulomb_negative
-        self._inverse_smoothing = 1.0 / self.friction_smoothing
+        self._drive = drive
         self._runaway = config.runaway_factor * drive.velocity_limit
         self._inverse_runaway = 1.0 / self._runaway
         self._runaway_floor = float(self._runaway.min())
@@ -194,12 +191,7 @@ class Plant:
 
     def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction and joint-stop torques acting on the joints at (q, v) [N m]."""
-        if self._friction:
-            # DriveData.friction_torque with the smoothing, inlined: this runs every sub-step
-            level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative_magnitude)
-            tau = -(self._viscous * v + level * np.tanh(v * self._inverse_smoothing))
-        else:
-            tau = np.zeros(6)
+        tau = -self._drive.friction_torque(v, self.friction_smoothing) if self._friction else np.zeros(6)
         if self._joint_stops and not ((q < self._upper).all() and (q > self._lower).all()):
             penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
             outside = penetration != 0.0
@@ -242,9 +234,8 @@ class Plant:
         tau_total = tau if disturbance.kind == "none" else tau + disturbance.torque(self.t, self._dt)
         q, v, h = self.q, self.v, self._h
         if self._semi_implicit:
-            model, data = self._model, self._data
             for _ in range(self._substeps):
-                v = v + h * pin.aba(model, data, q, v, tau_total + self._external(q, v))
+                v = v + h * self._acceleration(q, v, tau_total)
                 q = q + h * v
         else:
             for _ in range(self._substeps):

@@ -10,6 +10,19 @@ from telemanip.trajectory import TipTrajectory
 from telemanip.trocar import JointReference, TrocarKinematics
 
 
+def solve_sample(kinematics: TrocarKinematics, trajectory: TipTrajectory, t: float, seed: np.ndarray) -> JointReference:
+    """The joint reference of ``trajectory`` at time ``t`` [s], solved through the trocar from ``seed``.
+
+    Raises:
+        UnreachableTargetError: the sample cannot be reached (with its time in the message).
+    """
+    p, v, a = trajectory.sample(t)
+    try:
+        return kinematics.reference(seed, p, v, a)
+    except UnreachableTargetError as error:
+        raise UnreachableTargetError(f"scenario refused at t = {t:.3f} s: {error}") from None
+
+
 class ReferenceSource(ABC):
     """Where the controller's reference comes from, one sample per control step."""
 
@@ -57,12 +70,7 @@ class TrajectoryReference(ReferenceSource):
         self._samples: list[JointReference] = [self._solve(0, seed)]
 
     def _solve(self, step: int, seed: np.ndarray) -> JointReference:
-        t = step * self.dt
-        p, v, a = self.trajectory.sample(t)
-        try:
-            return self.kinematics.reference(seed, p, v, a)
-        except UnreachableTargetError as error:
-            raise UnreachableTargetError(f"scenario refused at t = {t:.3f} s: {error}") from None
+        return solve_sample(self.kinematics, self.trajectory, step * self.dt, seed)
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -112,14 +120,8 @@ class StreamingTrajectoryReference(ReferenceSource):
         self._window: dict[int, JointReference] = {start_step: self._solve(start_step, seed)}
 
     def _solve(self, step: int, seed: np.ndarray) -> JointReference:
-        t = (step - self.start_step) * self.dt
-        p, v, a = self.trajectory.sample(min(t, self.trajectory.duration))
-        if t >= self.trajectory.duration:
-            v, a = np.zeros(3), np.zeros(3)  # a finished path holds its last point
-        try:
-            return self.kinematics.reference(seed, p, v, a)
-        except UnreachableTargetError as error:
-            raise UnreachableTargetError(f"trajectory refused at t = {t:.3f} s: {error}") from None
+        # past its end a trajectory holds its last point at rest (TipTrajectory.sample)
+        return solve_sample(self.kinematics, self.trajectory, (step - self.start_step) * self.dt, seed)
 
     @property
     def initial_q(self) -> np.ndarray:

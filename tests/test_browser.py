@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import wait_until
 
 try:
     import playwright.sync_api as playwright_api
@@ -53,15 +54,6 @@ def _open(browser, app, viewport=(1280, 800)):
     return page
 
 
-def _wait(condition, timeout=15.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _tip_world(app):
     return app.session.trocar.to_world(app.session.latest.snapshot.tip)
 
@@ -85,18 +77,18 @@ def test_page_renders_the_robot_and_the_panel(browser, app):
 def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(browser, app):
     page = _open(browser, app)
     page.get_by_role("button", name="Take control").click()
-    assert _wait(lambda: app.lock.holder is not None)
+    assert wait_until(lambda: app.lock.holder is not None)
     tip0 = _tip_world(app)
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.04, 0.0])
-    assert _wait(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.0, 0.008, 0.0]) < 3e-4), _tip_world(app) - tip0
+    assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.0, 0.008, 0.0]) < 3e-4), _tip_world(app) - tip0
     time.sleep(0.5)
     assert app.session.latest.snapshot.rcm_error < 1e-3  # m
     page.get_by_role("textbox", name="Law").or_(page.get_by_label("Law")).first.click()
     page.get_by_role("option", name="smc_ctc", exact=True).click()
-    assert _wait(lambda: app.session.latest.snapshot.controller == "smc_ctc")
+    assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
     page.get_by_role("button", name="Release control").click()
-    assert _wait(lambda: app.lock.holder is None)
+    assert wait_until(lambda: app.lock.holder is None)
     page.close()
 
 
@@ -105,7 +97,7 @@ def test_two_pages_contend_for_control_and_only_the_holder_moves_the_arm(browser
     # frame time (and so its input cadence) well inside the master watchdog's 0.5 s
     first, second = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
     first.get_by_role("button", name="Take control").click()
-    assert _wait(lambda: app.lock.holder is not None)
+    assert wait_until(lambda: app.lock.holder is not None)
     second.get_by_text("holds control; you are watching").wait_for(timeout=10_000)
     assert not second.get_by_role("button", name="Take control").is_visible()
     time.sleep(0.5)
@@ -115,12 +107,12 @@ def test_two_pages_contend_for_control_and_only_the_holder_moves_the_arm(browser
     time.sleep(1.0)
     assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4  # the watcher's drag did nothing
     send_drag(first, "/master_handle", handle, [0.03, 0.0, 0.0])
-    assert _wait(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.006, 0.0, 0.0]) < 3e-4), (
+    assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.006, 0.0, 0.0]) < 3e-4), (
         _tip_world(app) - tip0,
         "\n".join(e.format() for e in app.session.events[-8:]),
     )
     first.close()  # the holder leaves: control is free again
-    assert _wait(lambda: app.lock.holder is None)
+    assert wait_until(lambda: app.lock.holder is None)
     second.get_by_role("button", name="Take control").click()
-    assert _wait(lambda: app.lock.holder is not None)
+    assert wait_until(lambda: app.lock.holder is not None)
     second.close()

@@ -4,27 +4,19 @@ import time
 
 import numpy as np
 import pytest
+from waiting import wait_until
 
 from telemanip.engine_process import RemoteSession
 from telemanip.errors import ConfigurationError
-
-
-def _wait(condition, timeout=15.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_remote_session_round_trip_and_engine_death():
     session = RemoteSession()
     session.start()
     try:
-        assert _wait(lambda: session.latest.stats.steps > 200)  # it runs in real time over there
+        assert wait_until(lambda: session.latest.stats.steps > 200)  # it runs in real time over there
         session.set_controller("smc_ctc")
-        assert _wait(lambda: session.latest.snapshot.controller == "smc_ctc")
+        assert wait_until(lambda: session.latest.snapshot.controller == "smc_ctc")
         with pytest.raises(ConfigurationError, match="nope"):
             session.set_controller("nope")  # the engine's error, raised here
         with pytest.raises(ConfigurationError, match="1.5"):
@@ -36,10 +28,10 @@ def test_remote_session_round_trip_and_engine_death():
             time.sleep(0.01)
         session.end_drag()
         moved = lambda: session.trocar.to_world(session.latest.snapshot.tip) - tip0  # noqa: E731
-        assert _wait(lambda: np.linalg.norm(moved() - [0.0, 0.008, 0.0]) < 3e-4), moved()
-        assert _wait(lambda: len(session.history) > 50)
+        assert wait_until(lambda: np.linalg.norm(moved() - [0.0, 0.008, 0.0]) < 3e-4), moved()
+        assert wait_until(lambda: len(session.history) > 50)
         assert any(e.kind == "scheduling" for e in session.events)
         session._process.kill()
-        assert _wait(lambda: not session.alive)
+        assert wait_until(lambda: not session.alive)
     finally:
         session.stop()
