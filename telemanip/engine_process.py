@@ -7,8 +7,8 @@ itself, and the viewer talks to it through a pipe:
 
 * parent -> child: ``(request_id, method, args, kwargs)``, one session method per message;
   ``request_id`` is None for fire-and-forget calls;
-* child -> parent: ``("state", SessionState, history rows, new events)`` about 30 times
-  a second, and ``("reply", request_id, result_or_error)`` for calls that return.
+* child -> parent: ``("state", SessionState, history rows, new events)`` for each state the
+  loop publishes (36 a second), and ``("reply", request_id, result_or_error)`` for calls that return.
 
 :class:`RemoteSession` offers the subset of :class:`TeleopSession` the app uses.
 """
@@ -54,9 +54,8 @@ ALLOWED = frozenset(
     }
 )
 
-#: How often the engine publishes its state [s]: a little faster than 30 Hz, so that the app
-#: draws at least 30 frames a second after its own overhead.
-PUBLISH_PERIOD_S = 1.0 / 36.0
+#: How often the engine looks for a newly published state while no call is waiting [s].
+POLL_S = 0.002
 
 
 def _engine_main(connection, controller: str, plant: PlantSettings, safety_limits: SafetyLimits | None) -> None:
@@ -76,12 +75,10 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
     session.start()
     time.sleep(0.05)
     session.log("info", "scheduling", session.runner.priority_note)
-    history_count, events_sent = 0, 0
-    next_publish = time.perf_counter()
+    history_count, events_sent, last_sent = 0, 0, None
     try:
         while True:
-            timeout = max(0.0, next_publish - time.perf_counter())
-            if connection.poll(timeout):
+            if connection.poll(POLL_S):
                 message = connection.recv()
                 if message is None:
                     break
@@ -98,12 +95,15 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
                 elif error is not None:
                     session.log("warning", "bad_input", str(error))
                 continue
-            next_publish = time.perf_counter() + PUBLISH_PERIOD_S
+            state = session.latest  # the loop publishes at PUBLISH_RATE_HZ; forward each state once
+            if state is last_sent:
+                continue
+            last_sent = state
             history_count, t, channels = session.history.since(history_count)
             logged = session.safety.events_logged
             events = list(session.safety.events)[-(logged - events_sent) :] if logged > events_sent else []
             events_sent = logged
-            connection.send(("state", session.latest, t, channels, events))
+            connection.send(("state", state, t, channels, events))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         pass
     finally:

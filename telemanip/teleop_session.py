@@ -41,6 +41,10 @@ BUMPLESS_BLEND_S = 0.2
 HISTORY_RATE_HZ = 100
 HISTORY_SECONDS = 10.0
 
+#: How often the loop publishes :attr:`TeleopSession.latest` [Hz]: a little above 30, so that
+#: a viewer drawing each new state shows at least 30 frames a second after its own overhead.
+PUBLISH_RATE_HZ = 36.0
+
 #: Rows per second of the master-path recorder [Hz], and the most it keeps [s].
 RECORD_RATE_HZ = 50
 RECORD_MAX_SECONDS = 600.0
@@ -157,7 +161,7 @@ class TeleopSession:
         self.runner = RealTimeRunner(self._tick, dt, on_error=self._loop_error)
         self.history = History(int(HISTORY_SECONDS * HISTORY_RATE_HZ), self.HISTORY_CHANNELS)
         self._history_every = max(1, round(1.0 / (HISTORY_RATE_HZ * dt)))
-        self._publish_every = max(1, round(1.0 / (30.0 * dt)))
+        self._publish_every = max(1, round(1.0 / (PUBLISH_RATE_HZ * dt)))
         self._record_every = max(1, round(1.0 / (RECORD_RATE_HZ * dt)))
         self._recording: list[tuple[float, float, float, float]] | None = None
         self._record_start = 0.0
@@ -166,11 +170,10 @@ class TeleopSession:
     # --- building blocks --------------------------------------------------------------------
     def _controller(self, name: str) -> Controller:
         """The law by name; each law is built once, so its adaptive state survives switching away."""
-        if name not in CONTROLLERS:
-            raise ConfigurationError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-        if name not in self._controllers:
-            self._controllers[name] = make_controller(name, self.nominal, dt=self.dt)
-        return self._controllers[name]
+        try:
+            return self._controllers[name]
+        except KeyError:
+            raise ConfigurationError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}") from None
 
     def _make_plant(self, settings: PlantSettings, q: np.ndarray, v: np.ndarray | None = None) -> Plant:
         true_robot = self.nominal.perturbed(settings.uncertainty, seed=settings.seed)
