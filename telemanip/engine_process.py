@@ -54,9 +54,6 @@ ALLOWED = frozenset(
     }
 )
 
-#: How often the engine looks for a newly published state while no call is waiting [s].
-POLL_S = 0.002
-
 
 def _engine_main(connection, controller: str, plant: PlantSettings, safety_limits: SafetyLimits | None) -> None:
     """The child process: run the session in real time, serve calls, publish state."""
@@ -75,27 +72,17 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
     session.start()
     time.sleep(0.05)
     session.log("info", "scheduling", session.runner.priority_note)
-    history_count, events_sent, last_sent = 0, 0, None
-    try:
-        while True:
-            if connection.poll(POLL_S):
-                message = connection.recv()
-                if message is None:
-                    break
-                request_id, method, args, kwargs = message
-                try:
-                    if method not in ALLOWED:
-                        raise ConfigurationError(f"the engine has no command {method!r}")
-                    result: Any = getattr(session, method)(*args, **kwargs)
-                    error = None
-                except TelemanipError as exc:
-                    result, error = None, exc
-                if request_id is not None:
-                    connection.send(("reply", request_id, result, error))
-                elif error is not None:
-                    session.log("warning", "bad_input", str(error))
+    send_lock = threading.Lock()  # replies (this thread) and states (the forwarder) share the pipe
+    stop = threading.Event()
+
+    def forward_states() -> None:
+        """Send each state the loop publishes, once, as soon as it is published."""
+        history_count, events_sent, last_sent = 0, 0, None
+        while not stop.is_set():
+            if not session.published.wait(0.5):
                 continue
-            state = session.latest  # the loop publishes at PUBLISH_RATE_HZ; forward each state once
+            session.published.clear()
+            state = session.latest
             if state is last_sent:
                 continue
             last_sent = state
@@ -103,10 +90,36 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
             logged = session.safety.events_logged
             events = list(session.safety.events)[-(logged - events_sent) :] if logged > events_sent else []
             events_sent = logged
-            connection.send(("state", state, t, channels, events))
+            try:
+                with send_lock:
+                    connection.send(("state", state, t, channels, events))
+            except (BrokenPipeError, OSError):
+                return
+
+    forwarder = threading.Thread(target=forward_states, name="telemanip-engine-forwarder", daemon=True)
+    forwarder.start()
+    try:
+        while True:
+            message = connection.recv()  # blocks without waking the interpreter
+            if message is None:
+                break
+            request_id, method, args, kwargs = message
+            try:
+                if method not in ALLOWED:
+                    raise ConfigurationError(f"the engine has no command {method!r}")
+                result: Any = getattr(session, method)(*args, **kwargs)
+                error = None
+            except TelemanipError as exc:
+                result, error = None, exc
+            if request_id is not None:
+                with send_lock:
+                    connection.send(("reply", request_id, result, error))
+            elif error is not None:
+                session.log("warning", "bad_input", str(error))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         pass
     finally:
+        stop.set()
         session.stop()
 
 

@@ -166,6 +166,8 @@ class TeleopSession:
         self._recording: list[tuple[float, float, float, float]] | None = None
         self._record_start = 0.0
         self.latest = self._state()
+        #: set each time the loop publishes a new :attr:`latest` (another thread may wait on it)
+        self.published = threading.Event()
 
     # --- building blocks --------------------------------------------------------------------
     def _controller(self, name: str) -> Controller:
@@ -248,6 +250,7 @@ class TeleopSession:
             self._record_master()
         if k % self._publish_every == 0:
             self.latest = self._state()
+            self.published.set()
 
     def _record_history(self) -> None:
         simulation = self.simulation
