@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from telemanip.trocar import Trocar
+from telemanip.model import Trocar
 
 #: Height of the floor below the robot's base frame [m] (the arm stands on a pedestal).
 FLOOR_Z = -0.55

@@ -4,7 +4,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from telemanip.history import History
+from telemanip.sim import History
 
 #: Points per chart and series sent to the browser.
 PLOT_POINTS = 250

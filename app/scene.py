@@ -5,9 +5,7 @@ import pinocchio as pin
 import viser
 
 from app.environment import operating_room
-from telemanip.robot import Robot
-from telemanip.trocar import Trocar
-from telemanip.visual_model import RobotVisuals
+from telemanip.model import Robot, RobotVisuals, Trocar
 
 #: Shaft colours as the RCM error passes 1 mm and 2 mm.
 SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED = (60, 190, 90), (240, 170, 30), (220, 50, 40)

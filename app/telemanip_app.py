@@ -28,10 +28,9 @@ from app.control_lock import ControlLock
 from app.live_plots import LivePlots
 from app.scene import ArmScene
 from telemanip.controllers import CONTROLLERS
-from telemanip.disturbance import DEFAULT_AMPLITUDE, KINDS
-from telemanip.engine_process import RemoteSession
 from telemanip.errors import TelemanipError
-from telemanip.teleop_session import SCENARIOS, TeleopSession
+from telemanip.sim import DEFAULT_AMPLITUDE, DISTURBANCE_KINDS
+from telemanip.teleop import SCENARIOS, RemoteSession, TeleopSession
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -199,7 +198,7 @@ class TelemanipApp:
                 self._guarded("re-draw the robot", lambda e: session.set_plant(seed=session.plant_settings.seed + 1))
             )
             self.disturbance_dropdown = gui.add_dropdown(
-                "Disturbance", KINDS, initial_value=session.plant_settings.disturbance
+                "Disturbance", DISTURBANCE_KINDS, initial_value=session.plant_settings.disturbance
             )
             self.disturbance_dropdown.on_update(
                 self._guarded("change the plant", lambda e: session.set_plant(disturbance=e.target.value))

@@ -13,10 +13,10 @@ import tempfile
 from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS
-from telemanip.disturbance import DEFAULT_AMPLITUDE, parse_amplitude
 from telemanip.errors import TelemanipError
-from telemanip.experiment import ExperimentConfig, build_simulation
-from telemanip.metrics import RunMetrics
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, parse_amplitude
+from telemanip.sim.metrics import RunMetrics
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
 class _Parser(argparse.ArgumentParser):
@@ -237,7 +237,7 @@ def gains_command(args: argparse.Namespace) -> int:
 
 def bench_command(args: argparse.Namespace) -> int:
     """``telemanip bench``: time every law, print the table, optionally write JSON and a profile."""
-    from telemanip.bench import format_bench, profile_law, run_bench
+    from telemanip.studies.bench import format_bench, profile_law, run_bench
 
     if args.steps < 100 or args.repeats < 1:
         raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
@@ -261,7 +261,7 @@ def _list(text: str, convert, what: str) -> list:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """``telemanip sweep``: run the grid (resuming), print and write the summary and box plots."""
-    from telemanip.sweep import format_summary, make_grid, run_sweep, summarise, write_box_plots, write_summary
+    from telemanip.studies.sweep import format_summary, make_grid, run_sweep, summarise, write_box_plots, write_summary
 
     trials = make_grid(
         _list(args.laws, str, "--laws"),
@@ -294,13 +294,13 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def compare_command(args: argparse.Namespace) -> int:
     """``telemanip compare``: run, print the table, write JSON, CSV and figures."""
-    from telemanip.compare import format_comparison, run_comparison, write_csv
+    from telemanip.studies.compare import format_comparison, run_comparison, write_csv
 
     out = Path(args.out) if args.out else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     if out is not None and not args.no_figures:
-        from telemanip.report_figures import _pyplot
+        from telemanip.studies.report_figures import _pyplot
 
         _pyplot()  # fail now, not after the runs, if matplotlib is missing
 
@@ -317,7 +317,7 @@ def compare_command(args: argparse.Namespace) -> int:
         write_csv(result, out / "comparison.csv")
         written = [out / "comparison.json", out / "comparison.csv"]
         if not args.no_figures:
-            from telemanip.report_figures import write_figures
+            from telemanip.studies.report_figures import write_figures
 
             written += write_figures(result, out)
         print("wrote " + ", ".join(str(p) for p in written))

@@ -11,21 +11,21 @@ sys.path.insert(0, str(Path(__file__).parent))  # for the independent reference 
 
 @pytest.fixture(scope="session")
 def arm():
-    from telemanip.robot import puma560
+    from telemanip.model.robot import puma560
 
     return puma560(tool=None)
 
 
 @pytest.fixture(scope="session")
 def robot():
-    from telemanip.robot import puma560
+    from telemanip.model.robot import puma560
 
     return puma560()
 
 
 @pytest.fixture(scope="session")
 def kinematics(robot):
-    from telemanip.trocar import TrocarKinematics, default_trocar
+    from telemanip.model.trocar import TrocarKinematics, default_trocar
 
     return TrocarKinematics(robot, default_trocar())
 

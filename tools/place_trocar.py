@@ -11,8 +11,8 @@ import itertools
 
 import numpy as np
 
-from telemanip.robot import puma560
-from telemanip.trocar import Trocar, TrocarKinematics, TrocarLimits
+from telemanip.model.robot import puma560
+from telemanip.model.trocar import Trocar, TrocarKinematics, TrocarLimits
 
 
 def kinematics_at(robot, position: np.ndarray, tilt: float) -> TrocarKinematics:

@@ -17,7 +17,7 @@ import argparse
 import numpy as np
 
 from telemanip.controllers import tuning
-from telemanip.experiment import ExperimentConfig, build_simulation
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120))
 SEEDS = (0, 1, 2)

@@ -8,7 +8,7 @@ from telemanip.controllers.pd_gravity import PDGravity
 from telemanip.controllers.slotine_li import SlotineLiAdaptive
 from telemanip.controllers.smc_ctc import SlidingModeComputedTorque
 from telemanip.errors import ConfigurationError
-from telemanip.robot import Robot
+from telemanip.model.robot import Robot
 
 #: Registered laws in the order the CLI and the app list them.
 CONTROLLERS: dict[str, type[Controller]] = {

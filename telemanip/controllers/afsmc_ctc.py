@@ -22,11 +22,10 @@ the box never increases |theta_tilde| when the ideal theta lies inside it.
 import numpy as np
 
 from telemanip.controllers.base import Gain
+from telemanip.controllers.fuzzy.basis import NormalisedGaussianBasis, symmetric_centres, widths_from_spacing
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
 from telemanip.controllers.tuning import adaptation_gain, boundary_layer, switching_gain
-from telemanip.fuzzy_basis import NormalisedGaussianBasis, symmetric_centres, widths_from_spacing
-from telemanip.plant import Measurement
-from telemanip.trocar import JointReference
+from telemanip.model.signals import JointReference, Measurement
 
 #: Switching gain: a tenth of the SMC's, since the fuzzy term carries the bulk of the unmodelled torque [N m].
 _W = tuple(round(0.1 * k, 2) for k in switching_gain())

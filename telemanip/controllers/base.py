@@ -12,9 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.errors import ConfigurationError
-from telemanip.plant import Measurement
-from telemanip.robot import Robot
-from telemanip.trocar import JointReference
+from telemanip.model.robot import Robot
+from telemanip.model.signals import JointReference, Measurement
 
 
 @dataclass(frozen=True)

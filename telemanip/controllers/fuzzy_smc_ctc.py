@@ -17,13 +17,12 @@ backward difference of s through a first-order low-pass at ``derivative_cutoff``
 import numpy as np
 
 from telemanip.controllers.base import Gain
+from telemanip.controllers.fuzzy.inference import MamdaniSystem, Rule, Variable, triangular
+from telemanip.controllers.fuzzy.surface import LookupSurface
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController
 from telemanip.controllers.smc_ctc import BOUNDARY_LAYER, SWITCHING_GAIN
 from telemanip.controllers.tuning import OMEGA
-from telemanip.fuzzy import MamdaniSystem, Rule, Variable, triangular
-from telemanip.fuzzy_surface import LookupSurface
-from telemanip.plant import Measurement
-from telemanip.trocar import JointReference
+from telemanip.model.signals import JointReference, Measurement
 
 TERMS = ("NB", "NM", "NS", "Z", "PS", "PM", "PB")
 

@@ -4,8 +4,7 @@ import numpy as np
 
 from telemanip.controllers.base import ComputedTorqueController, Gain
 from telemanip.controllers.tuning import pd_gains
-from telemanip.plant import Measurement
-from telemanip.trocar import JointReference
+from telemanip.model.signals import JointReference, Measurement
 
 DEFAULT_KP, DEFAULT_KV = pd_gains()
 

@@ -10,8 +10,7 @@ import pinocchio as pin
 
 from telemanip.controllers.base import Controller, Gain
 from telemanip.controllers.tuning import NOMINAL_INERTIA_AT_HOME, pd_gains
-from telemanip.plant import Measurement
-from telemanip.trocar import JointReference
+from telemanip.model.signals import JointReference, Measurement
 
 _KP, _KV = pd_gains()
 

@@ -25,9 +25,8 @@ import pinocchio as pin
 from telemanip.controllers.base import Gain
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController
 from telemanip.controllers.tuning import adaptation_gain
-from telemanip.plant import Measurement
-from telemanip.robot import Robot
-from telemanip.trocar import JointReference
+from telemanip.model.robot import Robot
+from telemanip.model.signals import JointReference, Measurement
 
 #: Speed over which the Coulomb column switches sign [rad/s].
 COULOMB_SMOOTHING = 0.005

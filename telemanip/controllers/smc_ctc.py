@@ -13,8 +13,7 @@ import numpy as np
 from telemanip.controllers.base import Gain
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
 from telemanip.controllers.tuning import boundary_layer, switching_gain
-from telemanip.plant import Measurement
-from telemanip.trocar import JointReference
+from telemanip.model.signals import JointReference, Measurement
 
 SWITCHING_GAIN = Gain("K", switching_gain(), 0.0, 500.0, "N m", "switching gain, bound of the unmodelled torque")
 BOUNDARY_LAYER = Gain(

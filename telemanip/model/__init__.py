@@ -1,0 +1,42 @@
+"""The robot as built: PUMA 560 parameters, drive data, endoscope, geometry, URDF and trocar kinematics.
+
+The lowest layer. Nothing here knows about time, control or the plant's integrator: it
+describes the arm (``puma560()`` loads ``assets/puma560/puma560.urdf`` with pinocchio and
+adds the drive data pinocchio does not carry), the endoscope it holds, the trocar it works
+through, and the signal types that cross every layer above (:class:`JointReference`,
+:class:`Measurement`).
+"""
+
+from telemanip.model.drive import DriveData
+from telemanip.model.endoscope import Endoscope
+from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
+from telemanip.model.signals import JointReference, Measurement
+from telemanip.model.trocar import (
+    HOME_SEED,
+    Trocar,
+    TrocarKinematics,
+    TrocarLimits,
+    TrocarSolution,
+    default_trocar,
+)
+from telemanip.model.visual_model import RobotVisuals, VisualPart
+
+__all__ = [
+    "ASSET_DIR",
+    "HOME_SEED",
+    "URDF_PATH",
+    "DriveData",
+    "Endoscope",
+    "JointReference",
+    "Measurement",
+    "Payload",
+    "Robot",
+    "RobotVisuals",
+    "Trocar",
+    "TrocarKinematics",
+    "TrocarLimits",
+    "TrocarSolution",
+    "VisualPart",
+    "default_trocar",
+    "puma560",
+]

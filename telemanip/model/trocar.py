@@ -1,0 +1,473 @@
+"""Kinematics through the trocar: the endoscope shaft must pass through the incision point.
+
+The trocar frame has its origin at the incision (the remote centre of motion, RCM)
+and z pointing into the patient. Tip targets are given in this frame [m].
+
+For a tip target ``p`` the shaft direction is fixed, ``u = p / |p|``, and the roll
+about the shaft is free. :class:`TrocarKinematics` solves the five constraints
+
+* ``tip(q) = p``                         (three rows), and
+* ``h(q) = (c - tip(q)) x z(q) = 0``     (the trocar point ``c`` lies on the shaft
+  line; only the two components across the shaft are independent, so the rows
+  used are ``x(q) . h`` and ``y(q) . h`` with the tool's own x and y axes),
+
+by Newton steps of minimum joint-space norm, seeded with the current joints. The
+sixth degree of freedom (roll) therefore moves as little as it can: it stays
+continuous and the solver never jumps to another IK branch. Joint velocities and
+accelerations come from the same 5x6 constraint Jacobian, so ``q``, ``qd`` and
+``qdd`` are consistent without any finite differences.
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from telemanip.errors import ConfigurationError, UnreachableTargetError
+from telemanip.model.robot import Robot
+from telemanip.model.signals import JointReference
+
+
+@dataclass(frozen=True)
+class TrocarLimits:
+    """Where the tip may go, in the trocar frame.
+
+    Attributes:
+        min_depth: smallest insertion depth, trocar to tip [m].
+        max_depth: largest insertion depth [m].
+        cone_half_angle_deg: largest angle of the shaft from the trocar z axis [deg].
+        wrist_margin_deg: smallest |theta5| accepted, away from the wrist singularity [deg].
+        joint_margin_deg: distance kept from every joint limit [deg].
+    """
+
+    min_depth: float = 0.03
+    max_depth: float = 0.25
+    cone_half_angle_deg: float = 50.0
+    wrist_margin_deg: float = 5.0
+    joint_margin_deg: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.min_depth < self.max_depth:
+            raise ConfigurationError(
+                f"trocar depths must satisfy 0 < min_depth < max_depth, got {self.min_depth!r} and {self.max_depth!r} m"
+            )
+        if not 0.0 < self.cone_half_angle_deg < 90.0:
+            raise ConfigurationError(f"cone_half_angle_deg {self.cone_half_angle_deg!r} must lie in (0, 90)")
+
+
+@dataclass(frozen=True, eq=False)
+class Trocar:
+    """The incision point and its frame in the robot base frame.
+
+    Attributes:
+        pose: 4x4 transform, trocar frame to base frame (origin at the incision, z into the patient).
+        limits: reachable region of the tip.
+        home_target: the tip target the scene starts at, in the trocar frame [m].
+    """
+
+    pose: np.ndarray
+    limits: TrocarLimits = field(default_factory=TrocarLimits)
+    home_target: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.10]))
+
+    @property
+    def origin(self) -> np.ndarray:
+        """Incision point in the base frame [m]."""
+        return self.pose[:3, 3]
+
+    @property
+    def axis(self) -> np.ndarray:
+        """Trocar z axis (into the patient) in the base frame."""
+        return self.pose[:3, 2]
+
+    def to_world(self, p: np.ndarray) -> np.ndarray:
+        """Point(s) from the trocar frame to the base frame [m]; ``p`` is (3,) or (n, 3)."""
+        return np.asarray(p, float) @ self.pose[:3, :3].T + self.pose[:3, 3]
+
+    def to_trocar(self, p: np.ndarray) -> np.ndarray:
+        """Point(s) from the base frame to the trocar frame [m]."""
+        return (np.asarray(p, float) - self.pose[:3, 3]) @ self.pose[:3, :3]
+
+    def vector_to_world(self, v: np.ndarray) -> np.ndarray:
+        """A free vector (velocity, acceleration) from the trocar frame to the base frame."""
+        return np.asarray(v, float) @ self.pose[:3, :3].T
+
+    def clamp(self, p: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The nearest target inside the depth limits and the cone.
+
+        Args:
+            p: tip target in the trocar frame [m].
+
+        Returns:
+            The feasible target [m] and the names of the limits that acted
+            (``"min_depth"``, ``"max_depth"``, ``"cone"``).
+        """
+        p = np.asarray(p, float)
+        acted = []
+        depth = float(np.linalg.norm(p))
+        direction = p / depth if depth > 0.0 else np.array([0.0, 0.0, 1.0])
+        cone = np.radians(self.limits.cone_half_angle_deg)
+        angle = float(np.arccos(np.clip(direction[2], -1.0, 1.0)))
+        if angle > cone:
+            lateral = direction[:2]
+            norm = float(np.linalg.norm(lateral))
+            lateral = lateral / norm if norm > 0.0 else np.array([1.0, 0.0])
+            direction = np.array([np.sin(cone) * lateral[0], np.sin(cone) * lateral[1], np.cos(cone)])
+            acted.append("cone")
+        if depth < self.limits.min_depth:
+            depth = self.limits.min_depth
+            acted.append("min_depth")
+        elif depth > self.limits.max_depth:
+            depth = self.limits.max_depth
+            acted.append("max_depth")
+        return depth * direction, tuple(acted)
+
+
+def default_trocar() -> Trocar:
+    """The default scene: a vertical port in front of the robot, shaft pointing down.
+
+    The place was chosen by ``tools/place_trocar.py``, a sweep over port positions
+    and tilts that maximises, over a working sphere of 60 mm diameter around 100 mm
+    insertion, the smallest distance to any joint limit and the smallest |theta5|
+    (wrist singularity). Both stay above 24 deg; ``tests/test_trocar.py`` checks 20.
+    """
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([1.0, -1.0, -1.0])  # z down into the patient, x forward
+    pose[:3, 3] = DEFAULT_TROCAR_POSITION
+    return Trocar(pose=pose)
+
+
+#: Incision point of the default scene in the robot base frame [m].
+DEFAULT_TROCAR_POSITION = np.array([0.58, 0.15, 0.36])
+
+#: Joint seed for the default scene's first solve, on the elbow-up, non-flipped branch [rad].
+HOME_SEED = np.array([0.5, 0.9, -3.2, 0.0, -0.86, 0.0])
+
+
+class TrocarSolution(NamedTuple):
+    """Result of :meth:`TrocarKinematics.solve_report`.
+
+    Attributes:
+        q: joint angles [rad].
+        target: the tip target actually used, trocar frame [m].
+        limits_acted: names of the limits that moved the target (empty when reachable).
+        rcm_error: distance from the trocar point to the shaft line at ``q`` [m].
+        tip_error: distance from the tip to ``target`` at ``q`` [m].
+        iterations: Newton iterations of the last solve.
+    """
+
+    q: np.ndarray
+    target: np.ndarray
+    limits_acted: tuple[str, ...]
+    rcm_error: float
+    tip_error: float
+    iterations: int
+
+
+class TrocarKinematics:
+    """Inverse kinematics and rates of the endoscope through a trocar.
+
+    Args:
+        robot: a robot carrying an endoscope (frame ``tip``).
+        trocar: the incision point and its limits.
+        tolerance: Newton stops when tip and RCM errors are both below this [m].
+        max_iterations: Newton iterations before a target counts as unreachable.
+        max_step: largest joint change of one Newton step [rad].
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        trocar: Trocar,
+        tolerance: float = 1e-12,
+        max_iterations: int = 50,
+        max_step: float = 0.2,
+    ) -> None:
+        if robot.tool is None:
+            raise ConfigurationError("trocar kinematics needs a robot with an endoscope (puma560(), not tool=None)")
+        self.robot = robot
+        self.trocar = trocar
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.max_step = max_step
+        self._model = robot.model
+        self._data = robot.model.createData()  # our own workspace: the robot's may be in use elsewhere
+        self._tip_id = robot.frame_id("tip")
+        self._origin = trocar.origin.copy()
+        self._trocar_rotation = trocar.pose[:3, :3].copy()
+        margin = np.radians(trocar.limits.joint_margin_deg)
+        self._lower = robot.joint_lower + margin
+        self._upper = robot.joint_upper - margin
+        self._wrist_margin = np.radians(trocar.limits.wrist_margin_deg)
+
+    # ---- geometry at a configuration -----------------------------------------------
+
+    def _kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip position [m], rotation and the (6, 6) tip Jacobian, world-aligned."""
+        J = pin.computeFrameJacobian(self._model, self._data, q, self._tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        placement = self._data.oMf[self._tip_id]
+        return placement.translation.copy(), placement.rotation.copy(), J
+
+    def _constraint_jacobian(self, tip: np.ndarray, R: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """(5, 6) Jacobian of [tip; x.h; y.h] with h = (c - tip) x z, valid where h = 0.
+
+        With depth d = (tip - c) . z, x.h and y.h are the lateral offsets of the
+        trocar point from the shaft, and their rates reduce to
+        ``-y.Jv - d x.Jw`` and ``x.Jv - d y.Jw`` (the velocity of the shaft point
+        that sits at the trocar, across the shaft).
+        """
+        depth = (tip - self.trocar.origin) @ R[:, 2]
+        B = R[:, :2].T @ J[:3]
+        C = R[:, :2].T @ J[3:]
+        A = np.empty((5, 6))
+        A[:3] = J[:3]
+        A[3] = -B[1] - depth * C[0]
+        A[4] = B[0] - depth * C[1]
+        return A
+
+    def _residual(self, tip: np.ndarray, R: np.ndarray, target_world: np.ndarray) -> np.ndarray:
+        """[tip - target; x.h; y.h]: tip error and the trocar point's offsets across the shaft [m]."""
+        w = self.trocar.origin - tip
+        residual = np.empty(5)
+        residual[:3] = tip - target_world
+        residual[3] = w @ R[:, 1]
+        residual[4] = -(w @ R[:, 0])
+        return residual
+
+    def tip_and_rcm(self, q: np.ndarray, data: pin.Data | None = None) -> tuple[np.ndarray, float]:
+        """Tip position in the trocar frame [m] and RCM error [m] at joints ``q``.
+
+        Args:
+            q: joint angles [rad].
+            data: a pinocchio workspace of the robot's model to use instead of this
+                object's own (so another thread or loop can call it safely).
+        """
+        data = self._data if data is None else data
+        pin.forwardKinematics(self._model, data, np.asarray(q, float))
+        pose = pin.updateFramePlacement(self._model, data, self._tip_id).homogeneous  # one copy out of C++
+        d = pose[:3, 3] - self._origin
+        z = pose[:3, 2]
+        # the RCM error is the part of (tip - trocar) across the shaft (not |d|^2 - (d.z)^2, which
+        # cancels to a 1e-9 m floor)
+        lateral = d - (d @ z) * z
+        return d @ self._trocar_rotation, math.sqrt(lateral @ lateral)
+
+    def rcm_error(self, q: np.ndarray) -> float:
+        """Distance from the trocar point to the shaft line at ``q`` [m]."""
+        return self.tip_and_rcm(q)[1]
+
+    def tip_position(self, q: np.ndarray) -> np.ndarray:
+        """Tip position in the trocar frame at ``q`` [m]."""
+        return self.tip_and_rcm(q)[0]
+
+    def tip_error(self, q: np.ndarray, target: np.ndarray) -> float:
+        """Distance from the tip at ``q`` to a target in the trocar frame [m]."""
+        return float(np.linalg.norm(self.tip_position(q) - np.asarray(target, float)))
+
+    # ---- position level -------------------------------------------------------------
+
+    def _newton(self, target_world: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, bool, int]:
+        """Minimum-norm Newton iterations towards a world tip target; returns (q, converged, iterations)."""
+        q = np.array(q_seed, float)
+        for iteration in range(self.max_iterations + 1):
+            tip, R, J = self._kinematics(q)
+            residual = self._residual(tip, R, target_world)
+            if np.abs(residual).max() < self.tolerance:
+                return q, bool(R[:, 2] @ (tip - self.trocar.origin) > 0.0), iteration
+            if iteration == self.max_iterations:
+                break
+            A = self._constraint_jacobian(tip, R, J)
+            try:
+                step = A.T @ np.linalg.solve(A @ A.T, -residual)
+            except np.linalg.LinAlgError:  # exactly singular: no direction to move in
+                return q, False, iteration
+            largest = np.abs(step).max()
+            if largest > self.max_step:
+                step *= self.max_step / largest
+            q += step
+        converged = np.abs(residual).max() < 1e-9 and R[:, 2] @ (tip - self.trocar.origin) > 0.0
+        return q, bool(converged), self.max_iterations
+
+    def _feasible(self, q: np.ndarray) -> str | None:
+        """Name of the joint-space limit ``q`` violates, or None."""
+        if np.any(q < self._lower) or np.any(q > self._upper):
+            return "joint_limit"
+        if abs(np.sin(q[4])) < np.sin(self._wrist_margin):
+            return "singular"
+        return None
+
+    def _attempt(self, target: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, str | None, int]:
+        q, converged, iterations = self._newton(self.trocar.to_world(target), q_seed)
+        if not converged:
+            return q, "workspace", iterations
+        return q, self._feasible(q), iterations
+
+    def solve_report(self, tip_target: np.ndarray, q_seed: np.ndarray) -> TrocarSolution:
+        """Joints that put the tip on a target with the shaft through the trocar, with a report.
+
+        An unreachable target is replaced by the nearest feasible one: first the depth
+        and cone limits are applied, then, if the joints would leave their limits, come
+        too close to the wrist singularity or find no solution, the target is moved
+        back along the segment from the seed's tip to it, to the last feasible point.
+
+        Args:
+            tip_target: tip target in the trocar frame [m].
+            q_seed: current joints [rad]; the solution stays on their IK branch.
+
+        Returns:
+            The solution; ``limits_acted`` names every limit that moved the target.
+        """
+        target = np.asarray(tip_target, float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise ConfigurationError(f"tip target {tip_target!r} must be three finite numbers [m]")
+        q_seed = np.asarray(q_seed, float)
+        if q_seed.shape != (6,) or not np.all(np.isfinite(q_seed)):
+            raise ConfigurationError(f"q_seed {q_seed!r} must be six finite joint angles [rad]")
+        target, acted = self.trocar.clamp(target)
+        q, failure, iterations = self._attempt(target, q_seed)
+        if failure is not None:
+            acted = acted + (failure,)
+            start = self.tip_position(q_seed)
+            start_q, start_failure, _ = self._attempt(start, q_seed)
+            if start_failure is not None or self.rcm_error(q_seed) > 1e-6:
+                raise UnreachableTargetError(
+                    f"tip target {np.round(target, 4).tolist()} m (trocar frame) is unreachable ({failure}) and the "
+                    f"seed {np.round(q_seed, 4).tolist()} rad is not a feasible point to fall back to"
+                )
+            good_fraction, good_q = 0.0, start_q
+            low, high = 0.0, 1.0
+            for _ in range(20):  # bisection to 1e-6 of the step
+                middle = 0.5 * (low + high)
+                q_mid, failure_mid, iterations = self._attempt(start + middle * (target - start), good_q)
+                if failure_mid is None:
+                    low, good_fraction, good_q = middle, middle, q_mid
+                else:
+                    high = middle
+            target = start + good_fraction * (target - start)
+            q = good_q
+        return TrocarSolution(
+            q=q,
+            target=target,
+            limits_acted=acted,
+            rcm_error=self.rcm_error(q),
+            tip_error=self.tip_error(q, target),
+            iterations=iterations,
+        )
+
+    def solve(self, tip_target: np.ndarray, q_seed: np.ndarray) -> np.ndarray:
+        """Joints [rad] that put the tip on ``tip_target`` (trocar frame [m]) through the trocar.
+
+        See :meth:`solve_report` for the handling of unreachable targets.
+        """
+        return self.solve_report(tip_target, q_seed).q
+
+    def home(self) -> np.ndarray:
+        """Joints [rad] at the trocar's home target, solved from :data:`HOME_SEED`."""
+        solution = self.solve_report(self.trocar.home_target, HOME_SEED)
+        if solution.limits_acted:
+            raise UnreachableTargetError(
+                f"home target {self.trocar.home_target.tolist()} m is not reachable: {solution.limits_acted}"
+            )
+        return solution.q
+
+    def check_reachable(self, tip_target: np.ndarray, q_seed: np.ndarray, label: str = "target") -> np.ndarray:
+        """Like :meth:`solve` but raise :class:`UnreachableTargetError` instead of clamping."""
+        solution = self.solve_report(tip_target, q_seed)
+        if solution.limits_acted:
+            point = np.round(np.asarray(tip_target, float) * 1000.0, 2).tolist()
+            raise UnreachableTargetError(
+                f"{label} at {point} mm (trocar frame) is not reachable: {', '.join(solution.limits_acted)}"
+            )
+        return solution.q
+
+    # ---- rate level -----------------------------------------------------------------
+
+    def joint_rates(self, q: np.ndarray, tip_velocity: np.ndarray) -> np.ndarray:
+        """Minimum-norm joint velocity that moves the tip at ``tip_velocity`` through the trocar.
+
+        Args:
+            q: joints on the constraint (shaft through the trocar) [rad].
+            tip_velocity: tip velocity in the trocar frame [m/s].
+
+        Returns:
+            Joint velocities [rad/s].
+        """
+        tip, R, J = self._kinematics(q)
+        A = self._constraint_jacobian(tip, R, J)
+        return self._velocity_solution(A, tip_velocity)
+
+    def _velocity_solution(self, A: np.ndarray, tip_velocity: np.ndarray) -> np.ndarray:
+        """Minimum-norm qd with A qd = [tip velocity (world); 0, 0]."""
+        rhs = np.concatenate([self.trocar.vector_to_world(tip_velocity), np.zeros(2)])
+        return A.T @ np.linalg.solve(A @ A.T, rhs)
+
+    def joint_reference(
+        self,
+        q: np.ndarray,
+        tip_velocity: np.ndarray,
+        tip_acceleration: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint velocity and acceleration consistent with a smooth tip motion.
+
+        The acceleration solves ``A qdd = b - Adot qd`` with the same minimum-norm
+        choice as :meth:`joint_rates`, so ``qdd`` is the derivative of ``qd``.
+
+        Args:
+            q: joints on the constraint [rad].
+            tip_velocity: tip velocity in the trocar frame [m/s].
+            tip_acceleration: tip acceleration in the trocar frame [m/s^2].
+
+        Returns:
+            (qd [rad/s], qdd [rad/s^2]).
+        """
+        tip, R, J = self._kinematics(q)  # copies: they outlive the next forwardKinematics
+        A = self._constraint_jacobian(tip, R, J)
+        qd = self._velocity_solution(A, tip_velocity)
+        model, data = self._model, self._data
+        pin.forwardKinematics(model, data, q, qd, np.zeros(6))
+        pin.updateFramePlacements(model, data)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        velocity = pin.getFrameVelocity(model, data, self._tip_id, frame)
+        drift = pin.getFrameClassicalAcceleration(model, data, self._tip_id, frame)
+        v, omega = velocity.linear, velocity.angular
+        a0, alpha0 = drift.linear, drift.angular
+        z = R[:, 2]
+        w = self.trocar.origin - tip
+        z_dot = _cross(omega, z)
+        # h'' = -a x z - 2 v x z' + w x (alpha x z + omega x z'); the qdd-free part is the drift.
+        h_drift = -_cross(a0, z) - 2.0 * _cross(v, z_dot) + _cross(w, _cross(alpha0, z) + _cross(omega, z_dot))
+        rhs = np.concatenate([self.trocar.vector_to_world(tip_acceleration) - a0, -R[:, :2].T @ h_drift])
+        qdd = A.T @ np.linalg.solve(A @ A.T, rhs)
+        return qd, qdd
+
+    def reference(
+        self, q_seed: np.ndarray, tip: np.ndarray, tip_velocity: np.ndarray, tip_acceleration: np.ndarray
+    ) -> JointReference:
+        """Solve position, velocity and acceleration for one sample of a tip trajectory.
+
+        Args:
+            q_seed: previous joint reference [rad].
+            tip: tip position, trocar frame [m].
+            tip_velocity: tip velocity, trocar frame [m/s].
+            tip_acceleration: tip acceleration, trocar frame [m/s^2].
+
+        Returns:
+            The joint reference; raises :class:`UnreachableTargetError` if ``tip`` is unreachable.
+        """
+        tip = np.asarray(tip, float)
+        clamped, acted = self.trocar.clamp(tip)
+        q, failure, _ = self._attempt(clamped, q_seed)
+        if acted or failure is not None:
+            point = np.round(tip * 1000.0, 2).tolist()
+            reasons = ", ".join(acted + ((failure,) if failure else ()))
+            raise UnreachableTargetError(f"tip target {point} mm (trocar frame) is not reachable: {reasons}")
+        qd, qdd = self.joint_reference(q, tip_velocity, tip_acceleration)
+        return JointReference(q, qd, qdd, tip.copy())
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~10x more for this size)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

@@ -1,0 +1,36 @@
+"""The physical world the controller acts on, and what is measured of it.
+
+The plant (the "true" robot, its friction, sensor model and integrator), external
+disturbances, tip trajectories and the joint references derived from them, the run's
+metrics and the ring buffers behind the live plots. Built on :mod:`telemanip.model`;
+knows nothing of the control laws.
+"""
+
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, Disturbance, parse_amplitude
+from telemanip.sim.disturbance import KINDS as DISTURBANCE_KINDS
+from telemanip.sim.history import History
+from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
+from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
+from telemanip.sim.reference import ReferenceSource, StreamingTrajectoryReference, TrajectoryReference
+from telemanip.sim.trajectory import CircleTrajectory, MinimumJerkTrajectory, PathTrajectory, TipTrajectory
+
+__all__ = [
+    "DEFAULT_AMPLITUDE",
+    "DISTURBANCE_KINDS",
+    "INTEGRATORS",
+    "CircleTrajectory",
+    "Disturbance",
+    "History",
+    "MetricsAccumulator",
+    "MinimumJerkTrajectory",
+    "PathTrajectory",
+    "Plant",
+    "PlantConfig",
+    "ReferenceSource",
+    "RunMetrics",
+    "SensorModel",
+    "StreamingTrajectoryReference",
+    "TipTrajectory",
+    "TrajectoryReference",
+    "parse_amplitude",
+]

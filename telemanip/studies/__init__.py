@@ -1,0 +1,30 @@
+"""Headless studies: one experiment's configuration, the paper's comparison, benchmarks and sweeps.
+
+:class:`ExperimentConfig` and :func:`build_simulation` turn a run's settings into a
+:class:`~telemanip.loop.Simulation`; ``compare``, ``bench`` and ``sweep`` build on them
+(the CLI's commands of the same names). Uses the loop; no viser import.
+"""
+
+from telemanip.studies.bench import StepTiming, format_bench, profile_law, run_bench
+from telemanip.studies.compare import ComparisonResult, format_comparison, run_comparison, write_csv
+from telemanip.studies.experiment import SCENARIOS, ExperimentConfig, build_simulation, make_trajectory
+from telemanip.studies.sweep import Trial, make_grid, run_sweep, summarise
+
+__all__ = [
+    "SCENARIOS",
+    "ComparisonResult",
+    "ExperimentConfig",
+    "StepTiming",
+    "Trial",
+    "build_simulation",
+    "format_bench",
+    "format_comparison",
+    "make_grid",
+    "make_trajectory",
+    "profile_law",
+    "run_bench",
+    "run_comparison",
+    "run_sweep",
+    "summarise",
+    "write_csv",
+]

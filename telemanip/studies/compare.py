@@ -1,0 +1,265 @@
+"""The paper's comparison (its Table 1 and Figures 3-4), run for every law and condition.
+
+Every law runs the paper's experiment (the default circle through the trocar) under
+three conditions, with the same plant seed for all laws:
+
+* ``exact``: the plant is the nominal model; no friction, no disturbance.
+* ``uncertain``: masses and inertias spread by 20 %; friction in the plant but not in
+  the nominal model.
+* ``uncertain_disturbed``: the same plus the sine disturbance.
+
+Then the adaptive fuzzy law is checked against the issue's targets on the default
+circle and on other circles and seeds (:data:`ROBUSTNESS_CIRCLES`, :data:`ROBUSTNESS_SEEDS`).
+"""
+
+import csv
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from telemanip.loop.trace import Trace
+from telemanip.sim.metrics import RunMetrics
+from telemanip.sim.reference import TrajectoryReference
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One column of the comparison: a law and gains that differ from its defaults.
+
+    Attributes:
+        label: name in the table.
+        controller: registered law.
+        gains: gain overrides.
+    """
+
+    label: str
+    controller: str
+    gains: dict = field(default_factory=dict)
+
+
+#: The laws compared, in table order. The SMC appears twice: the paper's sign law and the boundary layer.
+ENTRIES = (
+    Entry("pd_ctc", "pd_ctc"),
+    Entry("smc_ctc sign", "smc_ctc", {"phi": 0.0}),
+    Entry("smc_ctc layer", "smc_ctc"),
+    Entry("fuzzy_smc_ctc", "fuzzy_smc_ctc"),
+    Entry("afsmc_ctc", "afsmc_ctc"),
+    Entry("pd_gravity", "pd_gravity"),
+    Entry("slotine_li", "slotine_li"),
+)
+
+#: name -> changes to the default configuration.
+CONDITIONS: dict[str, dict] = {
+    "exact": {"uncertainty": 0.0, "friction": False, "disturbance": "none"},
+    "uncertain": {"uncertainty": 0.2, "friction": True, "disturbance": "none"},
+    "uncertain_disturbed": {"uncertainty": 0.2, "friction": True, "disturbance": "sine"},
+}
+
+#: The paper's Table 1, mean |e| of joints 1-3 for its adaptive law [rad]; the target is a tenth of it.
+PAPER_MEAN_ERROR_JOINTS_1_3 = (0.004953, 0.003322, 0.00165)
+
+#: Targets of the adaptive fuzzy law on the disturbed condition.
+TARGET_TIP_MAX_MM = 0.25
+TARGET_RCM_MAX_MM = 0.25
+TARGET_SATURATED_FRACTION = 0.001
+
+#: Other circles the targets must hold on: (radius [m], period [s], depth [m]).
+ROBUSTNESS_CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120), (0.025, 5.0, 0.110))
+ROBUSTNESS_SEEDS = (0, 1, 2)
+
+
+@dataclass
+class ComparisonResult:
+    """Everything ``telemanip compare`` prints and writes.
+
+    Attributes:
+        metrics: condition -> entry label -> metrics.
+        traces: condition -> entry label -> sampled time series.
+        robustness: one record per (circle, seed) for the adaptive fuzzy law and the boundary-layer SMC.
+        wall_time_s: total wall time [s].
+    """
+
+    metrics: dict[str, dict[str, RunMetrics]]
+    traces: dict[str, dict[str, Trace]]
+    robustness: list[dict]
+    wall_time_s: float
+
+    def target_checks(self) -> list[tuple[str, float, float, bool]]:
+        """(what, measured, limit, met) for the adaptive fuzzy law on every scenario checked."""
+        checks = []
+        for record in self.robustness:
+            tag = (
+                f"R {1e3 * record['radius']:g} mm, P {record['period']:g} s, "
+                f"d {1e3 * record['depth']:g} mm, seed {record['seed']}"
+            )
+            a = record["afsmc_ctc"]
+            checks.append((f"{tag}: max tip error [mm]", a["tip_error_max_mm"], TARGET_TIP_MAX_MM))
+            checks.append((f"{tag}: max RCM error [mm]", a["rcm_error_max_mm"], TARGET_RCM_MAX_MM))
+            for j, paper in enumerate(PAPER_MEAN_ERROR_JOINTS_1_3):
+                checks.append((f"{tag}: mean |e| joint {j + 1} [rad]", a["joint_error_mean_rad"][j], paper / 10))
+            checks.append((f"{tag}: saturated fraction", a["saturated_fraction"], TARGET_SATURATED_FRACTION))
+            layer = record["smc_ctc layer"]
+            checks.append(
+                (
+                    f"{tag}: chattering mean|dtau| [N m], limit = smc layer",
+                    a["chattering_Nm"],
+                    layer["chattering_Nm"],
+                )
+            )
+            checks.append(
+                (
+                    f"{tag}: ripple mean|d2tau| [N m], limit = smc layer",
+                    a["torque_ripple_Nm"],
+                    layer["torque_ripple_Nm"],
+                )
+            )
+        return [(what, value, limit, value <= limit) for what, value, limit in checks]
+
+    def to_dict(self) -> dict:
+        """JSON-ready record."""
+        return {
+            "conditions": {c: {label: m.to_dict() for label, m in laws.items()} for c, laws in self.metrics.items()},
+            "condition_settings": CONDITIONS,
+            "entries": [{"label": e.label, "controller": e.controller, "gains": e.gains} for e in ENTRIES],
+            "robustness": self.robustness,
+            "targets": [
+                {"what": what, "measured": value, "limit": limit, "met": met}
+                for what, value, limit, met in self.target_checks()
+            ],
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+def run_comparison(
+    base: ExperimentConfig | None = None,
+    entries: tuple[Entry, ...] = ENTRIES,
+    robustness: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> ComparisonResult:
+    """Run every entry under every condition, then the robustness grid.
+
+    Args:
+        base: configuration the conditions modify (the paper's circle by default).
+        entries: the laws to compare.
+        robustness: also run the adaptive fuzzy law and the boundary-layer SMC over
+            :data:`ROBUSTNESS_CIRCLES` x :data:`ROBUSTNESS_SEEDS`.
+        progress: called with one line per finished run.
+    """
+    base = base or ExperimentConfig()
+    say = progress or (lambda line: None)
+    start = time.perf_counter()
+    references: dict[tuple, TrajectoryReference] = {}
+
+    def run(config: ExperimentConfig, trace: Trace | None = None) -> RunMetrics:
+        key = (config.radius, config.period, config.depth, config.dt)
+        simulation = build_simulation(config, references.get(key))
+        references[key] = simulation.reference  # solved once per circle, shared by every law
+        return simulation.run(config.duration, observer=trace, observe_every=10)
+
+    metrics: dict[str, dict[str, RunMetrics]] = {}
+    traces: dict[str, dict[str, Trace]] = {}
+    for condition, changes in CONDITIONS.items():
+        metrics[condition], traces[condition] = {}, {}
+        for entry in entries:
+            trace = Trace()
+            config = replace(base, controller=entry.controller, gains=entry.gains, **changes)
+            m = run(config, trace)
+            metrics[condition][entry.label], traces[condition][entry.label] = m, trace
+            say(
+                f"{condition:20} {entry.label:14} tip max {m.tip_error_max_mm:8.4f} mm  "
+                f"RCM max {m.rcm_error_max_mm:8.4f} mm"
+            )
+    records = []
+    if robustness:
+        by_label = {e.label: e for e in ENTRIES}
+        for radius, period, depth in ROBUSTNESS_CIRCLES:
+            for seed in ROBUSTNESS_SEEDS:
+                record = {"radius": radius, "period": period, "depth": depth, "seed": seed}
+                for label in ("afsmc_ctc", "smc_ctc layer"):
+                    entry = by_label[label]
+                    config = replace(
+                        base,
+                        controller=entry.controller,
+                        gains=entry.gains,
+                        radius=radius,
+                        period=period,
+                        depth=depth,
+                        seed=seed,
+                        **CONDITIONS["uncertain_disturbed"],
+                    )
+                    record[label] = run(config).to_dict()
+                records.append(record)
+                say(
+                    f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "
+                    f"afsmc_ctc tip max {record['afsmc_ctc']['tip_error_max_mm']:.4f} mm"
+                )
+    return ComparisonResult(metrics, traces, records, time.perf_counter() - start)
+
+
+def format_comparison(result: ComparisonResult) -> str:
+    """The paper's Table 1 layout per condition, plus tip, RCM, torque and chattering, then the targets."""
+    lines = []
+    for condition, laws in result.metrics.items():
+        lines.append(f"== {condition}: {CONDITIONS[condition]}")
+        header = f"{'law':15}" + "".join(f"{'e' + str(j + 1) + ' mean':>10}{'max':>9}" for j in range(6))
+        header += f"{'tip max':>9}{'tip rms':>9}{'RCM max':>9}{'tau rms':>9}{'chatter':>9}{'ripple':>9}{'sat':>7}"
+        units = (
+            f"{'':15}"
+            + f"{'[rad]':>10}{'[rad]':>9}" * 6
+            + f"{'[mm]':>9}{'[mm]':>9}{'[mm]':>9}{'[N m]':>9}{'[N m]':>9}{'[N m]':>9}{'[%]':>7}"
+        )
+        lines += [header, units]
+        for label, m in laws.items():
+            row = f"{label:15}"
+            row += "".join(
+                f"{mean:10.2e}{mx:9.1e}" for mean, mx in zip(m.joint_error_mean_rad, m.joint_error_max_rad, strict=True)
+            )
+            tau_rms = (sum(v * v for v in m.torque_rms_Nm) / 6) ** 0.5
+            row += f"{m.tip_error_max_mm:9.4f}{m.tip_error_rms_mm:9.4f}{m.rcm_error_max_mm:9.4f}{tau_rms:9.2f}"
+            row += f"{m.chattering_Nm:9.3f}{m.torque_ripple_Nm:9.4f}{100 * m.saturated_fraction:7.2f}"
+            lines.append(row)
+        lines.append("")
+    checks = result.target_checks()
+    if checks:
+        met = sum(ok for *_, ok in checks)
+        lines.append(
+            f"== targets of afsmc_ctc (uncertain_disturbed, {len(result.robustness)} circles x seeds): "
+            f"{met}/{len(checks)} met"
+        )
+        worst: dict[str, tuple[float, float]] = {}
+        for what, value, limit, _ in checks:
+            kind = what.split(": ", 1)[1]
+            ratio = value / limit if limit > 0 else float("inf")
+            if kind not in worst or ratio > worst[kind][0] / worst[kind][1]:
+                worst[kind] = (value, limit)
+        for kind, (value, limit) in worst.items():
+            verdict = "met" if value <= limit else "MISSED"
+            lines.append(f"  worst {kind:48} {value:10.4g}  limit {limit:10.4g}  {verdict}")
+    lines.append(f"({result.wall_time_s:.0f} s wall time)")
+    return "\n".join(lines)
+
+
+CSV_FIELDS = (
+    ["condition", "law"]
+    + [f"joint{j + 1}_mean_rad" for j in range(6)]
+    + [f"joint{j + 1}_max_rad" for j in range(6)]
+    + ["tip_max_mm", "tip_rms_mm", "rcm_max_mm", "rcm_rms_mm"]
+    + [f"torque_rms_joint{j + 1}_Nm" for j in range(6)]
+    + ["chattering_Nm", "torque_ripple_Nm", "saturated_fraction"]
+)
+
+
+def write_csv(result: ComparisonResult, path: Path) -> None:
+    """One row per condition and law, units in the column names."""
+    with open(path, "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(CSV_FIELDS)
+        for condition, laws in result.metrics.items():
+            for label, m in laws.items():
+                writer.writerow(
+                    [condition, label, *m.joint_error_mean_rad, *m.joint_error_max_rad]
+                    + [m.tip_error_max_mm, m.tip_error_rms_mm, m.rcm_error_max_mm, m.rcm_error_rms_mm]
+                    + [*m.torque_rms_Nm, m.chattering_Nm, m.torque_ripple_Nm, m.saturated_fraction]
+                )

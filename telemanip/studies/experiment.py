@@ -1,0 +1,137 @@
+"""A run's whole configuration, and the one function that builds its Simulation."""
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from telemanip.controllers import CONTROLLERS, make_controller
+from telemanip.errors import ConfigurationError
+from telemanip.loop.simulation import Simulation
+from telemanip.model.robot import puma560
+from telemanip.model.trocar import TrocarKinematics, default_trocar
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
+from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
+from telemanip.sim.reference import TrajectoryReference
+from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory, TipTrajectory
+
+SCENARIOS = ("circle", "path")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything that defines a headless run (the CLI's options).
+
+    Attributes:
+        controller: registered law name.
+        scenario: ``"circle"`` or ``"path"``.
+        radius: circle radius [m].
+        period: circle period [s].
+        depth: circle insertion depth [m].
+        duration: simulated time [s].
+        uncertainty: relative spread of the true robot's masses and inertias.
+        disturbance: ``none``, ``sine``, ``step`` or ``noise``.
+        disturbance_amplitude: per-joint amplitude [N m].
+        disturbance_frequency: sine frequency or noise bandwidth [Hz].
+        seed: seed of the perturbation, noise and disturbance.
+        path: CSV file of the path scenario.
+        friction: include friction in the plant.
+        sensor_noise: add encoder quantisation and sensor noise.
+        payload_mass: unknown point load at the tip [kg].
+        dt: control period [s].
+        substeps: plant sub-steps per control period.
+        integrator: plant integrator.
+        gains: controller gains by name (defaults if empty).
+    """
+
+    controller: str = "pd_ctc"
+    scenario: str = "circle"
+    radius: float = 0.020
+    period: float = 4.0
+    depth: float = 0.100
+    duration: float = 8.0
+    uncertainty: float = 0.2
+    disturbance: str = "sine"
+    disturbance_amplitude: tuple[float, ...] = DEFAULT_AMPLITUDE
+    disturbance_frequency: float = 1.0
+    seed: int = 0
+    path: str | None = None
+    friction: bool = True
+    sensor_noise: bool = False
+    payload_mass: float = 0.0
+    dt: float = 1e-3
+    substeps: int = 1
+    integrator: str = "semi_implicit_euler"
+    gains: dict = field(default_factory=dict)
+
+    def validate(self) -> None:
+        """Raise ConfigurationError naming the first bad value."""
+        if self.controller not in CONTROLLERS:
+            raise ConfigurationError(f"unknown controller {self.controller!r}; known: {', '.join(CONTROLLERS)}")
+        if self.scenario not in SCENARIOS:
+            raise ConfigurationError(f"unknown scenario {self.scenario!r}; known: {', '.join(SCENARIOS)}")
+        for name, unit in (("radius", "m"), ("period", "s"), ("depth", "m"), ("duration", "s")):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ConfigurationError(f"{name} {value!r} {unit} must be positive")
+        if self.scenario == "path" and not self.path:
+            raise ConfigurationError("scenario 'path' needs --path FILE")
+        if self.disturbance not in KINDS:
+            raise ConfigurationError(f"unknown disturbance {self.disturbance!r}; known: {', '.join(KINDS)}")
+        parse_amplitude(self.disturbance_amplitude)
+        if self.integrator not in INTEGRATORS:
+            raise ConfigurationError(f"unknown integrator {self.integrator!r}; known: {', '.join(INTEGRATORS)}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready record of the configuration."""
+        record = asdict(self)
+        record["disturbance_amplitude"] = list(parse_amplitude(self.disturbance_amplitude))
+        return record
+
+
+def make_trajectory(config: ExperimentConfig) -> TipTrajectory:
+    """The tip trajectory of the configured scenario."""
+    if config.scenario == "circle":
+        return CircleTrajectory(radius=config.radius, period=config.period, depth=config.depth)
+    return PathTrajectory.from_csv(config.path)
+
+
+def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | None = None) -> Simulation:
+    """Build the nominal model, the true robot, the plant, the reference and the controller.
+
+    The controller gets the nominal model only: no friction, no disturbance, no
+    perturbation, no payload.
+
+    Args:
+        config: the run's configuration.
+        reference: a joint reference already solved for this scenario and ``dt``
+            (e.g. from an earlier run), reused instead of solving it again.
+
+    Raises:
+        ConfigurationError: a bad option.
+        UnreachableTargetError: the scenario's start leaves the workspace.
+    """
+    config.validate()
+    nominal = puma560()
+    true_robot = nominal.perturbed(config.uncertainty, seed=config.seed, payload_mass=config.payload_mass)
+    kinematics = TrocarKinematics(nominal, default_trocar())
+    if reference is None:
+        reference = TrajectoryReference(kinematics, make_trajectory(config), config.dt)
+    elif reference.dt != config.dt:
+        raise ConfigurationError(f"the reused reference has dt {reference.dt!r} s, the run {config.dt!r} s")
+    plant_config = PlantConfig(
+        dt=config.dt,
+        substeps=config.substeps,
+        integrator=config.integrator,
+        friction=config.friction,
+        sensor=SensorModel.realistic() if config.sensor_noise else SensorModel(),
+        disturbance=Disturbance(
+            kind=config.disturbance,
+            amplitude=parse_amplitude(config.disturbance_amplitude),
+            frequency=config.disturbance_frequency,
+            seed=config.seed,
+        ),
+        seed=config.seed,
+    )
+    plant = Plant(true_robot, plant_config, reference.initial_q)
+    controller = make_controller(config.controller, nominal, dt=config.dt, **config.gains)
+    return Simulation(plant, controller, reference, kinematics)

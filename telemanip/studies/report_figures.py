@@ -1,0 +1,67 @@
+"""The comparison's figures as PNG (the paper's Figures 3-4 and error-versus-time), with matplotlib.
+
+matplotlib is an optional dependency (``pip install 'telemanip[report]'``); nothing
+else in the library imports this module.
+"""
+
+from pathlib import Path
+
+from telemanip.errors import ConfigurationError
+from telemanip.studies.compare import ComparisonResult
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")  # files only, never a window
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise ConfigurationError("the figures need matplotlib: pip install 'telemanip[report]'") from None
+    return plt
+
+
+def write_figures(result: ComparisonResult, directory: Path) -> list[Path]:
+    """Per condition: desired and actual tip x, y, z per law, and tip/RCM error versus time.
+
+    Returns:
+        The files written.
+    """
+    plt = _pyplot()
+    written = []
+    for condition, traces in result.traces.items():
+        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        first = next(iter(traces.values()))
+        for i, axis_name in enumerate("xyz"):
+            ax = axes[i]
+            ax.plot(first.t, 1e3 * first.tip_reference[:, i], "k--", lw=2.0, label="desired")
+            for label, trace in traces.items():
+                ax.plot(trace.t, 1e3 * trace.tip[:, i], lw=0.9, label=label)
+            ax.set_ylabel(f"tip {axis_name} [mm]")
+            ax.grid(alpha=0.3)
+        axes[0].set_title(f"Tip position in the trocar frame, desired and actual ({condition})")
+        axes[0].legend(fontsize=7, ncol=4, loc="upper right")
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        path = directory / f"tip_xyz_{condition}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+        fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+        for label, trace in traces.items():
+            axes[0].semilogy(trace.t[1:], 1e3 * trace.tip_error[1:] + 1e-6, lw=0.9, label=label)
+            axes[1].semilogy(trace.t[1:], 1e3 * trace.rcm_error[1:] + 1e-6, lw=0.9, label=label)
+        axes[0].set_ylabel("tip error [mm]")
+        axes[1].set_ylabel("RCM error [mm]")
+        axes[1].set_xlabel("time [s]")
+        axes[0].set_title(f"Tip and trocar (RCM) error versus time ({condition})")
+        axes[0].legend(fontsize=7, ncol=4, loc="lower right")
+        for ax in axes:
+            ax.grid(alpha=0.3, which="both")
+        fig.tight_layout()
+        path = directory / f"errors_{condition}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

@@ -1,0 +1,338 @@
+"""Monte Carlo robustness sweeps: laws x uncertainty levels x disturbance amplitudes x seeds.
+
+Every trial is one headless run of the paper's circle, fully determined by its
+parameters, so the same grid gives the same numbers serially, on a local process
+pool, or on a Ray cluster. :func:`run_trial` is the one trial function all three
+backends call.
+
+Results go to ``DIR/trials.csv``, one row per trial, appended (and flushed to disk)
+as each trial finishes. Re-running the same command reads the file and skips the
+trials already there, so a killed sweep loses at most the trials in flight; a line
+cut short by the kill is dropped on resume.
+"""
+
+import csv
+import itertools
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from telemanip.controllers import CONTROLLERS
+from telemanip.errors import ConfigurationError
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+BACKENDS = ("local", "ray")
+
+#: Columns of trials.csv: the trial's parameters, then its results (units in the names).
+PARAMETERS = ("trial", "law", "uncertainty", "amplitude_scale", "seed", "duration_s")
+RESULTS = (
+    "tip_max_mm",
+    "tip_rms_mm",
+    "rcm_max_mm",
+    "rcm_rms_mm",
+    *(f"joint{j + 1}_mean_rad" for j in range(6)),
+    "saturated_fraction",
+    "chattering_Nm",
+    "wall_time_s",
+)
+COLUMNS = PARAMETERS + RESULTS
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One cell of the grid.
+
+    Attributes:
+        law: registered controller.
+        uncertainty: relative spread of the true masses and inertias.
+        amplitude_scale: sine disturbance amplitude as a multiple of the default (5, 5, 2, 0.5, 0.5, 0.2 N m).
+        seed: seed of the perturbation and the disturbance.
+        duration: simulated time [s].
+    """
+
+    law: str
+    uncertainty: float
+    amplitude_scale: float
+    seed: int
+    duration: float
+
+    @property
+    def key(self) -> str:
+        """A stable identifier, the ``trial`` column."""
+        return f"{self.law}|u={self.uncertainty:g}|a={self.amplitude_scale:g}|s={self.seed}|d={self.duration:g}"
+
+
+def make_grid(
+    laws: Iterable[str], uncertainties: Iterable[float], amplitudes: Iterable[float], seeds: int, duration: float
+) -> list[Trial]:
+    """Every combination, in a fixed order; validates each value."""
+    laws, uncertainties, amplitudes = list(laws), list(uncertainties), list(amplitudes)
+    for law in laws:
+        if law not in CONTROLLERS:
+            raise ConfigurationError(f"unknown law {law!r}; known: {', '.join(CONTROLLERS)}")
+    for u in uncertainties:
+        if not (math.isfinite(u) and 0.0 <= u < 1.0):
+            raise ConfigurationError(f"uncertainty {u!r} must lie in [0, 1)")
+    for a in amplitudes:
+        if not (math.isfinite(a) and a >= 0.0):
+            raise ConfigurationError(f"disturbance amplitude scale {a!r} must be >= 0")
+    if seeds < 1:
+        raise ConfigurationError(f"--seeds {seeds!r} must be >= 1")
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ConfigurationError(f"--duration {duration!r} s must be positive")
+    if not (laws and uncertainties and amplitudes):
+        raise ConfigurationError("the grid is empty: give at least one law, uncertainty and amplitude")
+    return [
+        Trial(law, float(u), float(a), seed, float(duration))
+        for law, u, a, seed in itertools.product(laws, uncertainties, amplitudes, range(seeds))
+    ]
+
+
+_REFERENCES: dict = {}  # per worker process: the circle's joint reference, solved once
+
+
+def run_trial(trial: Trial) -> dict:
+    """Run one trial and return its row (the function every backend calls)."""
+    config = ExperimentConfig(
+        controller=trial.law,
+        uncertainty=trial.uncertainty,
+        disturbance="sine" if trial.amplitude_scale > 0.0 else "none",
+        disturbance_amplitude=tuple(trial.amplitude_scale * a for a in DEFAULT_AMPLITUDE),
+        seed=trial.seed,
+        duration=trial.duration,
+    )
+    key = (config.radius, config.period, config.depth, config.dt)
+    start = time.perf_counter()
+    simulation = build_simulation(config, _REFERENCES.get(key))
+    _REFERENCES[key] = simulation.reference
+    m = simulation.run(trial.duration)
+    return {
+        "trial": trial.key,
+        "law": trial.law,
+        "uncertainty": trial.uncertainty,
+        "amplitude_scale": trial.amplitude_scale,
+        "seed": trial.seed,
+        "duration_s": trial.duration,
+        "tip_max_mm": m.tip_error_max_mm,
+        "tip_rms_mm": m.tip_error_rms_mm,
+        "rcm_max_mm": m.rcm_error_max_mm,
+        "rcm_rms_mm": m.rcm_error_rms_mm,
+        **{f"joint{j + 1}_mean_rad": m.joint_error_mean_rad[j] for j in range(6)},
+        "saturated_fraction": m.saturated_fraction,
+        "chattering_Nm": m.chattering_Nm,
+        "wall_time_s": time.perf_counter() - start,
+    }
+
+
+class ResultsFile:
+    """trials.csv: read what is done, append rows durably as they come.
+
+    Args:
+        path: the CSV file (created with its header if missing).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.done: dict[str, dict] = {}
+        if path.exists():
+            self._recover()
+        else:
+            with open(path, "w", newline="") as stream:
+                csv.writer(stream).writerow(COLUMNS)
+
+    def _recover(self) -> None:
+        """Load the complete rows; cut off a last line a kill left half written."""
+        data = self.path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data):
+            with open(self.path, "r+b") as stream:
+                stream.truncate(end)
+        rows = list(csv.DictReader(data[:end].decode().splitlines()))
+        header = data[: data.find(b"\n")].decode().strip().split(",") if data else []
+        if header != list(COLUMNS):
+            raise ConfigurationError(f"{self.path} is not a trials file of this version (header {header})")
+        for row in rows:
+            if len(row) == len(COLUMNS) and all(v not in (None, "") for v in row.values()):
+                self.done[row["trial"]] = row
+
+    def append(self, row: dict) -> None:
+        """Write one row and make it durable before returning."""
+        with open(self.path, "a", newline="") as stream:
+            csv.writer(stream).writerow([row[c] for c in COLUMNS])
+            stream.flush()
+            os.fsync(stream.fileno())
+        self.done[row["trial"]] = {c: str(row[c]) for c in COLUMNS}
+
+
+def _local(trials: list[Trial], workers: int) -> Iterator[dict]:
+    if workers == 1:
+        for trial in trials:
+            yield run_trial(trial)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(run_trial, trial) for trial in trials}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+
+
+def _ray(trials: list[Trial], workers: int, address: str | None) -> Iterator[dict]:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigurationError("the ray backend needs Ray: pip install 'telemanip[cluster]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(run_trial)
+        pending = [remote.remote(trial) for trial in trials]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                yield ray.get(ref)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def progress_bar(done: int, total: int, started: float, width: int = 30) -> str:
+    """``[#########---------]  12/40 trials  3.1 trials/s  ETA 9 s``"""
+    fraction = done / total if total else 1.0
+    elapsed = time.perf_counter() - started
+    rate = done / elapsed if elapsed > 0 and done else 0.0
+    eta = (total - done) / rate if rate > 0 else float("nan")
+    bar = "#" * int(width * fraction) + "-" * (width - int(width * fraction))
+    return f"[{bar}] {done:4d}/{total} trials  {rate:5.2f} trials/s  ETA {eta:5.0f} s"
+
+
+def run_sweep(
+    trials: list[Trial],
+    out: Path,
+    workers: int = 0,
+    backend: str = "local",
+    address: str | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Run the trials not yet in ``out/trials.csv``, appending each row as it finishes.
+
+    Args:
+        trials: the grid.
+        out: the results folder (created).
+        workers: processes (0: all cores).
+        backend: ``local`` or ``ray``.
+        address: Ray cluster to join (a local Ray instance if None).
+        progress: called with a progress line after every trial.
+
+    Returns:
+        ``{"ran": n, "skipped": n, "wall_time_s": s, "trials_per_s": r, "workers": w}``.
+    """
+    if backend not in BACKENDS:
+        raise ConfigurationError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ConfigurationError(f"--workers {workers!r} must be >= 1")
+    out.mkdir(parents=True, exist_ok=True)
+    results = ResultsFile(out / "trials.csv")
+    todo = [trial for trial in trials if trial.key not in results.done]
+    say = progress or (lambda line: None)
+    started = time.perf_counter()
+    runner = _local(todo, workers) if backend == "local" else _ray(todo, workers, address)
+    for count, row in enumerate(runner, start=1):
+        results.append(row)
+        say(progress_bar(count, len(todo), started))
+    elapsed = time.perf_counter() - started
+    return {
+        "ran": len(todo),
+        "skipped": len(trials) - len(todo),
+        "wall_time_s": elapsed,
+        "trials_per_s": len(todo) / elapsed if todo and elapsed > 0 else 0.0,
+        "workers": workers,
+    }
+
+
+def summarise(out: Path) -> list[dict]:
+    """Median, 95th percentile and worst tip and RCM error per law and uncertainty level."""
+    rows = list(ResultsFile(out / "trials.csv").done.values())
+    groups: dict[tuple[str, float], list[dict]] = {}
+    for row in rows:
+        groups.setdefault((row["law"], float(row["uncertainty"])), []).append(row)
+    summary = []
+    for (law, uncertainty), members in sorted(groups.items()):
+        entry = {"law": law, "uncertainty": uncertainty, "trials": len(members)}
+        for column in ("tip_max_mm", "rcm_max_mm"):
+            values = np.array([float(m[column]) for m in members])
+            entry[f"{column}_median"] = float(np.median(values))
+            entry[f"{column}_p95"] = float(np.percentile(values, 95))
+            entry[f"{column}_worst"] = float(values.max())
+        summary.append(entry)
+    return summary
+
+
+def format_summary(summary: list[dict]) -> str:
+    """The summary table, every number with its unit."""
+    lines = [
+        f"{'law':16}{'uncertainty':>12}{'trials':>8}{'tip max: median':>17}{'p95':>9}{'worst':>9}"
+        f"{'RCM max: median':>17}{'p95':>9}{'worst':>9}",
+        f"{'':16}{'[-]':>12}{'':>8}{'[mm]':>17}{'[mm]':>9}{'[mm]':>9}{'[mm]':>17}{'[mm]':>9}{'[mm]':>9}",
+    ]
+    for e in summary:
+        lines.append(
+            f"{e['law']:16}{e['uncertainty']:12g}{e['trials']:8d}{e['tip_max_mm_median']:17.4f}"
+            f"{e['tip_max_mm_p95']:9.4f}{e['tip_max_mm_worst']:9.4f}{e['rcm_max_mm_median']:17.4f}"
+            f"{e['rcm_max_mm_p95']:9.4f}{e['rcm_max_mm_worst']:9.4f}"
+        )
+    return "\n".join(lines)
+
+
+def write_summary(summary: list[dict], out: Path) -> None:
+    """summary.csv beside trials.csv."""
+    if not summary:
+        return
+    with open(out / "summary.csv", "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(summary[0]))
+        writer.writeheader()
+        writer.writerows(summary)
+
+
+def write_box_plots(out: Path) -> Path | None:
+    """Box plots of the max tip and RCM error per law and uncertainty (PNG); None without matplotlib."""
+    try:
+        from telemanip.studies.report_figures import _pyplot
+
+        plt = _pyplot()
+    except ConfigurationError as error:
+        print(f"telemanip: {error}; no box plots", file=sys.stderr)
+        return None
+    rows = list(ResultsFile(out / "trials.csv").done.values())
+    groups: dict[str, list[dict]] = {}
+    for row in rows:
+        groups.setdefault(f"{row['law']}\nu={float(row['uncertainty']):g}", []).append(row)
+    labels = sorted(groups)
+    fig, axes = plt.subplots(1, 2, figsize=(max(8, 1.2 * len(labels) + 3), 4.5))
+    for ax, column, title in (
+        (axes[0], "tip_max_mm", "max tip error [mm]"),
+        (axes[1], "rcm_max_mm", "max RCM error [mm]"),
+    ):
+        ax.boxplot([[float(r[column]) for r in groups[label]] for label in labels], tick_labels=labels)
+        ax.set_yscale("log")
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+        ax.tick_params(axis="x", labelsize=8)
+    fig.tight_layout()
+    path = out / "box_plots.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,42 @@
+"""Teleoperation: the surgeon's master, the safety supervisor and the live session behind the app.
+
+The master mapping (scale, clutch, limits), the tremor filter and speed limit, the live
+joint reference through the trocar, the safety supervisor and its event log, the
+real-time runner, the session (law switching, recorder) and the engine process that runs
+it away from the viewer's GIL. Uses the loop; no viser import.
+"""
+
+from telemanip.teleop.engine_process import RemoteSession
+from telemanip.teleop.live_reference import TeleopReference
+from telemanip.teleop.master import MasterLimits, MasterMapping
+from telemanip.teleop.realtime import LoopStats, RealTimeRunner
+from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
+from telemanip.teleop.session import (
+    HISTORY_RATE_HZ,
+    HISTORY_SECONDS,
+    SCENARIOS,
+    PlantSettings,
+    SessionState,
+    TeleopSession,
+)
+from telemanip.teleop.tip_filter import TipFilter
+
+__all__ = [
+    "HISTORY_RATE_HZ",
+    "HISTORY_SECONDS",
+    "SCENARIOS",
+    "SEVERITIES",
+    "LoopStats",
+    "MasterLimits",
+    "MasterMapping",
+    "PlantSettings",
+    "RealTimeRunner",
+    "RemoteSession",
+    "SafetyEvent",
+    "SafetyLimits",
+    "SafetySupervisor",
+    "SessionState",
+    "TeleopReference",
+    "TeleopSession",
+    "TipFilter",
+]

@@ -1,0 +1,506 @@
+"""A live teleoperation session: the engine behind the browser app, usable headless.
+
+It owns one :class:`Simulation` and runs it on a :class:`RealTimeRunner`. Each
+control step the master target goes through the tremor filter and the trocar IK
+into the controller, the :class:`SafetySupervisor` checks the torque, and the plant
+is stepped. Every change requested from another thread is queued and applied in
+the loop's thread between two steps. The user interface reads only published
+copies: :attr:`latest`, :attr:`history` and :attr:`events`.
+
+Headless use (tests, scripts): do not start the runner; call :meth:`advance`.
+"""
+
+import csv
+import threading
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from telemanip.controllers import CONTROLLERS, Controller, make_controller
+from telemanip.errors import ConfigurationError, TelemanipError
+from telemanip.loop.simulation import Simulation, Snapshot
+from telemanip.model.robot import puma560
+from telemanip.model.trocar import TrocarKinematics, default_trocar
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
+from telemanip.sim.history import History
+from telemanip.sim.plant import Plant, PlantConfig, SensorModel
+from telemanip.sim.reference import StreamingTrajectoryReference
+from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory
+from telemanip.teleop.live_reference import TeleopReference
+from telemanip.teleop.master import MasterLimits, MasterMapping
+from telemanip.teleop.realtime import LoopStats, RealTimeRunner
+from telemanip.teleop.safety import SafetyLimits, SafetySupervisor
+
+SCENARIOS = ("teleoperation", "circle", "path")
+
+#: Time constant of the bumpless transfer when the law is switched live [s].
+BUMPLESS_BLEND_S = 0.2
+
+#: Samples per second kept for the live plots [Hz], and how many seconds.
+HISTORY_RATE_HZ = 100
+HISTORY_SECONDS = 10.0
+
+#: How often the loop publishes :attr:`TeleopSession.latest` [Hz]: a little above 30, so that
+#: a viewer drawing each new state shows at least 30 frames a second after its own overhead.
+PUBLISH_RATE_HZ = 36.0
+
+#: Rows per second of the master-path recorder [Hz], and the most it keeps [s].
+RECORD_RATE_HZ = 50
+RECORD_MAX_SECONDS = 600.0
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """What the user may change about the simulated robot.
+
+    Attributes:
+        uncertainty: relative spread of the true masses and inertias.
+        seed: seed of that draw, of the sensor noise and of the disturbance.
+        disturbance: ``none``, ``sine``, ``step`` or ``noise``.
+        disturbance_amplitude: per-joint amplitude [N m].
+        friction: friction in the plant (never in the controller's model).
+        sensor_noise: encoder quantisation and sensor noise.
+    """
+
+    uncertainty: float = 0.2
+    seed: int = 0
+    disturbance: str = "none"
+    disturbance_amplitude: tuple[float, ...] = DEFAULT_AMPLITUDE
+    friction: bool = True
+    sensor_noise: bool = False
+
+    def validate(self) -> None:
+        """Raise ConfigurationError naming the bad value."""
+        if not (np.isfinite(self.uncertainty) and 0.0 <= self.uncertainty < 1.0):
+            raise ConfigurationError(f"uncertainty {self.uncertainty!r} must lie in [0, 1)")
+        if self.disturbance not in KINDS:
+            raise ConfigurationError(f"unknown disturbance {self.disturbance!r}; known: {', '.join(KINDS)}")
+        parse_amplitude(self.disturbance_amplitude)
+
+
+@dataclass(frozen=True)
+class SessionState:
+    """What the user interface shows, published by the loop about 30 times a second.
+
+    Attributes:
+        snapshot: the simulation's state.
+        stats: timing of the real-time loop.
+        scenario: active scenario.
+        held: the arm holds (fault or reset).
+        fault: why it holds, or None.
+        rcm_alarm: the RCM error is above the alarm level.
+        tip_command: the filtered tip command, trocar frame [m].
+        master_target: the unfiltered master target, trocar frame [m].
+        limits_acted: master or trocar limits acting on the target.
+        recording: the master-path recorder is on.
+    """
+
+    snapshot: Snapshot
+    stats: LoopStats
+    scenario: str
+    held: bool
+    fault: str | None
+    rcm_alarm: bool
+    tip_command: np.ndarray
+    master_target: np.ndarray
+    limits_acted: tuple[str, ...]
+    recording: bool
+
+
+class TeleopSession:
+    """The live session: simulation, master mapping, safety, real-time loop and published state.
+
+    Args:
+        controller: initial law.
+        plant: initial plant settings.
+        dt: control period [s].
+        master_limits: depth and angle limits of the master target.
+        safety_limits: thresholds of the supervisor.
+        max_tip_speed: tip speed limit [m/s].
+    """
+
+    #: Channels of :attr:`history` and their widths.
+    HISTORY_CHANNELS = {"tip_error_mm": 1, "rcm_error_mm": 1, "joint_error_rad": 6, "torque_Nm": 6, "adaptive_norm": 6}
+
+    def __init__(
+        self,
+        controller: str = "afsmc_ctc",
+        plant: PlantSettings | None = None,
+        dt: float = 1e-3,
+        master_limits: MasterLimits | None = None,
+        safety_limits: SafetyLimits | None = None,
+        max_tip_speed: float = 0.05,
+    ) -> None:
+        self.dt = dt
+        self.nominal = puma560()
+        self.trocar = default_trocar()
+        self.kinematics = TrocarKinematics(self.nominal, self.trocar)
+        self.plant_settings = plant or PlantSettings()
+        self.plant_settings.validate()
+        # every law built now (about 0.15 s, the fuzzy table most of it), so a live switch costs nothing
+        self._controllers: dict[str, Controller] = {
+            name: make_controller(name, self.nominal, dt=dt) for name in CONTROLLERS
+        }
+        self.teleop_reference = TeleopReference(self.kinematics, dt, max_speed=max_tip_speed)
+        self._master_lock = threading.Lock()
+        self.mapping = MasterMapping(self.trocar, self.teleop_reference.target, limits=master_limits)
+        self.handle_position = self.mapping.handle_on_tip()
+        self.safety = SafetySupervisor(
+            self.nominal, safety_limits, rcm_error=lambda: self.simulation.metrics.last_rcm_error, on_hold=self._hold
+        )
+        q0 = self.teleop_reference.initial_q
+        self.simulation = Simulation(
+            self._make_plant(self.plant_settings, q0),
+            self._controller(controller),
+            self.teleop_reference,
+            self.kinematics,
+            hooks=[self.safety],
+        )
+        self.scenario = "teleoperation"
+        self.runner = RealTimeRunner(self._tick, dt, on_error=self._loop_error)
+        self.history = History(int(HISTORY_SECONDS * HISTORY_RATE_HZ), self.HISTORY_CHANNELS)
+        self._history_every = max(1, round(1.0 / (HISTORY_RATE_HZ * dt)))
+        self._publish_every = max(1, round(1.0 / (PUBLISH_RATE_HZ * dt)))
+        self._record_every = max(1, round(1.0 / (RECORD_RATE_HZ * dt)))
+        self._recording: list[tuple[float, float, float, float]] | None = None
+        self._record_start = 0.0
+        self.latest = self._state()
+        #: set each time the loop publishes a new :attr:`latest` (another thread may wait on it)
+        self.published = threading.Event()
+
+    # --- building blocks --------------------------------------------------------------------
+    def _controller(self, name: str) -> Controller:
+        """The law by name; each law is built once, so its adaptive state survives switching away."""
+        try:
+            return self._controllers[name]
+        except KeyError:
+            raise ConfigurationError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}") from None
+
+    def _make_plant(self, settings: PlantSettings, q: np.ndarray, v: np.ndarray | None = None) -> Plant:
+        true_robot = self.nominal.perturbed(settings.uncertainty, seed=settings.seed)
+        config = PlantConfig(
+            dt=self.dt,
+            friction=settings.friction,
+            sensor=SensorModel.realistic() if settings.sensor_noise else SensorModel(),
+            disturbance=Disturbance(
+                kind=settings.disturbance, amplitude=parse_amplitude(settings.disturbance_amplitude), seed=settings.seed
+            ),
+            seed=settings.seed,
+        )
+        return Plant(true_robot, config, q, v)
+
+    @property
+    def controller(self) -> Controller:
+        """The active law."""
+        return self.simulation.controller
+
+    @property
+    def controller_name(self) -> str:
+        """Name of the active law."""
+        return self.simulation.controller.name
+
+    @property
+    def motion_scale(self) -> float:
+        """The master's motion scale."""
+        return self.mapping.scale
+
+    def log(self, severity: str, kind: str, message: str) -> None:
+        """Add a line to the event log (e.g. from the user interface)."""
+        self.safety.log(severity, kind, message)
+
+    def home_handle_position(self) -> np.ndarray:
+        """World position of the handle on the tip at the home pose [m]."""
+        return self.trocar.to_world(self.trocar.home_target)
+
+    @property
+    def events(self) -> list:
+        """The safety event log, oldest first."""
+        return list(self.safety.events)
+
+    # --- the loop ---------------------------------------------------------------------------
+    def start(self) -> None:
+        """Run in real time on a background thread."""
+        self.runner.start()
+
+    def stop(self) -> None:
+        """Stop the background thread."""
+        self.runner.stop()
+
+    def advance(self, steps: int) -> None:
+        """Headless: apply queued commands and run ``steps`` control steps now, as fast as possible."""
+        for _ in range(steps):
+            self.runner.drain()
+            self._tick()
+            self.runner.steps += 1
+        self.runner.drain()
+        self.latest = self._state()
+
+    def _tick(self) -> None:
+        if self.scenario == "teleoperation":
+            # trips (and logs) the watchdog on stale input during a drag: the target then stays
+            # where the last input put it, and the next input re-anchors the mapping
+            self.safety.master_stale()
+        simulation = self.simulation
+        simulation.step()
+        k = simulation.plant.steps
+        if k % self._history_every == 0:
+            self._record_history()
+        if self._recording is not None and k % self._record_every == 0:
+            self._record_master()
+        if k % self._publish_every == 0:
+            self.latest = self._state()
+            self.published.set()
+
+    def _record_history(self) -> None:
+        simulation = self.simulation
+        metrics = simulation.metrics
+        reference = simulation.reference.at(simulation.plant.steps)
+        signals = simulation.controller.signals
+        norm = signals.get("theta_norm", signals.get("theta_change_norm"))
+        self.history.append(
+            simulation.plant.t,
+            tip_error_mm=1e3 * metrics.last_tip_error,
+            rcm_error_mm=1e3 * metrics.last_rcm_error,
+            joint_error_rad=reference.q - simulation.plant.q,
+            torque_Nm=simulation.plant.last_torque,
+            adaptive_norm=np.nan if norm is None else norm,
+        )
+
+    def _state(self) -> SessionState:
+        simulation = self.simulation
+        reference = simulation.reference.at(simulation.plant.steps)
+        return SessionState(
+            snapshot=simulation.snapshot(),
+            stats=self.runner.stats(),
+            scenario=self.scenario,
+            held=self.teleop_reference.held and simulation.reference is self.teleop_reference,
+            fault=self.safety.fault,
+            rcm_alarm=self.safety.rcm_alarm,
+            tip_command=reference.tip.copy(),
+            master_target=self.teleop_reference.target,
+            limits_acted=tuple(self.mapping.limits_acted) + tuple(self.teleop_reference.limits_acted),
+            recording=self._recording is not None,
+        )
+
+    def _loop_error(self, error: BaseException) -> None:
+        self.safety.log("fault", "loop_error", f"{type(error).__name__}: {error}")
+        if isinstance(error, TelemanipError) and not isinstance(error, ConfigurationError):
+            self._hold(str(error))
+
+    def _measured_q(self) -> np.ndarray:
+        return self.simulation.plant.measure().q
+
+    def _hold(self, reason: str) -> None:
+        """Drop to hold where the arm is (called by the supervisor, in the loop's thread)."""
+        simulation = self.simulation
+        self.teleop_reference.hold(simulation.plant.steps + 1, self._measured_q())
+        simulation.reference = self.teleop_reference
+        self.scenario = "teleoperation"
+
+    # --- commands (thread safe: queued into the loop) --------------------------------------
+    def submit(self, command) -> None:
+        """Queue a callable to run in the loop's thread."""
+        self.runner.submit(command)
+
+    def set_controller(self, name: str) -> None:
+        """Switch the law (bumpless: the plant and the law's own state are kept)."""
+        controller = self._controller(name)  # validates now, in the caller's thread
+        self.submit(lambda: self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S))
+
+    def set_gain(self, name: str, value: float | np.ndarray) -> None:
+        """Change a gain of the active law (validated now)."""
+        controller = self.simulation.controller
+        for gain in controller.gains_spec:
+            if gain.name == name:
+                gain.validate(value)
+                self.submit(lambda: controller.set_gain(name, value))
+                return
+        raise ConfigurationError(f"{controller.name} has no gain {name!r}")
+
+    def reset_adaptation(self) -> None:
+        """Forget the active law's learned state."""
+        self.submit(self.simulation.controller.reset)
+
+    def set_plant(self, **changes) -> None:
+        """Change plant settings (re-draws the true robot); the arm's state carries over."""
+        settings = replace(self.plant_settings, **changes)
+        settings.validate()
+
+        def apply() -> None:
+            old = self.simulation.plant
+            plant = self._make_plant(settings, old.q.copy(), old.v.copy())
+            plant.t, plant.steps = old.t, old.steps
+            self.simulation.plant = plant
+            self.plant_settings = settings
+
+        self.submit(apply)
+
+    def set_scenario(self, name: str, path: str | None = None) -> None:
+        """Switch to teleoperation, the paper's circle, or the replay of a path CSV.
+
+        The circle and the replay start from their own first point: the arm is reset there.
+        """
+        if name not in SCENARIOS:
+            raise ConfigurationError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
+        trajectory = None
+        if name == "circle":
+            trajectory = CircleTrajectory()
+        elif name == "path":
+            if not path:
+                raise ConfigurationError("the path scenario needs a CSV file of t,x,y,z")
+            trajectory = PathTrajectory.from_csv(path)
+
+        def apply() -> None:
+            simulation = self.simulation
+            step = simulation.plant.steps
+            if trajectory is None:
+                self.teleop_reference.restart(step, self._measured_q())
+                simulation.reference = self.teleop_reference
+                self._reanchor_master()
+            else:
+                reference = StreamingTrajectoryReference(self.kinematics, trajectory, self.dt, start_step=step)
+                self._restart_plant_at(reference.initial_q)
+                simulation.reference = reference
+                self.teleop_reference.held = False
+            self.scenario = name
+
+        self.submit(apply)
+
+    def _restart_plant_at(self, q: np.ndarray) -> None:
+        plant = self.simulation.plant
+        t, steps = plant.t, plant.steps
+        plant.reset(q)
+        plant.t, plant.steps = t, steps
+
+    def _reanchor_master(self) -> None:
+        with self._master_lock:
+            self.mapping.anchor(self.handle_position, self.teleop_reference.target)
+
+    def pause(self) -> None:
+        """Stop stepping (the plant freezes in time)."""
+        self.runner.paused = True
+        self.safety.log("info", "pause", "simulation paused")
+
+    def resume(self) -> None:
+        """Step again after a pause."""
+        self.runner.paused = False
+        self.safety.log("info", "resume_loop", "simulation running")
+
+    def reset(self) -> None:
+        """Back to the home pose at rest, teleoperation, metrics and adaptive states cleared.
+
+        The master handle is expected back on the tip, at :meth:`home_handle_position`.
+        """
+        with self._master_lock:
+            self.handle_position = self.home_handle_position()
+
+        def apply() -> None:
+            simulation = self.simulation
+            q = self.kinematics.home()
+            self._restart_plant_at(q)
+            self.teleop_reference.resume(simulation.plant.steps, q)
+            simulation.reference = self.teleop_reference
+            simulation.metrics.reset()
+            for controller in self._controllers.values():
+                controller.reset()
+            self.safety.resume()
+            self.scenario = "teleoperation"
+            self.history.clear()
+            with self._master_lock:
+                self.mapping.clutched = False
+                self.mapping.anchor(self.handle_position, self.teleop_reference.target)
+
+        self.submit(apply)
+        self.safety.log("info", "reset", "reset to the home pose")
+
+    def resume_from_fault(self) -> None:
+        """Leave the hold after a fault: the target restarts where the arm is."""
+
+        def apply() -> None:
+            self.safety.resume()
+            self.teleop_reference.resume(self.simulation.plant.steps, self._measured_q())
+            self.simulation.reference = self.teleop_reference
+            self.scenario = "teleoperation"
+            self._reanchor_master()
+
+        self.submit(apply)
+
+    # --- master side (thread safe: a lock, no queue, so a drag is never delayed) ------------
+    def move_handle(self, position: np.ndarray, dragging: bool = True) -> np.ndarray:
+        """The master handle moved to ``position`` (world frame) [m]; returns the new tip target.
+
+        Ignored while the arm holds after a fault or a scenario other than teleoperation runs.
+        """
+        position = np.asarray(position, float)
+        with self._master_lock:
+            fresh = self.safety.master_input(dragging)
+            self.handle_position = position.copy()
+            if not fresh:
+                self.mapping.anchor(position)  # after a watchdog hold: continue from here, no jump
+            if self.scenario != "teleoperation" or self.safety.fault is not None:
+                self.mapping.anchor(position)
+                return self.mapping.target
+            target = self.mapping.update(position)
+            self.teleop_reference.set_target(target)
+            return target
+
+    def end_drag(self) -> None:
+        """The drag ended (the watchdog stops watching)."""
+        self.safety.drag_active = False
+
+    def set_clutch(self, engaged: bool) -> None:
+        """Clutch: while engaged the handle moves freely and the tip holds; re-anchored on release."""
+        with self._master_lock:
+            self.mapping.set_clutch(engaged, self.handle_position)
+
+    def set_scale(self, scale: float) -> None:
+        """Motion scale in [0.1, 1]."""
+        with self._master_lock:
+            self.mapping.set_scale(scale, self.handle_position)
+
+    def handle_to_tip(self) -> np.ndarray:
+        """Bring the handle onto the tip: returns the world position to put the handle at [m]."""
+        with self._master_lock:
+            tip = self.simulation.metrics.last_tip if self.simulation.metrics.steps else self.mapping.target
+            self.teleop_reference.set_target(tip)
+            self.mapping.anchor(self.mapping.trocar.to_world(tip), tip)
+            self.handle_position = self.mapping.handle_on_tip()
+            return self.handle_position.copy()
+
+    def set_tremor_filter(self, enabled: bool, cutoff_hz: float | None = None) -> None:
+        """Tremor filter on/off and its cutoff [Hz]."""
+        self.teleop_reference.set_tremor_filter(enabled, cutoff_hz)
+
+    # --- recorder ---------------------------------------------------------------------------
+    def start_recording(self) -> None:
+        """Record the filtered tip command at 50 Hz, for replay with ``telemanip run --scenario path``."""
+
+        def apply() -> None:
+            self._recording = []
+            self._record_start = self.simulation.plant.t
+
+        self.submit(apply)
+
+    def _record_master(self) -> None:
+        rows = self._recording
+        if rows is None or len(rows) >= RECORD_MAX_SECONDS * RECORD_RATE_HZ:
+            return
+        tip = self.simulation.reference.at(self.simulation.plant.steps).tip
+        rows.append((self.simulation.plant.t - self._record_start, float(tip[0]), float(tip[1]), float(tip[2])))
+
+    def stop_recording(self, path: str | Path) -> int:
+        """Stop recording and write ``t,x,y,z`` [s, m, trocar frame]; returns the rows written.
+
+        Call from outside the loop's thread; the rows are taken as they are now.
+        """
+        rows, self._recording = self._recording, None
+        if not rows or len(rows) < 2:
+            raise ConfigurationError("nothing recorded yet: start the recorder and move the handle first")
+        path = Path(path)
+        with open(path, "w", newline="") as stream:
+            writer = csv.writer(stream)
+            writer.writerow(["t", "x", "y", "z"])
+            for row in rows:
+                writer.writerow([f"{row[0]:.4f}", f"{row[1]:.7f}", f"{row[2]:.7f}", f"{row[3]:.7f}"])
+        return len(rows)

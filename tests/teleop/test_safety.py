@@ -1,0 +1,97 @@
+"""The safety supervisor: NaN guard, tracking fault and hold, watchdog, RCM alarm, saturation, joint limits."""
+
+import numpy as np
+import pytest
+
+from telemanip.errors import ConfigurationError
+from telemanip.model.signals import JointReference, Measurement
+from telemanip.teleop.safety import SafetyLimits, SafetySupervisor
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 1000.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.fixture
+def supervisor(robot):
+    holds = []
+    clock = FakeClock()
+    rcm = {"value": 0.0}
+    s = SafetySupervisor(robot, rcm_error=lambda: rcm["value"], on_hold=holds.append, clock=clock)
+    return s, holds, clock, rcm
+
+
+def _state(robot, kinematics, error=0.0):
+    q = kinematics.home()
+    reference = JointReference(q + error, np.zeros(6), np.zeros(6), np.zeros(3))
+    return Measurement(0.5, q, np.zeros(6)), reference
+
+
+def test_nan_torque_never_passes_and_drops_to_hold(supervisor, robot, kinematics):
+    s, holds, _, _ = supervisor
+    m, r = _state(robot, kinematics)
+    good = s(m, r, np.ones(6))
+    bad = np.ones(6)
+    bad[2] = np.nan
+    out = s(m, r, bad)
+    assert np.all(np.isfinite(out)) and np.array_equal(out, good)
+    assert holds and "nan_guard" in holds[0] and "joint 3" in holds[0]
+    assert s.events[-1].severity == "fault"
+
+
+def test_tracking_error_fault_holds_until_resumed(supervisor, robot, kinematics):
+    s, holds, _, _ = supervisor
+    m, r = _state(robot, kinematics, error=0.05)
+    s(m, r, np.zeros(6))
+    assert s.fault is not None and "tracking_fault" in s.fault and "0.0500 rad" in s.fault
+    s(m, r, np.zeros(6))
+    assert len(holds) == 1  # one fault, one hold
+    s.resume()
+    assert s.fault is None and s.events[-1].kind == "resume"
+
+
+def test_saturation_and_joint_limit_are_flagged_once_when_they_start(supervisor, robot, kinematics):
+    s, _, _, _ = supervisor
+    m, r = _state(robot, kinematics)
+    tau = np.zeros(6)
+    tau[1] = 1.5 * robot.drive.torque_limit[1]
+    for _ in range(5):
+        s(m, r, tau)
+    saturation = [e for e in s.events if e.kind == "saturation"]
+    assert len(saturation) == 1 and "joint 2" in saturation[0].message and "N m" in saturation[0].message
+    q = m.q.copy()
+    q[0] = robot.joint_upper[0] - np.radians(1.0)
+    s(Measurement(0.6, q, np.zeros(6)), JointReference(q, np.zeros(6), np.zeros(6), np.zeros(3)), np.zeros(6))
+    assert [e for e in s.events if e.kind == "joint_limit"][0].message.startswith("joint 1")
+
+
+def test_rcm_alarm_has_hysteresis(supervisor, robot, kinematics):
+    s, _, _, rcm = supervisor
+    m, r = _state(robot, kinematics)
+    for value, alarm in ((0.0015, False), (0.0025, True), (0.0015, True), (0.0005, False)):
+        rcm["value"] = value
+        s(m, r, np.zeros(6))
+        assert s.rcm_alarm is alarm
+
+
+def test_watchdog_trips_only_during_a_drag(supervisor):
+    s, _, clock, _ = supervisor
+    s.master_input(dragging=False)
+    clock.now += 5.0
+    assert not s.master_stale()  # no drag: stale input is fine
+    s.master_input(dragging=True)
+    clock.now += 0.1
+    assert not s.master_stale()
+    clock.now += 1.0
+    assert s.master_stale() and s.events[-1].kind == "watchdog"
+    assert s.master_input(dragging=True) is False  # the caller must re-anchor
+    assert not s.master_stale()
+
+
+def test_bad_limits_are_refused():
+    with pytest.raises(ConfigurationError, match="-1"):
+        SafetyLimits(tracking_error_rad=-1.0)

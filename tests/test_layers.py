@@ -1,0 +1,165 @@
+"""The package's layers: no module imports a layer above its own, and there are no import cycles.
+
+Layers, lowest first: errors < model < sim < controllers < loop < (teleop | studies) < cli < app.
+teleop and studies share a rank and must not import each other. The viser app imports only
+names a subpackage exports in its ``__all__``.
+"""
+
+import ast
+import importlib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: group -> rank; groups of equal rank may not import each other.
+RANKS = {
+    "errors": 0,
+    "model": 1,
+    "sim": 2,
+    "controllers": 3,
+    "loop": 4,
+    "teleop": 5,
+    "studies": 5,
+    "cli": 6,
+    "app": 7,
+}
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def group_of(module: str) -> str | None:
+    """The layer a module belongs to, or None for the package root and foreign modules."""
+    parts = module.split(".")
+    if parts[0] == "app":
+        return "app"
+    if parts[0] != "telemanip" or len(parts) < 2:
+        return None
+    return parts[1] if parts[1] in RANKS else None
+
+
+def imported_modules(source: str, module: str, is_package: bool = False) -> list[tuple[str, list[str], int, bool]]:
+    """(module, names, line, at_top_level) of every import in a source text, relative ones resolved."""
+    tree = ast.parse(source)
+    top_level = {id(node) for node in tree.body}
+    package = module if is_package else module.rpartition(".")[0]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(alias.name, [], node.lineno, id(node) in top_level) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            found.append((base, [alias.name for alias in node.names], node.lineno, id(node) in top_level))
+    return found
+
+
+def sources() -> list[Path]:
+    return sorted((ROOT / "telemanip").rglob("*.py")) + sorted((ROOT / "app").rglob("*.py"))
+
+
+def imports_of(path: Path) -> list[tuple[str, list[str], int, bool]]:
+    return imported_modules(path.read_text(), module_name(path), path.name == "__init__.py")
+
+
+def upward_imports(module: str, imports: list[tuple[str, list[str], int, bool]]) -> list[str]:
+    """Every import of a module that runs up a layer or across teleop/studies, as 'line importer -> imported'."""
+    importer = group_of(module)
+    if importer is None:
+        return []
+    bad = []
+    for target, names, line, top in imports:
+        # `from telemanip.model import robot` names a submodule: judge the submodule's layer.
+        candidates = [target] + [f"{target}.{name}" for name in names]
+        for imported in {group_of(c) for c in candidates} - {None}:
+            if (importer, imported) == ("cli", "app") and not top:
+                continue  # `telemanip serve` starts the app; deferred, so the library never loads viser
+            rank, own = RANKS[imported], RANKS[importer]
+            if rank > own or (rank == own and imported != importer):
+                bad.append(f"{module}:{line} {importer} -> {imported} ({target})")
+    return bad
+
+
+def test_every_module_is_in_a_layer():
+    strays = [module_name(p) for p in sources() if group_of(module_name(p)) is None and module_name(p) != "telemanip"]
+    assert strays == [], f"modules outside every layer: {strays}"
+
+
+def test_no_import_runs_up_a_layer():
+    bad = [line for path in sources() for line in upward_imports(module_name(path), imports_of(path))]
+    assert bad == []
+
+
+@pytest.mark.parametrize(
+    ("module", "source", "expected"),
+    [
+        ("telemanip.model.fake", "from telemanip.loop import Simulation", ["model -> loop"]),
+        ("telemanip.sim.fake", "from telemanip.controllers import base", ["sim -> controllers"]),
+        ("telemanip.teleop.fake", "def f():\n    from telemanip.studies import compare", ["teleop -> studies"]),
+        ("telemanip.cli", "import app.main", ["cli -> app"]),
+        ("telemanip.sim.fake", "from ..model import robot\nfrom . import plant", []),
+        ("telemanip.model.fake", "from ..sim import plant", ["model -> sim"]),
+    ],
+)
+def test_the_checker_catches_upward_imports(module, source, expected):
+    # The checker must flag these, or the test above proves nothing.
+    found = upward_imports(module, imported_modules(source, module))
+    assert [entry.split(" ", 1)[1].split(" (")[0] for entry in found] == expected
+
+
+def test_no_import_cycles():
+    graph: dict[str, set[str]] = {}
+    modules = {module_name(p): p for p in sources()}
+    for module, path in modules.items():
+        edges = set()
+        for target, names, _, top in imports_of(path):
+            if not top:
+                continue  # a deferred import inside a function cannot close a cycle at import time
+            for candidate in [target] + [f"{target}.{n}" for n in names]:
+                if candidate in modules and candidate != module:
+                    edges.add(candidate)
+        graph[module] = edges
+    # A package's __init__ importing its own submodules is not a cycle in the layer sense.
+    for module in graph:
+        graph[module] = {t for t in graph[module] if not t.startswith(module + ".")}
+    state: dict[str, int] = {}
+    cycle: list[str] = []
+
+    def visit(node: str, stack: list[str]) -> bool:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycle.extend(stack[stack.index(nxt) :] + [node, nxt] if nxt in stack else [node, nxt])
+                return True
+            if state.get(nxt) is None and visit(nxt, stack + [node]):
+                return True
+        state[node] = 2
+        return False
+
+    for module in sorted(graph):
+        if state.get(module) is None and visit(module, []):
+            break
+    assert cycle == [], f"import cycle: {' -> '.join(cycle)}"
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "app").rglob("*.py")), ids=lambda p: p.name)
+def test_app_imports_only_public_names(path):
+    private = []
+    for target, names, line, _ in imports_of(path):
+        if not target.startswith("telemanip"):
+            continue
+        if target.count(".") != 1:
+            private.append(f"line {line}: {target} is a module inside a subpackage")
+            continue
+        exported = getattr(importlib.import_module(target), "__all__", None)
+        if exported is not None:
+            private += [f"line {line}: {target}.{n} is not in __all__" for n in names if n not in exported]
+    assert private == []
