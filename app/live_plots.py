@@ -1,4 +1,9 @@
-"""Live uPlot charts of the last 10 s: tip and RCM error, joint errors, torques with limits, adaptive norms."""
+"""Live uPlot charts of the last 10 s, one tab each: tip and RCM error, joint errors, torques, adaptive norms.
+
+The tip/RCM chart is the first tab, so it shows while the handle is dragged; the others are
+one click away. Units a person reads: mm, mrad, N m. The adaptive chart is replaced by a
+note for a law without adaptive parameters.
+"""
 
 import numpy as np
 import viser
@@ -8,6 +13,9 @@ from telemanip.sim import History
 
 #: Points per chart and series sent to the browser.
 PLOT_POINTS = 250
+
+#: Height of every chart [px]: with the status and the control strip, the panel fits 800 px.
+PLOT_HEIGHT = 170
 
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
@@ -20,47 +28,60 @@ def _series(label: str, color: str, dash: bool = False) -> uplot.Series:
 
 
 class LivePlots:
-    """Five charts fed from the session's :class:`History`, updated at 10-20 Hz.
+    """Four chart tabs fed from the session's :class:`History`, updated at 10-20 Hz.
 
     Args:
-        server: the viser server.
+        server: the viser server (the charts are shared by every page).
         torque_limit: per-joint drive limits [N m], drawn dashed.
+        order: place in the panel.
     """
 
-    def __init__(self, server: viser.ViserServer, torque_limit: np.ndarray) -> None:
+    def __init__(self, server: viser.ViserServer, torque_limit: np.ndarray, order: float = 2.0) -> None:
         self.torque_limit = np.asarray(torque_limit, float)
+        self._has_adaptive = True
         empty = np.zeros(2)
         time_axis: uplot.Series = {"label": "t [s]"}  # type: ignore[assignment]
+        gui = server.gui
 
-        def add(title: str, series: list) -> viser.GuiUplotHandle:
-            return server.gui.add_uplot(
+        def add(y_label: str, series: list, visible: bool = True) -> viser.GuiUplotHandle:
+            return gui.add_uplot(
                 data=tuple(empty for _ in range(len(series) + 1)),
                 series=(time_axis, *series),
-                title=title,
-                aspect=2.0,
+                height=PLOT_HEIGHT,
+                # room on the left for tick labels like -0.0012, at the top for the highest tick
+                padding=(12, 8, 0, 4),
+                axes=({"label": "t [s]", "size": 30}, {"label": y_label, "size": 58}),  # type: ignore[typeddict-item]
                 scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+                visible=visible,
             )
 
-        with server.gui.add_folder("Live plots (last 10 s)"):
-            self.errors = add(
-                "Tip and RCM error [mm]", [_series("tip [mm]", "#1f77b4"), _series("RCM [mm]", "#d62728")]
-            )
-            self.joints = add(
-                "Joint error q_d - q [rad]", [_series(f"e{j + 1} [rad]", JOINT_COLORS[j]) for j in range(6)]
-            )
+        self.tabs = gui.add_tab_group(order=order)
+        with self.tabs.add_tab("Tip & RCM"):
+            self.errors = add("error [mm]", [_series("tip", "#1f77b4"), _series("RCM", "#d62728")])
+        with self.tabs.add_tab("Joints"):
+            self.joints = add("q_d - q [mrad]", [_series(f"e{j + 1}", JOINT_COLORS[j]) for j in range(6)])
+        with self.tabs.add_tab("Torque"):
             self.torque_big = add(
-                "Torque joints 1-3 [N m], dashed: limits",
-                [_series(f"tau{j + 1} [N m]", JOINT_COLORS[j]) for j in range(3)]
-                + [_series(f"limit{j + 1} [N m]", JOINT_COLORS[j], dash=True) for j in range(3)],
+                "tau 1-3 [N m]",
+                [_series(f"tau{j + 1}", JOINT_COLORS[j]) for j in range(3)]
+                + [_series(f"limit{j + 1}", JOINT_COLORS[j], dash=True) for j in range(3)],
             )
             self.torque_small = add(
-                "Torque joints 4-6 [N m], dashed: limits",
-                [_series(f"tau{j + 1} [N m]", JOINT_COLORS[j]) for j in range(3, 6)]
-                + [_series(f"limit{j + 1} [N m]", JOINT_COLORS[j], dash=True) for j in range(3, 6)],
+                "tau 4-6 [N m]",
+                [_series(f"tau{j + 1}", JOINT_COLORS[j]) for j in range(3, 6)]
+                + [_series(f"limit{j + 1}", JOINT_COLORS[j], dash=True) for j in range(3, 6)],
             )
-            self.adaptive = add(
-                "Adaptive parameter norm per joint", [_series(f"|theta{j + 1}|", JOINT_COLORS[j]) for j in range(6)]
-            )
+        with self.tabs.add_tab("Adaptive"):
+            self.adaptive = add("|theta_j|", [_series(f"|theta{j + 1}|", JOINT_COLORS[j]) for j in range(6)])
+            self.no_adaptive = gui.add_markdown("This law has no adaptive parameters.", visible=False)
+
+    def show_adaptive(self, has_adaptive: bool) -> None:
+        """Show the adaptive chart only for a law that adapts."""
+        if has_adaptive == self._has_adaptive:
+            return
+        self._has_adaptive = has_adaptive
+        self.adaptive.visible = has_adaptive
+        self.no_adaptive.visible = not has_adaptive
 
     def update(self, history: History) -> None:
         """Push the history's current window to the charts, thinned to at most :data:`PLOT_POINTS` points.
@@ -76,7 +97,7 @@ class LivePlots:
         data = {name: values[::stride] for name, values in data.items()}
         ones = np.ones_like(t)
         self.errors.data = (t, data["tip_error_mm"][:, 0], data["rcm_error_mm"][:, 0])
-        e, tau, norm = data["joint_error_rad"], data["torque_Nm"], data["adaptive_norm"]
+        e, tau, norm = 1e3 * data["joint_error_rad"], data["torque_Nm"], data["adaptive_norm"]
         self.joints.data = (t, *(e[:, j] for j in range(6)))
         self.torque_big.data = (t, *(tau[:, j] for j in range(3)), *(self.torque_limit[j] * ones for j in range(3)))
         self.torque_small.data = (
@@ -84,5 +105,7 @@ class LivePlots:
             *(tau[:, j] for j in range(3, 6)),
             *(self.torque_limit[j] * ones for j in range(3, 6)),
         )
-        # uPlot needs numbers: a law without adaptive parameters shows zeros
-        self.adaptive.data = (t, *(np.nan_to_num(norm[:, j]) for j in range(6)))
+        finite = np.isfinite(norm[-1]).all()
+        self.show_adaptive(bool(finite))
+        if finite:
+            self.adaptive.data = (t, *(np.nan_to_num(norm[:, j]) for j in range(6)))

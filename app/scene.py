@@ -1,4 +1,10 @@
-"""The 3D scene: the arm posed from pinocchio, the room, the master handle, the tip ghost and trail."""
+"""The 3D scene: the arm posed from pinocchio, the room, the master handle, the tip ghost and trail.
+
+The master handle is what a newcomer must find: a large orange ball with a gizmo, drawn
+over everything, starting on the tip, with a thin line from it to the tip (at a motion
+scale below 1 the two drift apart, and the line shows how they relate). While the
+clutch is on the ball turns grey and says so.
+"""
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +20,10 @@ SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED = (60, 190, 90), (240, 170, 30), (220, 50, 4
 TRAIL_POINTS = 200
 TRAIL_COLOR = np.array([80, 200, 255], float)
 BACKGROUND = np.array([245, 245, 245], float)
+
+#: The master handle's ball: its colour, its colour while the clutch is on, its radius [m].
+HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.014
+LINK_COLOR = (255, 120, 0)
 
 
 def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
@@ -70,8 +80,24 @@ class ArmScene:
                 self.shaft = mesh
             self.frames.append(frame)
         self.handle = scene.add_transform_controls(
-            "/master_handle", scale=0.12, disable_rotations=True, position=tuple(handle_position), depth_test=False
+            "/master_handle",
+            scale=0.22,
+            line_width=4.0,
+            disable_rotations=True,
+            position=tuple(handle_position),
+            depth_test=False,
         )
+        self.ball = scene.add_icosphere("/master_handle/ball", radius=HANDLE_RADIUS, color=HANDLE_COLOR)
+        self.clutch_label = scene.add_label("/master_handle/clutch", "CLUTCH ON: the tip holds", visible=False)
+        self.link = scene.add_line_segments(
+            "/master_link",
+            np.zeros((1, 2, 3)),
+            np.array(LINK_COLOR, np.uint8),
+            thickness=2.0,
+            thickness_units="screen",
+        )
+        self._link_ends: np.ndarray | None = None
+        self._clutched = False
         self.ghost = scene.add_icosphere("/tip_command", radius=0.004, color=(255, 120, 0), opacity=0.6)
         self._trail = np.zeros((0, 3))
         self._trail_changed = False
@@ -88,6 +114,22 @@ class ArmScene:
         for frame, pose in zip(self.frames, self.visuals.poses(q), strict=True):
             frame.position = pose[:3, 3]
             frame.wxyz = _wxyz(pose)
+
+    def set_link(self, handle_world: np.ndarray, tip_world: np.ndarray) -> None:
+        """Draw the line from the handle to the tip (world) [m] (nothing is sent if neither moved)."""
+        ends = np.array([handle_world, tip_world], float)
+        if self._link_ends is not None and np.abs(ends - self._link_ends).max() < 2e-4:
+            return
+        self._link_ends = ends
+        self.link.points = ends[None]
+
+    def set_clutch(self, engaged: bool) -> None:
+        """Show the clutch state on the handle."""
+        if engaged == self._clutched:
+            return
+        self._clutched = engaged
+        self.ball.color = HANDLE_CLUTCHED_COLOR if engaged else HANDLE_COLOR
+        self.clutch_label.visible = engaged
 
     def set_rcm_error(self, rcm_error_mm: float) -> None:
         """Colour the shaft by the RCM error."""

@@ -6,31 +6,40 @@ so the 1 kHz loop does not share the GIL with the viewer); tests pass an in-proc
 
 Threads:
 * the session's control loop (1 kHz, real time) owns the simulation;
-* viser's threads run the GUI and handle callbacks: they only queue commands or
-  move the master mapping (both thread safe);
-* :meth:`TelemanipApp._display_loop` (30 Hz) reads the session's published state
-  and updates the scene, the status, the plots and the endoscope cameras.
+* viser's threads run the GUI and handle callbacks: they only send commands or move
+  the master mapping. Every callback is wrapped (:meth:`TelemanipApp._safely`): nothing
+  a page does can raise into viser's task runner; a refused or failed request is told to
+  that page (a notification and the note line) and logged once;
+* :meth:`TelemanipApp._display_loop` (30 Hz) reads the session's published state,
+  updates the scene, the status, the plots and the endoscope cameras, and supervises the
+  engine process: if it dies, every page is told why, control is released, and a new
+  engine starts with the last settings (the arm at home, at rest).
 
-One surgeon at a time: a client takes control with "Take control"; commands from
-any other client are refused (and its handle drag is snapped back).
+One surgeon at a time: a client takes control with *Take control* (beyond loopback, with
+the token the server printed); only its panel is editable, and anything else a page sends
+is refused (a watcher's handle drag is snapped back). Nothing names a server path: the
+recorder ends in a browser download and a replay starts from an upload parsed in memory.
 """
 
+import html
 import sys
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import viser
 
+from app.access import AccessToken
+from app.console_panel import ConsolePanel
 from app.control_lock import ControlLock
+from app.event_log import coalesce
 from app.live_plots import LivePlots
 from app.scene import ArmScene
 from telemanip.controllers import CONTROLLERS
 from telemanip.errors import TelemanipError
-from telemanip.sim import DEFAULT_AMPLITUDE, DISTURBANCE_KINDS
-from telemanip.teleop import SCENARIOS, RemoteSession, TeleopSession
+from telemanip.sim import DEFAULT_AMPLITUDE
+from telemanip.teleop import RemoteSession, TeleopSession, parse_path_csv
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -38,44 +47,105 @@ DISPLAY_HZ = 30.0
 #: GIL switch interval while the app runs [s] (see :meth:`TelemanipApp.start`).
 SWITCH_INTERVAL_S = 2e-4
 
+#: Largest upload the app reads [bytes]; larger files are refused before any parsing.
+MAX_UPLOAD_BYTES = 2_000_000
+
+#: Keys whose widgets apply a plant setting, and how the widget value maps to it.
+PLANT_KEYS: dict[str, Callable[[object], dict]] = {
+    "uncertainty": lambda v: {"uncertainty": float(v)},
+    "disturbance": lambda v: {"disturbance": str(v)},
+    "amplitude": lambda v: {"disturbance_amplitude": tuple(float(v) * a for a in DEFAULT_AMPLITUDE)},
+    "friction": lambda v: {"friction": bool(v)},
+    "noise": lambda v: {"sensor_noise": bool(v)},
+}
+
+#: What a refused request tried to do, for its message.
+WHAT = {
+    "clutch": "use the clutch",
+    "scale": "change the motion scale",
+    "tremor": "change the tremor filter",
+    "cutoff": "change the tremor filter",
+    "law": "switch the law",
+    "scenario": "change the scenario",
+    "to_tip": "move the handle",
+    "reset_adaptation": "reset the adaptation",
+    "redraw": "re-draw the robot",
+    "pause": "pause",
+    "resume": "resume",
+    "reset": "reset",
+    "fault": "resume after a fault",
+    "record": "record",
+    "upload": "load a path",
+    **{key: "change the plant" for key in PLANT_KEYS},
+}
+
 
 class TelemanipApp:
-    """The app: scene, panel, plots, control lock and the display loop.
+    """The app: scene, per-page panels, shared status and plots, control lock, display loop, engine supervision.
 
     Args:
         session: the simulation session (a new default one if None).
-        host: address to bind (loopback by default).
+        host: address to bind (loopback by default; beyond it *Take control* needs a token).
         port: TCP port; 0 picks a free one (see :attr:`port`).
+        token: the control token beyond loopback (random if None).
     """
 
     def __init__(
-        self, session: TeleopSession | RemoteSession | None = None, host: str = "127.0.0.1", port: int = 8080
+        self,
+        session: TeleopSession | RemoteSession | None = None,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        token: str | None = None,
     ) -> None:
         self.session = session if session is not None else RemoteSession()
         if self.session.latest is None:
             self.session.start()  # a remote engine: its first state tells us how to draw the arm
+        self.access = AccessToken(host, token)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.lock = ControlLock()
-        self._refusing = False
         self._stop = threading.Event()
         self._display_thread: threading.Thread | None = None
-        self._client_gui: dict[int, dict] = {}
+        self.panels: dict[int, ConsolePanel] = {}
+        self._panels_lock = threading.Lock()
         self._endoscope_view: dict[int, float | None] = {}
+        self._saved_camera: dict[int, tuple] = {}
         self.frames_drawn = 0
         self.last_frame_time = 0.0
         self._motion_probe: tuple[float, np.ndarray] | None = None
         self._probe_armed = False
         self._recording = False
+        self._engine_note: str | None = None
+        self._restarting = False
         #: per drag: wall time from its first handle message to the first drawn frame with the arm moved [s]
         self.drag_latencies: list[float] = []
+        self.engine_restarts = 0
         session = self.session
+        plant = session.plant_settings
+        #: the values in use, as every panel shows them
+        self.values: dict[str, object] = {
+            "clutch": False,
+            "scale": float(session.motion_scale),
+            "tremor": True,
+            "cutoff": 2.0,
+            "law": session.controller_name,
+            "uncertainty": float(plant.uncertainty),
+            "disturbance": plant.disturbance,
+            "amplitude": float(plant.disturbance_amplitude[0] / DEFAULT_AMPLITUDE[0]),
+            "friction": bool(plant.friction),
+            "noise": bool(plant.sensor_noise),
+            "scenario": "teleoperation",
+        }
+        #: gains set per law [their units]; defaults for the others
+        self.gains: dict[str, dict[str, np.ndarray]] = {}
+        self.server.gui.configure_theme(control_width="large")
         self.scene = ArmScene(self.server, session.nominal, session.trocar, session.handle_position)
         self.scene.set_robot(session.latest.snapshot.q)
-        self.scene.handle.on_update(self._on_handle)
-        self._build_panel()
-        self.plots = LivePlots(self.server, session.nominal.drive.torque_limit)
-        self.server.on_client_connect(self._on_connect)
-        self.server.on_client_disconnect(self._on_disconnect)
+        self.scene.handle.on_update(self._safely("move the handle", self._on_handle))
+        self.status = self.server.gui.add_html("", order=1.0)
+        self.plots = LivePlots(self.server, session.nominal.drive.torque_limit, order=2.0)
+        self.events_html = self.server.gui.add_html("", order=9.0)
+        self.server.on_client_connect(self._safely("connect", self._on_connect))
+        self.server.on_client_disconnect(self._safely("disconnect", self._on_disconnect))
 
     # --- life cycle -------------------------------------------------------------------------
     @property
@@ -109,215 +179,300 @@ class TelemanipApp:
         self.session.stop()
         self.server.stop()
 
-    # --- permission -------------------------------------------------------------------------
+    # --- safety net and permission -----------------------------------------------------------
+    def _safely(self, what: str, callback: Callable) -> Callable:
+        """``callback`` that never raises: a failure is logged and told to the page that caused it."""
+
+        def wrapped(event) -> None:
+            try:
+                callback(event)
+            except Exception as error:  # noqa: BLE001 - nothing may raise into viser's task runner
+                client_id = getattr(event, "client_id", None)
+                reason = str(error) if isinstance(error, TelemanipError) else f"{type(error).__name__}: {error}"
+                self._tell(client_id, f"Could not {what}", reason, "red")
+                self._log("warning", "refused", f"{what} failed: {reason}")
+
+        return wrapped
+
+    def _log(self, severity: str, kind: str, message: str) -> None:
+        try:
+            self.session.log(severity, kind, message)
+        except Exception:  # noqa: BLE001 - the engine may be gone: the log must never raise
+            pass
+
+    def _tell(self, client_id: int | None, title: str, body: str, color: str = "yellow") -> None:
+        """A notification to one page, and the reason on its note line."""
+        if client_id is None:
+            return
+        panel = self.panels.get(client_id)
+        if panel is not None:
+            panel.say(f"**{html.escape(title)}**: {html.escape(body)}")
+            panel.client.add_notification(title, body, auto_close_seconds=5.0, color=color)
+
     def _allowed(self, client_id: int | None, what: str) -> bool:
-        if self.lock.is_holder(client_id):
+        """Whether ``client_id`` holds control; if not, the page is told and one event logged."""
+        if self.lock.is_holder(client_id) and not self._restarting:
             return True
-        if client_id is not None and not self._refusing:
+        if client_id is not None:
             holder = self.lock.holder
-            who = "nobody holds control: press Take control" if holder is None else f"client {holder} holds control"
-            self.session.log("info", "refused", f"client {client_id} tried to {what}; {who}")
-            client = self.server.get_clients().get(client_id)
-            if client is not None:
-                client.add_notification("Not in control", f"{who}.", auto_close_seconds=3.0, color="yellow")
+            if self._restarting:
+                who = "the simulation engine is restarting; take control again when it is back"
+            elif holder is None:
+                who = "nobody holds control: press Take control"
+            else:
+                who = f"client {holder} holds control"
+            self._log("info", "refused", f"client {client_id} tried to {what}; {who}")
+            self._tell(client_id, "Not in control", f"{who}.")
         return False
 
-    def _guarded(self, what: str, action: Callable[[viser.GuiEvent], None]) -> Callable[[viser.GuiEvent], None]:
-        """A GUI callback that runs ``action`` only for the control holder, and reverts the widget otherwise."""
+    # --- the panel's events ------------------------------------------------------------------
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        trocar = self.session.trocar.origin
+        client.camera.position = (trocar[0] - 0.9, trocar[1] - 1.1, trocar[2] + 0.7)
+        client.camera.look_at = (trocar[0], trocar[1], trocar[2])
+        panel = ConsolePanel(
+            self, client, self.values, self._gains_in_use(str(self.values["law"])), self.access.required
+        )
+        with self._panels_lock:
+            self.panels[client.client_id] = panel
+        self._refresh_control()
 
-        def callback(event: viser.GuiEvent) -> None:
-            if self._refusing:
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._panels_lock:
+            self.panels.pop(client.client_id, None)
+        self._endoscope_view.pop(client.client_id, None)
+        self._saved_camera.pop(client.client_id, None)
+        if self.lock.client_left(client.client_id):
+            self._log("info", "control", f"client {client.client_id} left; control is free")
+            if getattr(self.session, "alive", True):
+                self.session.master_lost(f"client {client.client_id} disconnected")
+        self._refresh_control()
+
+    def on_take(self, panel: ConsolePanel, event: viser.GuiEvent) -> None:
+        """*Take control*: free control goes to this page (with the token beyond loopback)."""
+
+        def take(event) -> None:
+            if self._restarting:
+                self._tell(panel.client_id, "Not yet", "the simulation engine is restarting")
                 return
-            if not self._allowed(event.client_id, what):
-                self._revert(event.target)
+            if not self.access.accepts(panel.token.value):
+                self._log("warning", "refused", f"client {panel.client_id} gave a wrong control token")
+                self._tell(panel.client_id, "Wrong token", "Take control needs the token telemanip serve printed")
+                return
+            if self.lock.take(panel.client_id):
+                self._log("info", "control", f"client {panel.client_id} took control")
+                panel.say("")
+            else:
+                self._tell(panel.client_id, "Not in control", f"client {self.lock.holder} holds control")
+            self._refresh_control()
+
+        self._safely("take control", take)(event)
+
+    def on_release(self, panel: ConsolePanel, event: viser.GuiEvent) -> None:
+        """*Release control*."""
+
+        def release(event) -> None:
+            if self.lock.release(panel.client_id):
+                self._log("info", "control", f"client {panel.client_id} released control")
+                self.session.end_drag()
+            self._refresh_control()
+
+        self._safely("release control", release)(event)
+
+    def on_input(self, panel: ConsolePanel, key: str, event: viser.GuiEvent) -> None:
+        """A value widget changed in ``panel``'s page: apply it (holder only) or snap it back."""
+        if event.client_id is None:
+            return  # the server showed a value: not a request
+
+        def apply(event) -> None:
+            panel.commit_pending(event)
+            value = event.target.value
+            if value == self.values.get(key):
+                return
+            if not self._allowed(event.client_id, WHAT[key]):
+                panel.show(key, self.values[key])
                 return
             try:
-                action(event)
-            except TelemanipError as error:
-                self.session.log("warning", "bad_input", str(error))
-                self._revert(event.target)
+                self._apply(key, value)
+            except Exception:
+                panel.show(key, self.values[key])  # snap back; _safely tells why
+                raise
+            self._show_everywhere(key, value)
+            panel.say("")
 
-        return callback
+        self._safely(WHAT[key], apply)(event)
 
-    def _revert(self, handle) -> None:
-        previous = self._previous.get(id(handle))
-        if previous is None or getattr(handle, "value", None) == previous:
+    def on_number(self, panel: ConsolePanel, key: str, event: viser.GuiEvent, values: np.ndarray) -> None:
+        """A number field was committed: apply it, or raise ConfigurationError (the field shows why)."""
+        if not self._allowed(event.client_id, "change a gain" if key.startswith("gain:") else WHAT[key]):
+            from telemanip.errors import ConfigurationError
+
+            raise ConfigurationError("you do not hold control")
+        if key == "cutoff":
+            self.session.set_tremor_filter(bool(self.values["tremor"]), float(values[0]))
+            self.values["cutoff"] = float(values[0])
+            self._show_everywhere("cutoff", float(values[0]), but=panel)
             return
-        self._refusing = True
-        try:
-            handle.value = previous
-        finally:
-            self._refusing = False
+        name = key[5:]
+        law = str(self.values["law"])
+        value = values[0] if len(values) == 1 else values
+        self.session.set_gain(name, value)
+        full = np.broadcast_to(np.asarray(value, float), (6,)).copy()
+        self.gains.setdefault(law, {})[name] = full
+        self._show_everywhere(key, full, but=panel)
 
-    def _remember(self, handle) -> None:
-        self._previous[id(handle)] = handle.value
+    def on_button(self, panel: ConsolePanel, key: str, event: viser.GuiEvent) -> None:
+        """A button of ``panel``'s page was pressed."""
 
-        @handle.on_update
-        def _(event) -> None:
-            if not self._refusing and self.lock.is_holder(event.client_id):
-                self._previous[id(handle)] = handle.value
+        def press(event) -> None:
+            panel.commit_pending(event)
+            if not self._allowed(event.client_id, WHAT[key]):
+                return
+            self._press(key, panel)
+            panel.say("")
 
-    # --- the panel ---------------------------------------------------------------------------
-    def _build_panel(self) -> None:
-        gui, session = self.server.gui, self.session
-        self._previous: dict[int, object] = {}
-        gui.configure_theme(control_width="large")
-        self.status = gui.add_markdown("starting...")
-        with gui.add_folder("Controller"):
-            self.controller_dropdown = gui.add_dropdown(
-                "Law", tuple(CONTROLLERS), initial_value=session.controller_name, hint="switches live, bumpless"
-            )
-            self.controller_dropdown.on_update(self._guarded("switch the law", self._on_controller))
-            self._remember(self.controller_dropdown)
-            self.reset_adaptation_button = gui.add_button("Reset adaptation", hint="forget the learned parameters")
-            self.reset_adaptation_button.on_click(
-                self._guarded("reset the adaptation", lambda e: session.reset_adaptation())
-            )
-            self._gain_folder = gui.add_folder("Gains (x default)")
-            self.gain_sliders: dict[str, viser.GuiSliderHandle] = {}
-            self._build_gain_sliders(session.controller_name)
-        with gui.add_folder("Scenario"):
-            self.scenario_dropdown = gui.add_dropdown("Scenario", SCENARIOS, initial_value="teleoperation")
-            self.path_text = gui.add_text("Path CSV", "master_path.csv", hint="t,x,y,z [s, m], trocar frame")
-            self.scenario_dropdown.on_update(
-                self._guarded(
-                    "change the scenario", lambda e: session.set_scenario(e.target.value, self.path_text.value)
+        self._safely(WHAT[key], press)(event)
+
+    def on_upload(self, panel: ConsolePanel, event: viser.GuiEvent) -> None:
+        """A path CSV arrived from the page: check it in memory, then replay it (holder only)."""
+
+        def load(event) -> None:
+            upload = event.target.value
+            name = repr(str(upload.name)[:60])
+            content = upload.content
+            if not self._allowed(event.client_id, WHAT["upload"]):
+                return
+            if len(content) > MAX_UPLOAD_BYTES:
+                raise TelemanipError(
+                    f"file {name} is {len(content) / 1e6:.1f} MB; a path CSV may hold at most "
+                    f"{MAX_UPLOAD_BYTES / 1e6:.0f} MB"
                 )
-            )
-            self._remember(self.scenario_dropdown)
-        with gui.add_folder("Plant", expand_by_default=False):
-            self.uncertainty_slider = gui.add_slider(
-                "Uncertainty", 0.0, 0.5, 0.05, session.plant_settings.uncertainty, hint="mass/inertia spread"
-            )
-            self.uncertainty_slider.on_update(
-                self._guarded("change the plant", lambda e: session.set_plant(uncertainty=float(e.target.value)))
-            )
-            self._remember(self.uncertainty_slider)
-            self.redraw_button = gui.add_button("Re-draw the robot", hint="a new random true robot (next seed)")
-            self.redraw_button.on_click(
-                self._guarded("re-draw the robot", lambda e: session.set_plant(seed=session.plant_settings.seed + 1))
-            )
-            self.disturbance_dropdown = gui.add_dropdown(
-                "Disturbance", DISTURBANCE_KINDS, initial_value=session.plant_settings.disturbance
-            )
-            self.disturbance_dropdown.on_update(
-                self._guarded("change the plant", lambda e: session.set_plant(disturbance=e.target.value))
-            )
-            self._remember(self.disturbance_dropdown)
-            self.amplitude_slider = gui.add_slider("Amplitude (x 5,5,2,.5,.5,.2 N m)", 0.0, 3.0, 0.1, 1.0)
-            self.amplitude_slider.on_update(
-                self._guarded(
-                    "change the plant",
-                    lambda e: session.set_plant(
-                        disturbance_amplitude=tuple(float(e.target.value) * a for a in DEFAULT_AMPLITUDE)
-                    ),
+            parse_path_csv(content, f"file {name}")  # the CLI's checks, before the engine sees it
+            self.session.set_scenario("path", content.decode("utf-8"), f"file {name}")
+            self.values["scenario"] = "path"
+            self._show_everywhere("scenario", "path")
+            self._log("info", "scenario", f"replaying the uploaded path {name}")
+            panel.say("")
+
+        self._safely("load the path", load)(event)
+
+    def on_view(self, panel: ConsolePanel, event: viser.GuiEvent) -> None:
+        """Endoscope view on/off for this page only; off restores the camera the page had."""
+
+        def view(event) -> None:
+            client = panel.client
+            on = bool(panel.endoscope.value)
+            angle = 30.0 if panel.optics.value.startswith("30") else 0.0
+            was_on = self._endoscope_view.get(panel.client_id) is not None
+            if on and not was_on:
+                camera = client.camera
+                self._saved_camera[panel.client_id] = (
+                    tuple(camera.position),
+                    tuple(camera.look_at),
+                    tuple(camera.up_direction),
                 )
-            )
-            self._remember(self.amplitude_slider)
-            self.friction_checkbox = gui.add_checkbox("Friction", session.plant_settings.friction)
-            self.friction_checkbox.on_update(
-                self._guarded("change the plant", lambda e: session.set_plant(friction=bool(e.target.value)))
-            )
-            self._remember(self.friction_checkbox)
-            self.noise_checkbox = gui.add_checkbox("Sensor noise", session.plant_settings.sensor_noise)
-            self.noise_checkbox.on_update(
-                self._guarded("change the plant", lambda e: session.set_plant(sensor_noise=bool(e.target.value)))
-            )
-            self._remember(self.noise_checkbox)
-        with gui.add_folder("Master"):
-            self.scale_slider = gui.add_slider("Motion scale", 0.1, 1.0, 0.05, session.motion_scale)
-            self.scale_slider.on_update(
-                self._guarded("change the scale", lambda e: session.set_scale(float(e.target.value)))
-            )
-            self._remember(self.scale_slider)
-            self.clutch_checkbox = gui.add_checkbox(
-                "Clutch", False, hint="while on, the handle moves and the tip holds"
-            )
-            self.clutch_checkbox.on_update(
-                self._guarded("use the clutch", lambda e: session.set_clutch(bool(e.target.value)))
-            )
-            self._remember(self.clutch_checkbox)
-            self.home_button = gui.add_button("Handle to tip", hint="bring the handle back onto the tip")
-            self.home_button.on_click(self._guarded("move the handle", lambda e: self._handle_to_tip()))
-            self.tremor_checkbox = gui.add_checkbox("Tremor filter", True)
-            self.cutoff_slider = gui.add_slider("Tremor cutoff [Hz]", 0.5, 8.0, 0.5, 2.0)
-            apply_filter = lambda e: session.set_tremor_filter(  # noqa: E731
-                bool(self.tremor_checkbox.value), float(self.cutoff_slider.value)
-            )
-            self.tremor_checkbox.on_update(self._guarded("change the tremor filter", apply_filter))
-            self.cutoff_slider.on_update(self._guarded("change the tremor filter", apply_filter))
-            self._remember(self.tremor_checkbox)
-            self._remember(self.cutoff_slider)
-        with gui.add_folder("Run"):
-            self.pause_button = gui.add_button("Pause")
-            self.pause_button.on_click(self._guarded("pause", lambda e: session.pause()))
-            self.resume_button = gui.add_button("Resume")
-            self.resume_button.on_click(self._guarded("resume", lambda e: session.resume()))
-            self.reset_button = gui.add_button("Reset")
-            self.reset_button.on_click(self._guarded("reset", lambda e: self._reset()))
-            self.fault_button = gui.add_button("Resume after fault", color="red", visible=False)
-            self.fault_button.on_click(self._guarded("resume after a fault", lambda e: session.resume_from_fault()))
-            self.record_button = gui.add_button("Start recording the master path")
-            self.record_button.on_click(self._guarded("record", lambda e: self._toggle_recording()))
-        self.events_markdown = gui.add_markdown("no events")
+            self._endoscope_view[panel.client_id] = angle if on else None
+            if not on and was_on and panel.client_id in self._saved_camera:
+                position, look_at, up = self._saved_camera.pop(panel.client_id)
+                with client.atomic():
+                    client.camera.up_direction = up
+                    client.camera.position = position
+                    client.camera.look_at = look_at
 
-    def _build_gain_sliders(self, law: str) -> None:
-        for slider in self.gain_sliders.values():
-            slider.remove()
-        self.gain_sliders = {}
-        with self._gain_folder:
-            for gain in CONTROLLERS[law].gains_spec:
-                default = gain.validate(gain.default)
-                top = min(4.0, gain.high / max(float(default.max()), 1e-12))
-                slider = self.server.gui.add_slider(
-                    f"{gain.name} [{gain.unit}]", 0.0, round(top, 2), 0.05, 1.0, hint=gain.description
-                )
-                slider.on_update(self._guarded("change a gain", self._gain_callback(gain.name, default)))
-                self._remember(slider)
-                self.gain_sliders[gain.name] = slider
+        self._safely("change the view", view)(event)
 
-    def _gain_callback(self, name: str, default: np.ndarray) -> Callable[[viser.GuiEvent], None]:
-        def set_gain(event: viser.GuiEvent) -> None:
-            self.session.set_gain(name, default * float(event.target.value))
+    # --- applying -----------------------------------------------------------------------
+    def _apply(self, key: str, value) -> None:
+        session = self.session
+        if key in PLANT_KEYS:
+            session.set_plant(**PLANT_KEYS[key](value))
+        elif key == "clutch":
+            session.set_clutch(bool(value))
+        elif key == "scale":
+            session.set_scale(float(value))
+        elif key == "tremor":
+            session.set_tremor_filter(bool(value), float(self.values["cutoff"]))
+        elif key == "law":
+            session.set_controller(str(value))
+            self.values["law"] = str(value)
+            gains = self._gains_in_use(str(value))
+            for other in list(self.panels.values()):
+                other.build_gain_fields(str(value), gains)
+        elif key == "scenario":
+            if value == "path":
+                raise TelemanipError("to replay a path, upload its CSV with Replay a path CSV... (Run tab)")
+            session.set_scenario(str(value))
+            self._log("info", "scenario", f"scenario {value}")
+        self.values[key] = value
 
-        return set_gain
+    def _press(self, key: str, panel: ConsolePanel) -> None:
+        session = self.session
+        if key == "to_tip":
+            self.scene.handle.position = session.handle_to_tip()
+        elif key == "reset_adaptation":
+            session.reset_adaptation()
+        elif key == "redraw":
+            session.set_plant(seed=session.plant_settings.seed + 1)
+        elif key == "pause":
+            session.pause()
+        elif key == "resume":
+            session.resume()
+        elif key == "reset":
+            session.reset()
+            self.scene.clear_trail()
+            self.values["clutch"] = False
+            self.values["scenario"] = "teleoperation"
+            self._show_everywhere("clutch", False)
+            self._show_everywhere("scenario", "teleoperation")
+            self.scene.handle.position = session.home_handle_position()
+        elif key == "fault":
+            session.resume_from_fault()
+        elif key == "record":
+            self._toggle_recording(panel)
 
-    def _on_controller(self, event: viser.GuiEvent) -> None:
-        self.session.set_controller(event.target.value)
-        self._build_gain_sliders(event.target.value)
-
-    def _handle_to_tip(self) -> None:
-        self.scene.handle.position = self.session.handle_to_tip()
-
-    def _reset(self) -> None:
-        self.session.reset()
-        self.scene.clear_trail()
-        self._refusing = True
-        try:
-            self.clutch_checkbox.value = False
-        finally:
-            self._refusing = False
-        self.scene.handle.position = self.session.home_handle_position()
-
-    def _toggle_recording(self) -> None:
+    def _toggle_recording(self, panel: ConsolePanel) -> None:
+        labels = ("Start recording the master path", "Stop and download the master path")
         if not self._recording:
             self.session.start_recording()
             self._recording = True
-            self.record_button.label = "Stop and save the master path"
+            for other in list(self.panels.values()):
+                other.buttons["record"].label = labels[1]
             return
         self._recording = False
-        self.record_button.label = "Start recording the master path"
-        rows = self.session.stop_recording(Path(self.path_text.value))
-        self.session.log("info", "recorded", f"{rows} samples saved to {self.path_text.value}")
+        for other in list(self.panels.values()):
+            other.buttons["record"].label = labels[0]
+        text = self.session.stop_recording()
+        rows = text.count("\n") - 1
+        name = time.strftime("master_path_%Y%m%d-%H%M%S.csv")
+        panel.client.send_file_download(name, text.encode(), save_immediately=True)
+        self._log("info", "recorded", f"{rows} samples sent to client {panel.client_id} as {name}")
+
+    def _gains_in_use(self, law: str) -> dict[str, np.ndarray]:
+        set_here = self.gains.get(law, {})
+        return {gain.name: set_here.get(gain.name, gain.validate(gain.default)) for gain in CONTROLLERS[law].gains_spec}
+
+    def _show_everywhere(self, key: str, value, but: ConsolePanel | None = None) -> None:
+        for panel in list(self.panels.values()):
+            if panel is not but:
+                panel.show(key, value)
+
+    def _refresh_control(self) -> None:
+        holder = self.lock.holder
+        for panel in list(self.panels.values()):
+            panel.set_control(holder, self._engine_note)
 
     # --- handle -----------------------------------------------------------------------------
     def _on_handle(self, event: viser.TransformControlsEvent) -> None:
         handle = event.target
-        if not self.lock.is_holder(event.client_id):
+        if not self.lock.is_holder(event.client_id) or self._restarting:
             if event.phase == "end" or event.phase == "start":
                 self._allowed(event.client_id, "move the handle")
             handle.position = self.session.handle_position  # snap back: only the holder moves the arm
             return
+        panel = self.panels.get(event.client_id)
+        if panel is not None and event.phase == "start":
+            panel.commit_pending(event)
+            panel.hint.visible = False  # found it
         if event.phase == "start":
             self._probe_armed = True
         elif event.phase == "update" and self._probe_armed and self.session.latest is not None:
@@ -329,61 +484,59 @@ class TelemanipApp:
         else:
             self.session.move_handle(np.array(handle.position, float), dragging=True)
 
-    # --- clients ----------------------------------------------------------------------------
-    def _on_connect(self, client: viser.ClientHandle) -> None:
-        trocar = self.session.trocar.origin
-        client.camera.position = (trocar[0] - 0.9, trocar[1] - 1.1, trocar[2] + 0.7)
-        client.camera.look_at = (trocar[0], trocar[1], trocar[2])
-        with client.gui.add_folder("Control", order=-10):
-            status = client.gui.add_markdown("")
-            take = client.gui.add_button("Take control")
-            release = client.gui.add_button("Release control", visible=False)
-            view = client.gui.add_checkbox("Endoscope view", False, hint="look out of the endoscope tip")
-            optics = client.gui.add_dropdown("Optics", ("0 deg", "30 deg"), initial_value="0 deg")
-        self._client_gui[client.client_id] = {"status": status, "take": take, "release": release}
-
-        @take.on_click
-        def _(event) -> None:
-            if self.lock.take(client.client_id):
-                self.session.log("info", "control", f"client {client.client_id} took control")
-            self._refresh_control_widgets()
-
-        @release.on_click
-        def _(event) -> None:
-            if self.lock.release(client.client_id):
-                self.session.log("info", "control", f"client {client.client_id} released control")
-                self.session.end_drag()
-            self._refresh_control_widgets()
-
-        def set_view(_event) -> None:
-            angle = 30.0 if optics.value.startswith("30") else 0.0
-            self._endoscope_view[client.client_id] = angle if view.value else None
-
-        view.on_update(set_view)
-        optics.on_update(set_view)
-        self._refresh_control_widgets()
-
-    def _on_disconnect(self, client: viser.ClientHandle) -> None:
-        self._client_gui.pop(client.client_id, None)
-        self._endoscope_view.pop(client.client_id, None)
-        if self.lock.client_left(client.client_id):
-            self.session.log("info", "control", f"client {client.client_id} left; control is free")
-            self.session.end_drag()
-        self._refresh_control_widgets()
-
-    def _refresh_control_widgets(self) -> None:
+    # --- engine supervision -----------------------------------------------------------------
+    def _check_engine(self) -> None:
+        """If the engine process died: tell every page, release control, and restart it with the last settings."""
+        session = self.session
+        if getattr(session, "alive", True) or self._restarting:
+            return
+        self._restarting = True
+        cause = getattr(session, "death_cause", None) or "the engine stopped"
         holder = self.lock.holder
-        for client_id, widgets in list(self._client_gui.items()):
-            mine = holder == client_id
-            if holder is None:
-                text = "**Control is free.** Take it to move the arm."
-            elif mine:
-                text = f"**You hold control** (client {client_id})."
-            else:
-                text = f"Client {holder} holds control; you are watching."
-            widgets["status"].content = text
-            widgets["take"].visible = holder is None
-            widgets["release"].visible = mine
+        if holder is not None:
+            self.lock.release(holder)
+        self._recording = False
+        self._engine_note = f"The simulation engine stopped ({cause}); restarting it..."
+        self._log("fault", "engine", f"{cause}; restarting with the last settings, control released")
+        for panel in list(self.panels.values()):
+            panel.client.add_notification("Simulation engine stopped", f"{cause}; restarting it.", color="red")
+        self._refresh_control()
+        threading.Thread(
+            target=self._restart_engine, args=(cause,), name="telemanip-engine-restart", daemon=True
+        ).start()
+
+    def _restart_engine(self, cause: str) -> None:
+        started = time.perf_counter()
+        try:
+            self.session.restart()
+        except Exception as error:  # noqa: BLE001 - say so in the pages, and try again on the next frame
+            self._engine_note = f"The simulation engine could not be restarted ({error}); retrying..."
+            self._refresh_control()
+            time.sleep(2.0)
+            self._restarting = False
+            return
+        elapsed = time.perf_counter() - started
+        self.engine_restarts += 1
+        self.scene.handle.position = self.session.home_handle_position()
+        self.scene.clear_trail()
+        for key, value in (("clutch", False), ("scenario", "teleoperation")):
+            self.values[key] = value
+            self._show_everywhere(key, value)
+        for panel in list(self.panels.values()):
+            panel.buttons["record"].label = "Start recording the master path"
+        self._log(
+            "warning",
+            "engine",
+            f"engine restarted in {elapsed:.1f} s after: {cause}; the arm holds at the home pose with the last "
+            "settings; take control again",
+        )
+        self._engine_note = None
+        self._restarting = False
+        for panel in list(self.panels.values()):
+            panel.client.add_notification(
+                "Simulation engine restarted", "The arm holds at home. Take control again to move it.", color="green"
+            )
+        self._refresh_control()
 
     # --- display ----------------------------------------------------------------------------
     def _display_loop(self) -> None:
@@ -397,20 +550,24 @@ class TelemanipApp:
             else:
                 self._stop.wait(period)
             try:
+                self._check_engine()
                 self.draw(slow=frame % 3 == 0)
-            except Exception as error:  # the display must never take the control loop down
-                self.session.log("warning", "display", f"{type(error).__name__}: {error}")
+            except Exception as error:  # noqa: BLE001 - the display must never take the control loop down
+                self._log("warning", "display", f"{type(error).__name__}: {error}")
             frame += 1
 
     def draw(self, slow: bool = True) -> None:
         """Update the scene (and, if ``slow``, the plots, trail, status and event log) from the session."""
         state = self.session.latest
         snap = state.snapshot
+        tip_world = self.session.trocar.to_world(snap.tip)
         with self.server.atomic():
             self.scene.set_robot(snap.q)
             self.scene.set_tip_command(state.tip_command)
             self.scene.set_rcm_error(1e3 * snap.rcm_error)
-            self.scene.add_trail_point(self.session.trocar.to_world(snap.tip))
+            self.scene.add_trail_point(tip_world)
+            self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
+            self.scene.set_clutch(bool(self.values["clutch"]))
             for client_id, optics in list(self._endoscope_view.items()):
                 client = self.server.get_clients().get(client_id)
                 if optics is None or client is None:
@@ -424,35 +581,65 @@ class TelemanipApp:
         probe = self._motion_probe
         if probe is not None and np.abs(snap.q - probe[1]).max() > 1e-6:
             self.drag_latencies.append(self.last_frame_time - probe[0])
+            del self.drag_latencies[:-10_000]
             self._motion_probe = None
         if slow:
             self.scene.draw_trail()
             self.plots.update(self.session.history)
-            self.status.content = self._status_text(state)
-            self.fault_button.visible = state.fault is not None
-            events = self.session.events[-8:]
-            self.events_markdown.content = "**Events**\n\n" + (
-                "\n".join(f"- `{e.format()}`" for e in reversed(events)) if events else "none"
+            self.status.content = self._status_html(state)
+            self._sync_from_state(state)
+            lines = coalesce(self.session.events)
+            self.events_html.content = _fixed_box(
+                "<b>Events</b> (newest first)<br>"
+                + ("<br>".join(html.escape(line) for line in lines) if lines else "none"),
+                lines=7,
+                monospace=True,
             )
 
-    def _status_text(self, state) -> str:
+    def _sync_from_state(self, state) -> None:
+        """What the engine changed on its own (a fault drops to teleoperation) shows in every panel."""
+        for key, value in (("law", state.snapshot.controller), ("scenario", state.scenario)):
+            if self.values.get(key) != value and not self._restarting:
+                self.values[key] = value
+                if key == "law":
+                    gains = self._gains_in_use(value)
+                    for panel in list(self.panels.values()):
+                        panel.build_gain_fields(value, gains)
+                self._show_everywhere(key, value)
+        for panel in list(self.panels.values()):
+            fault = panel.buttons["fault"]
+            if fault.visible != (state.fault is not None):
+                fault.visible = state.fault is not None
+
+    def _status_html(self, state) -> str:
         snap, stats = state.snapshot, state.stats
+        held = " · <b>HOLD</b>" if state.held else ""
+        alarm = " · <b style='color:#c00'>RCM alarm</b>" if state.rcm_alarm else ""
         lines = [
-            f"**{snap.controller}** · {state.scenario}" + (" · **HOLD**" if state.held else ""),
+            f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)}{held}"
+            + (" · recording" if state.recording else "")
+            + (" · <b>clutch on</b>" if self.values["clutch"] else ""),
+            f"tip error <b>{1e3 * snap.tip_error:.3f} mm</b> · RCM error <b>{1e3 * snap.rcm_error:.3f} mm</b>{alarm}",
             f"sim time {snap.t:.2f} s · real-time factor {stats.real_time_factor:.2f} · "
-            f"control rate {stats.control_rate_hz:.0f} Hz · late steps {stats.late_steps} "
-            f"({100 * stats.late_fraction:.2f} %)",
-            f"tip error {1e3 * snap.tip_error:.3f} mm · RCM error {1e3 * snap.rcm_error:.3f} mm"
-            + (" · **RCM alarm**" if state.rcm_alarm else ""),
+            f"control rate {stats.control_rate_hz:.0f} Hz",
+            f"late steps {stats.late_steps} ({100 * stats.late_fraction:.2f} %) · resyncs {stats.resyncs} · "
+            f"longest lag {stats.max_lag_ms:.1f} ms",
         ]
-        if state.limits_acted:
-            lines.append("limits acting: " + ", ".join(sorted(set(state.limits_acted))))
         if state.fault:
-            lines.append(f"**FAULT** {state.fault}")
-        if state.recording:
-            lines.append("recording the master path")
-        holder = self.lock.holder
-        lines.append("control: free" if holder is None else f"control: client {holder}")
-        if not getattr(self.session, "alive", True):
-            lines.insert(0, "**The simulation engine has stopped**: restart `telemanip serve`.")
-        return "  \n".join(lines)
+            lines.append(f"<b style='color:#c00'>FAULT</b> {html.escape(state.fault)}")
+        elif state.limits_acted:
+            lines.append("limits acting: " + html.escape(", ".join(sorted(set(state.limits_acted)))))
+        else:
+            lines.append("&nbsp;")
+        if self._engine_note:
+            lines = [f"<b style='color:#c00'>{html.escape(self._engine_note)}</b>", *lines[:4]]
+        return _fixed_box("<br>".join(lines), lines=5)
+
+
+def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:
+    """A box of a fixed number of lines: what it shows changes, the panel below it does not move."""
+    font = "font-family:monospace;font-size:0.72em;" if monospace else "font-size:0.82em;"
+    return (
+        f"<div style='height:{1.35 * lines:.2f}em;overflow:hidden;line-height:1.35em;white-space:nowrap;"
+        f"text-overflow:ellipsis;{font}padding:0 0.5em'>{inner}</div>"
+    )

@@ -32,9 +32,12 @@ class _UsageError(Exception):
 
 def _float(text: str) -> float:
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
 
 
 def _int(text: str) -> int:
@@ -42,6 +45,13 @@ def _int(text: str) -> int:
         return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def _seed(text: str) -> int:
+    value = _int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a non-negative integer (numpy seeds cannot be negative)")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="one number or six comma-separated ones [N m] (default 5,5,2,0.5,0.5,0.2)",
     )
     run.add_argument("--disturbance-frequency", type=_float, default=1.0, help="sine frequency / noise band [Hz]")
-    run.add_argument("--seed", type=_int, default=0, help="seed of perturbation, noise and disturbance (default 0)")
+    run.add_argument("--seed", type=_seed, default=0, help="seed of perturbation, noise and disturbance (default 0)")
     run.add_argument("--path", default=None, help="CSV of t,x,y,z [s, m] in the trocar frame (scenario path)")
     run.add_argument("--no-friction", action="store_true", help="leave friction out of the plant")
     run.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise")
@@ -130,6 +140,8 @@ def parse_gains(items: list[str]) -> dict[str, float | list[float]]:
 
 
 def _config_from(args: argparse.Namespace) -> ExperimentConfig:
+    if args.path is not None and args.scenario != "path":
+        raise _UsageError(f"--path {args.path!r} is only read with --scenario path (the scenario is {args.scenario!r})")
     return ExperimentConfig(
         controller=args.controller,
         scenario=args.scenario,
@@ -178,6 +190,7 @@ def _write_json_atomically(path: Path, payload: dict) -> None:
         raise TelemanipError(f"--json {str(path)!r}: folder {str(directory)!r} does not exist")
     handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it 0600; the file gets the mode open() would give
         with os.fdopen(handle, "w") as stream:
             json.dump(payload, stream, indent=2)
             stream.write("\n")
@@ -185,6 +198,12 @@ def _write_json_atomically(path: Path, payload: dict) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _finite(value: object) -> object:

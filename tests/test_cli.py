@@ -74,6 +74,10 @@ def test_path_scenario_runs_from_csv(tmp_path, capsys):
         (["--scenario", "path", "--path", "MISSING.csv"], "MISSING.csv"),
         (["--scenario", "path"], "--path"),
         (["--radius", "wide"], "'wide'"),
+        (["--seed", "-1"], "'-1' must be a non-negative integer"),
+        (["--path", "recorded.csv"], "only read with --scenario path"),
+        (["--duration", "inf"], "'inf' is not a finite number"),
+        (["--duration", "nan"], "'nan' is not a finite number"),
     ],
 )
 def test_bad_input_gives_one_line_and_no_file(tmp_path, capsys, arguments, named):
@@ -150,6 +154,7 @@ def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, caps
     text = capsys.readouterr().out
     for label in ("pd_ctc", "smc_ctc sign", "smc_ctc layer", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
         assert label in text
+    assert (out / "comparison.json").stat().st_mode & 0o777 == (out / "comparison.csv").stat().st_mode & 0o777
     record = json.loads((out / "comparison.json").read_text())
     assert set(record["conditions"]) == {"exact", "uncertain", "uncertain_disturbed"}
     assert len(record["conditions"]["uncertain"]) == 7
@@ -159,3 +164,25 @@ def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, caps
         for stem in ("tip_xyz", "errors"):
             png = out / f"{stem}_{condition}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_a_divergence_is_one_line_with_plain_numbers_and_no_file(tmp_path, capsys, monkeypatch):
+    import numpy as np
+
+    import telemanip.cli as cli
+
+    real_build = cli.build_simulation
+
+    def diverging(config):
+        simulation = real_build(config)
+        law = simulation.controller
+        simulation.controller = lambda measurement, reference: np.full(6, np.nan)
+        simulation.controller.name = law.name
+        return simulation
+
+    monkeypatch.setattr(cli, "build_simulation", diverging)
+    out = tmp_path / "out.json"
+    assert main(["run", "--duration", "0.2", "--quiet", "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "nan N m at joint 1" in err and "np.float64" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -135,7 +135,7 @@ class Simulation:
         if not math.isfinite(tau.sum()):
             j = int(np.argmax(~np.isfinite(tau)))
             raise PlantDivergenceError(
-                f"controller {self.controller.name} commanded {tau[j]!r} N m at joint {j + 1}, "
+                f"controller {self.controller.name} commanded {float(tau[j])!r} N m at joint {j + 1}, "
                 f"t = {self.plant.t:.4f} s; the plant was not stepped"
             )
         applied = self.plant.step(tau)

@@ -207,7 +207,8 @@ class Plant:
         if not math.isfinite(tau_command.sum()):  # one scalar test: any NaN or inf spoils the sum
             j = int(np.argmax(~np.isfinite(tau_command)))
             raise PlantDivergenceError(
-                f"non-finite torque command {tau_command[j]!r} at joint {j + 1}, t = {self.t:.4f} s; plant not stepped"
+                f"non-finite torque command {float(tau_command[j])!r} at joint {j + 1}, t = {self.t:.4f} s; "
+                "plant not stepped"
             )
         if self._saturate:
             tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
@@ -245,7 +246,8 @@ class Plant:
             bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)
             j = int(np.argmax(bad))
             raise PlantDivergenceError(
-                f"plant diverged at joint {j + 1}, t = {self.t:.4f} s: q = {q[j]!r} rad, v = {v[j]!r} rad/s "
+                f"plant diverged at joint {j + 1}, t = {self.t:.4f} s: "
+                f"q = {float(q[j])!r} rad, v = {float(v[j])!r} rad/s "
                 f"(runaway above {self._runaway[j]:.3g} rad/s)"
             )
         self.q, self.v = q, v

@@ -226,23 +226,39 @@ class PathTrajectory(TipTrajectory):
             raise ConfigurationError(f"path file {str(path)!r} does not exist") from None
         except (OSError, UnicodeDecodeError) as error:
             raise ConfigurationError(f"path file {str(path)!r} cannot be read: {error}") from None
+        return cls.from_text(text, f"path file {str(path)!r}")
+
+    @classmethod
+    def from_text(cls, text: str, source: str = "path") -> "PathTrajectory":
+        """Parse ``t,x,y,z`` rows (seconds, metres, trocar frame) under a header line.
+
+        Messages name the line and the problem, never the content (an uploaded file may be
+        anything; its text is not repeated back to whoever reads the message).
+
+        Args:
+            text: the CSV text.
+            source: how messages name it, e.g. ``path file 'a.csv'``.
+
+        Raises:
+            ConfigurationError: malformed, too short, not increasing, or holding NaN/inf.
+        """
         rows = list(csv.reader(text.splitlines()))
-        _require(len(rows) > 0, f"path file {str(path)!r} is empty")
+        _require(len(rows) > 0, f"{source} is empty")
         header = [cell.strip().lower() for cell in rows[0]]
-        _require(header == ["t", "x", "y", "z"], f"path file {str(path)!r}: header must be t,x,y,z, got {rows[0]}")
+        _require(header == ["t", "x", "y", "z"], f"{source}: the first line must be the header t,x,y,z")
         values = []
         for number, row in enumerate(rows[1:], start=2):
             if not row or all(not cell.strip() for cell in row):
                 continue
-            _require(len(row) == 4, f"path file {str(path)!r} line {number}: expected 4 values, got {len(row)}")
+            _require(len(row) == 4, f"{source} line {number}: expected 4 values, got {len(row)}")
             try:
                 values.append([float(cell) for cell in row])
             except ValueError:
-                raise ConfigurationError(f"path file {str(path)!r} line {number}: {row} is not numeric") from None
+                raise ConfigurationError(f"{source} line {number}: a value is not numeric") from None
         data = np.array(values, float).reshape(-1, 4)
         bad = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
-        _require(bad.size == 0, f"path file {str(path)!r}: row {bad[0] + 1 if bad.size else 0} holds NaN or inf")
-        return cls(data[:, 0] - data[0, 0] if len(data) else data[:, 0], data[:, 1:], source=str(path))
+        _require(bad.size == 0, f"{source}: row {bad[0] + 1 if bad.size else 0} holds NaN or inf")
+        return cls(data[:, 0] - data[0, 0] if len(data) else data[:, 0], data[:, 1:], source=source)
 
     @property
     def duration(self) -> float:

@@ -6,7 +6,7 @@ real-time runner, the session (law switching, recorder) and the engine process t
 it away from the viewer's GIL. Uses the loop; no viser import.
 """
 
-from telemanip.teleop.engine_process import RemoteSession
+from telemanip.teleop.engine_process import EngineSettings, EngineUnavailableError, RemoteSession
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
@@ -14,18 +14,23 @@ from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, Safet
 from telemanip.teleop.session import (
     HISTORY_RATE_HZ,
     HISTORY_SECONDS,
+    MAX_PATH_CSV_BYTES,
     SCENARIOS,
     PlantSettings,
     SessionState,
     TeleopSession,
+    parse_path_csv,
 )
 from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
     "HISTORY_RATE_HZ",
     "HISTORY_SECONDS",
+    "MAX_PATH_CSV_BYTES",
     "SCENARIOS",
     "SEVERITIES",
+    "EngineSettings",
+    "EngineUnavailableError",
     "LoopStats",
     "MasterLimits",
     "MasterMapping",
@@ -39,4 +44,5 @@ __all__ = [
     "TeleopReference",
     "TeleopSession",
     "TipFilter",
+    "parse_path_csv",
 ]

@@ -1,4 +1,4 @@
-"""The teleoperation session in its own process, and a proxy that looks like it.
+"""The teleoperation session in its own process, a proxy that looks like it, and its restart.
 
 In one Python process the 1 kHz control loop shares the GIL with the viewer's
 websocket and display threads. Measured with one browser connected, that alone
@@ -8,17 +8,28 @@ itself, and the viewer talks to it through a pipe:
 * parent -> child: ``(request_id, method, args, kwargs)``, one session method per message;
   ``request_id`` is None for fire-and-forget calls;
 * child -> parent: ``("state", SessionState, history rows, new events)`` for each state the
-  loop publishes (36 a second), and ``("reply", request_id, result_or_error)`` for calls that return.
+  loop publishes (36 a second), and ``("reply", request_id, result, error)`` for calls that return.
+
+The engine survives every command: whatever a command raises (bad arguments of any type
+included) is caught, answered as a :class:`ConfigurationError` naming the command and the
+reason, and the loop runs on.
+
+If the engine process dies anyway (killed, out of memory), :attr:`RemoteSession.alive` turns
+False, calls fail at once with :class:`EngineUnavailableError` instead of a broken pipe, and
+:meth:`RemoteSession.restart` starts a new engine with the last settings the proxy passed on
+(law, plant, gains, motion scale, tremor filter); the arm starts again from the home pose,
+at rest. The viewer decides when to restart (it tells its pages first).
 
 :class:`RemoteSession` offers the subset of :class:`TeleopSession` the app uses.
 """
 
 import gc
 import multiprocessing as mp
+import signal
 import sys
 import threading
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -44,6 +55,7 @@ ALLOWED = frozenset(
         "resume_from_fault",
         "move_handle",
         "end_drag",
+        "master_lost",
         "set_clutch",
         "set_scale",
         "handle_to_tip",
@@ -55,11 +67,56 @@ ALLOWED = frozenset(
 )
 
 
-def _engine_main(connection, controller: str, plant: PlantSettings, safety_limits: SafetyLimits | None) -> None:
+class EngineUnavailableError(TelemanipError):
+    """The engine process is not running (it died, or is being restarted)."""
+
+
+@dataclass
+class EngineSettings:
+    """What a new engine process starts with: the settings the user last chose.
+
+    Attributes:
+        controller: active law.
+        plant: plant settings.
+        safety_limits: supervisor thresholds (defaults if None).
+        gains: gains set on each law, by law then gain name.
+        motion_scale: master motion scale.
+        tremor_filter: tremor filter on.
+        tremor_cutoff_hz: its cutoff [Hz].
+    """
+
+    controller: str = "afsmc_ctc"
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    safety_limits: SafetyLimits | None = None
+    gains: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    motion_scale: float = 0.2
+    tremor_filter: bool = True
+    tremor_cutoff_hz: float = 2.0
+
+
+def _refusal(method: str, error: BaseException) -> TelemanipError:
+    """A picklable, one-line error for a failed command."""
+    if isinstance(error, TelemanipError):
+        return error
+    return ConfigurationError(f"{method} refused: {type(error).__name__}: {error}")
+
+
+def _build_session(settings: EngineSettings) -> TeleopSession:
+    session = TeleopSession(controller=settings.controller, plant=settings.plant, safety_limits=settings.safety_limits)
+    for law, gains in settings.gains.items():
+        for name, value in gains.items():
+            session._controller(law).set_gain(name, value)
+    session.set_scale(settings.motion_scale)
+    session.set_tremor_filter(settings.tremor_filter, settings.tremor_cutoff_hz)
+    return session
+
+
+def _engine_main(connection, settings: EngineSettings) -> None:
     """The child process: run the session in real time, serve calls, publish state."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C in the terminal is the viewer's to handle
     # hand the GIL to the control loop within 0.2 ms instead of Python's default 5 ms
     sys.setswitchinterval(2e-4)
-    session = TeleopSession(controller=controller, plant=plant, safety_limits=safety_limits)
+    session = _build_session(settings)
     session.runner.realtime_priority = True  # granted only with the rights for it; logged either way
     # this thread too: if the OS parked it while it holds the GIL (the browser keeps the cores
     # busy), the control loop would wait for the GIL however high its own priority
@@ -103,24 +160,38 @@ def _engine_main(connection, controller: str, plant: PlantSettings, safety_limit
             message = connection.recv()  # blocks without waking the interpreter
             if message is None:
                 break
-            request_id, method, args, kwargs = message
+            result: Any = None
+            error: TelemanipError | None = None
+            request_id, method = None, "?"
             try:
+                request_id, method, args, kwargs = message
                 if method not in ALLOWED:
                     raise ConfigurationError(f"the engine has no command {method!r}")
-                result: Any = getattr(session, method)(*args, **kwargs)
-                error = None
-            except TelemanipError as exc:
-                result, error = None, exc
+                result = getattr(session, method)(*args, **kwargs)
+            except Exception as exc:  # a bad command is refused; the loop never sees it
+                error = _refusal(str(method), exc)
             if request_id is not None:
                 with send_lock:
                     connection.send(("reply", request_id, result, error))
             elif error is not None:
-                session.log("warning", "bad_input", str(error))
+                session.log("warning", "refused", str(error))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         pass
     finally:
         stop.set()
         session.stop()
+
+
+def _exit_cause(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "the engine stopped answering"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"the engine process was killed by {name}"
+    return f"the engine process exited with status {exitcode}"
 
 
 class RemoteSession:
@@ -140,65 +211,87 @@ class RemoteSession:
     ) -> None:
         self.nominal = puma560()
         self.trocar = default_trocar()
-        self.plant_settings = plant or PlantSettings()
-        self.plant_settings.validate()
+        plant = plant or PlantSettings()
+        plant.validate()
+        self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
         self.history = History(int(HISTORY_SECONDS * HISTORY_RATE_HZ), TeleopSession.HISTORY_CHANNELS)
         self.events: list = []
         self._events_lock = threading.Lock()
-        self._controller_name = controller
-        self._scale = 0.2
         self.handle_position = self.home_handle_position()
-        context = mp.get_context("spawn")  # a clean interpreter: no threads inherited
-        self._connection, child = context.Pipe()
         self._send_lock = threading.Lock()
         self._replies: dict[int, tuple] = {}
         self._reply_ready = threading.Condition()
         self._next_request = 0
-        self._process = context.Process(
-            target=_engine_main,
-            args=(child, controller, self.plant_settings, safety_limits),
-            name="telemanip-engine",
-            daemon=True,
-        )
         self.latest: SessionState | None = None
         self._new_state = threading.Event()
+        self._process: Any = None
+        self._connection: Any = None
         self._receiver: threading.Thread | None = None
-        self._started = False
-        #: False once the engine process has gone away
-        self.alive = True
+        #: False once the engine process has gone away (until :meth:`restart`)
+        self.alive = False
+        #: engines started so far (1 after :meth:`start`, +1 per restart)
+        self.generation = 0
+        #: why the last engine ended, once it has
+        self.death_cause: str | None = None
 
     # --- life cycle -------------------------------------------------------------------------
     def start(self, timeout: float = 60.0) -> None:
         """Start the engine process and wait for its first state."""
+        context = mp.get_context("spawn")  # a clean interpreter: no threads inherited
+        self._connection, child = context.Pipe()
+        self._process = context.Process(
+            target=_engine_main, args=(child, self.settings), name="telemanip-engine", daemon=True
+        )
+        self.latest = None
         self._process.start()
-        self._receiver = threading.Thread(target=self._receive, name="telemanip-engine-receiver", daemon=True)
+        child.close()  # ours is the only other end: its EOF tells us the engine is gone
+        self.generation += 1
+        self._receiver = threading.Thread(
+            target=self._receive, args=(self._connection,), name="telemanip-engine-receiver", daemon=True
+        )
         self._receiver.start()
         deadline = time.monotonic() + timeout
         while self.latest is None:
             if not self._process.is_alive() or time.monotonic() > deadline:
-                raise TelemanipError("the simulation engine process did not start")
+                raise EngineUnavailableError("the simulation engine process did not start")
             time.sleep(0.01)
-        self._started = True
+        self.death_cause = None
+        self.alive = True
+
+    def restart(self, timeout: float = 60.0) -> None:
+        """Start a new engine with the last settings (after the old one died); the arm starts at home, at rest."""
+        self._shutdown(join_timeout=1.0)
+        self.handle_position = self.home_handle_position()
+        self.history.clear()
+        self.start(timeout)
 
     def stop(self) -> None:
         """Stop the engine process."""
+        self._shutdown(join_timeout=5.0)
+
+    def _shutdown(self, join_timeout: float) -> None:
+        self.alive = False
+        if self._process is None:
+            return
         try:
             with self._send_lock:
                 self._connection.send(None)
         except (BrokenPipeError, OSError):
             pass
-        self._process.join(5.0)
+        self._process.join(join_timeout)
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(2.0)
+        self._connection.close()
+        if self._receiver is not None:
+            self._receiver.join(2.0)
 
-    def _receive(self) -> None:
+    def _receive(self, connection) -> None:
         while True:
             try:
-                message = self._connection.recv()
+                message = connection.recv()
             except (EOFError, OSError):
-                self.alive = False  # the engine process ended (or was killed)
-                return
+                break
             if message[0] == "state":
                 _, state, t, channels, events = message
                 if len(t):
@@ -208,7 +301,6 @@ class RemoteSession:
                 with self._events_lock:
                     self.events.extend(events)
                     del self.events[:-500]
-                self._controller_name = state.snapshot.controller
                 self.latest = state
                 self._new_state.set()
             else:
@@ -216,19 +308,47 @@ class RemoteSession:
                 with self._reply_ready:
                     self._replies[request_id] = (result, error)
                     self._reply_ready.notify_all()
+        # the engine process ended (or was killed): note why, and fail every waiting call
+        if connection is self._connection:
+            process = self._process
+            process.join(1.0)
+            self.death_cause = _exit_cause(process.exitcode)
+            self.alive = False
+        with self._reply_ready:
+            self._reply_ready.notify_all()
+
+    def _unavailable(self) -> EngineUnavailableError:
+        return EngineUnavailableError(
+            "the simulation engine is not running"
+            + (f" ({self.death_cause}); it is being restarted" if self.death_cause else "")
+        )
 
     def _cast(self, method: str, *args, **kwargs) -> None:
-        with self._send_lock:
-            self._connection.send((None, method, args, kwargs))
+        if not self.alive:
+            raise self._unavailable()
+        try:
+            with self._send_lock:
+                self._connection.send((None, method, args, kwargs))
+        except (BrokenPipeError, OSError):
+            raise self._unavailable() from None
 
     def _call(self, method: str, *args, timeout: float = 5.0, **kwargs):
-        with self._send_lock:
-            request_id = self._next_request
-            self._next_request += 1
-            self._connection.send((request_id, method, args, kwargs))
+        if not self.alive:
+            raise self._unavailable()
+        try:
+            with self._send_lock:
+                request_id = self._next_request
+                self._next_request += 1
+                self._connection.send((request_id, method, args, kwargs))
+        except (BrokenPipeError, OSError):
+            raise self._unavailable() from None
         with self._reply_ready:
-            if not self._reply_ready.wait_for(lambda: request_id in self._replies, timeout):
-                raise TelemanipError(f"the simulation engine did not answer {method} within {timeout:g} s")
+            answered = self._reply_ready.wait_for(lambda: request_id in self._replies or not self.alive, timeout)
+            if request_id not in self._replies:
+                if not self.alive:
+                    raise self._unavailable()
+                if not answered:
+                    raise EngineUnavailableError(f"the simulation engine did not answer {method} within {timeout:g} s")
             result, error = self._replies.pop(request_id)
         if error is not None:
             raise error
@@ -243,47 +363,60 @@ class RemoteSession:
     # --- the TeleopSession interface the app uses -----------------------------------------
     @property
     def controller_name(self) -> str:
-        return self._controller_name
+        return self.latest.snapshot.controller if self.latest is not None else self.settings.controller
+
+    @property
+    def plant_settings(self) -> PlantSettings:
+        return self.settings.plant
 
     @property
     def motion_scale(self) -> float:
-        return self._scale
+        return self.settings.motion_scale
 
     def home_handle_position(self) -> np.ndarray:
         return self.trocar.to_world(self.trocar.home_target)
 
     def log(self, severity: str, kind: str, message: str) -> None:
-        self._cast("log", severity, kind, message)
+        if self.alive:
+            self._cast("log", severity, kind, message)
+        else:  # no engine to time-stamp it: keep it here, so the page still shows it
+            from telemanip.teleop.safety import SafetyEvent
+
+            t = self.latest.snapshot.t if self.latest is not None else 0.0
+            with self._events_lock:
+                self.events.append(SafetyEvent(t, time.time(), severity, kind, message))
 
     def set_controller(self, name: str) -> None:
         self._call("set_controller", name)
-        self._controller_name = name
+        self.settings.controller = name
 
     def set_gain(self, name: str, value) -> None:
-        self._call("set_gain", name, np.asarray(value, float))
+        value = np.asarray(value, float)
+        self._call("set_gain", name, value)
+        self.settings.gains.setdefault(self.controller_name, {})[name] = value
 
     def reset_adaptation(self) -> None:
-        self._cast("reset_adaptation")
+        self._call("reset_adaptation")
 
     def set_plant(self, **changes) -> None:
         self._call("set_plant", **changes)
-        self.plant_settings = replace(self.plant_settings, **changes)
+        self.settings.plant = replace(self.settings.plant, **changes)
 
-    def set_scenario(self, name: str, path: str | None = None) -> None:
-        self._call("set_scenario", name, path)
+    def set_scenario(self, name: str, path_csv: str | bytes | None = None, source: str = "the path") -> None:
+        self._call("set_scenario", name, path_csv, source, timeout=15.0)
 
     def pause(self) -> None:
-        self._cast("pause")
+        self._call("pause")
 
     def resume(self) -> None:
-        self._cast("resume")
+        self._call("resume")
 
     def reset(self) -> None:
         self.handle_position = self.home_handle_position()
-        self._cast("reset")
+        self._call("reset")
 
     def resume_from_fault(self) -> None:
-        self._cast("resume_from_fault")
+        self._call("resume_from_fault")
 
     def move_handle(self, position, dragging: bool = True) -> None:
         self.handle_position = np.asarray(position, float).copy()
@@ -292,22 +425,28 @@ class RemoteSession:
     def end_drag(self) -> None:
         self._cast("end_drag")
 
+    def master_lost(self, reason: str) -> None:
+        self._cast("master_lost", reason)
+
     def set_clutch(self, engaged: bool) -> None:
-        self._cast("set_clutch", bool(engaged))
+        self._call("set_clutch", bool(engaged))
 
     def set_scale(self, scale: float) -> None:
-        self._call("set_scale", float(scale))
-        self._scale = float(scale)
+        self._call("set_scale", scale)
+        self.settings.motion_scale = float(scale)
 
     def handle_to_tip(self) -> np.ndarray:
         self.handle_position = np.asarray(self._call("handle_to_tip"), float)
         return self.handle_position.copy()
 
     def set_tremor_filter(self, enabled: bool, cutoff_hz: float | None = None) -> None:
-        self._call("set_tremor_filter", bool(enabled), cutoff_hz)
+        self._call("set_tremor_filter", enabled, cutoff_hz)
+        self.settings.tremor_filter = bool(enabled)
+        if cutoff_hz is not None:
+            self.settings.tremor_cutoff_hz = float(cutoff_hz)
 
     def start_recording(self) -> None:
-        self._cast("start_recording")
+        self._call("start_recording")
 
-    def stop_recording(self, path) -> int:
-        return self._call("stop_recording", str(path))
+    def stop_recording(self) -> str:
+        return self._call("stop_recording")

@@ -12,9 +12,13 @@ Checks made every control step (DESIGN.md section 5, dVRK practice):
   of a limit.
 * **RCM alarm**: raised when the trocar point is more than ``rcm_alarm_mm`` off the
   shaft line, and cleared below ``rcm_clear_mm``.
-* **Master watchdog**: while a drag is in progress, master input older than
-  ``watchdog_s`` (wall clock) freezes the tip target. The next input re-anchors and
-  continues.
+* **Master watchdog**: detects a lost or frozen master, not a resting hand. The page
+  sends nothing while the hand rests, so silence alone is not a fault: the watchdog
+  trips when the master's page goes away during a drag (:meth:`SafetySupervisor.master_lost`,
+  called by the viewer on a disconnect) or when a drag has had no input at all for
+  ``watchdog_s`` (a page that froze with the button down). The tip target stays where
+  the last input put it; the next input re-anchors, so a frozen master that comes back
+  cannot make the tip jump.
 
 Flags are logged when they start, not on every step, so the log stays readable.
 The hold itself is carried out by the owner of the reference: the supervisor calls
@@ -68,14 +72,15 @@ class SafetyLimits:
         joint_margin_deg: distance to a joint limit that raises the proximity warning [deg].
         rcm_alarm_mm: RCM error that raises the alarm [mm].
         rcm_clear_mm: RCM error below which the alarm clears [mm].
-        watchdog_s: age of the master input that freezes the target during a drag [s].
+        watchdog_s: silence during a drag after which the master counts as frozen [s]; a resting
+            hand sends nothing either, so this is long (the page going away trips at once).
     """
 
     tracking_error_rad: float = 0.02
     joint_margin_deg: float = 3.0
     rcm_alarm_mm: float = 2.0
     rcm_clear_mm: float = 1.0
-    watchdog_s: float = 0.5
+    watchdog_s: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("tracking_error_rad", "joint_margin_deg", "rcm_alarm_mm", "rcm_clear_mm", "watchdog_s"):
@@ -147,14 +152,26 @@ class SafetySupervisor:
         return not was_tripped
 
     def master_stale(self) -> bool:
-        """True (and logged once) when a drag is in progress and the input is older than the watchdog."""
+        """True (and logged once) when a drag has had no input at all for longer than the watchdog."""
         if not self.drag_active or self.watchdog_tripped:
             return self.watchdog_tripped
         age = self._clock() - self._last_master_input
         if age > self.limits.watchdog_s:
             self.watchdog_tripped = True
-            self.log("warning", "watchdog", f"no master input for {1e3 * age:.0f} ms during a drag; the tip holds")
+            self.log(
+                "warning",
+                "watchdog",
+                f"no master input for {age:.1f} s during a drag (frozen page?); "
+                "the tip holds, the next input re-anchors",
+            )
         return self.watchdog_tripped
+
+    def master_lost(self, reason: str) -> None:
+        """The master went away (its page disconnected): trip the watchdog now if a drag was in progress."""
+        if self.drag_active and not self.watchdog_tripped:
+            self.watchdog_tripped = True
+            self.log("warning", "watchdog", f"master lost during a drag ({reason}); the tip holds")
+        self.drag_active = False
 
     # --- faults -----------------------------------------------------------------------------
     def trip(self, kind: str, message: str) -> None:
@@ -175,7 +192,9 @@ class SafetySupervisor:
         finite = math.isfinite(tau.sum()) and math.isfinite(measurement.q.sum()) and math.isfinite(measurement.qd.sum())
         if not finite:
             bad = np.argmax(~np.isfinite(tau)) if not math.isfinite(tau.sum()) else None
-            what = f"torque {tau[bad]!r} N m at joint {bad + 1}" if bad is not None else "a non-finite measurement"
+            what = (
+                f"torque {float(tau[bad])!r} N m at joint {bad + 1}" if bad is not None else "a non-finite measurement"
+            )
             self.trip("nan_guard", f"{what}; the last finite torque was applied instead")
             return self._last_finite_tau.copy()
         self._last_finite_tau = tau

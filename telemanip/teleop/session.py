@@ -10,10 +10,9 @@ copies: :attr:`latest`, :attr:`history` and :attr:`events`.
 Headless use (tests, scripts): do not start the runner; call :meth:`advance`.
 """
 
-import csv
+import io
 import threading
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -49,6 +48,12 @@ PUBLISH_RATE_HZ = 36.0
 RECORD_RATE_HZ = 50
 RECORD_MAX_SECONDS = 600.0
 
+#: Gains that close the feedback loop: a zero would leave the arm without it, so a live session refuses it.
+FEEDBACK_GAINS = frozenset({"lambda", "K_D", "Kp", "Kv", "Kd"})
+
+#: Largest path CSV the session parses [bytes]: 600 s at 50 rows/s of ``t,x,y,z`` is about 1.2 MB.
+MAX_PATH_CSV_BYTES = 2_000_000
+
 
 @dataclass(frozen=True)
 class PlantSettings:
@@ -72,9 +77,16 @@ class PlantSettings:
 
     def validate(self) -> None:
         """Raise ConfigurationError naming the bad value."""
+        if not isinstance(self.uncertainty, int | float) or isinstance(self.uncertainty, bool):
+            raise ConfigurationError(f"uncertainty {self.uncertainty!r} must be a number")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ConfigurationError(f"seed {self.seed!r} must be a non-negative integer")
+        for name in ("friction", "sensor_noise"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigurationError(f"{name} {getattr(self, name)!r} must be true or false")
         if not (np.isfinite(self.uncertainty) and 0.0 <= self.uncertainty < 1.0):
             raise ConfigurationError(f"uncertainty {self.uncertainty!r} must lie in [0, 1)")
-        if self.disturbance not in KINDS:
+        if not isinstance(self.disturbance, str) or self.disturbance not in KINDS:
             raise ConfigurationError(f"unknown disturbance {self.disturbance!r}; known: {', '.join(KINDS)}")
         parse_amplitude(self.disturbance_amplitude)
 
@@ -178,6 +190,11 @@ class TeleopSession:
             raise ConfigurationError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}") from None
 
     def _make_plant(self, settings: PlantSettings, q: np.ndarray, v: np.ndarray | None = None) -> Plant:
+        true_robot, config = self._plant_parts(settings)
+        return Plant(true_robot, config, q, v)
+
+    def _plant_parts(self, settings: PlantSettings) -> tuple:
+        """The true robot and the plant configuration for ``settings`` (raises on bad settings)."""
         true_robot = self.nominal.perturbed(settings.uncertainty, seed=settings.seed)
         config = PlantConfig(
             dt=self.dt,
@@ -188,7 +205,7 @@ class TeleopSession:
             ),
             seed=settings.seed,
         )
-        return Plant(true_robot, config, q, v)
+        return true_robot, config
 
     @property
     def controller(self) -> Controller:
@@ -207,7 +224,9 @@ class TeleopSession:
 
     def log(self, severity: str, kind: str, message: str) -> None:
         """Add a line to the event log (e.g. from the user interface)."""
-        self.safety.log(severity, kind, message)
+        if severity not in ("info", "warning", "fault"):
+            raise ConfigurationError(f"event severity {severity!r} must be info, warning or fault")
+        self.safety.log(severity, str(kind), str(message))
 
     def home_handle_position(self) -> np.ndarray:
         """World position of the handle on the tip at the home pose [m]."""
@@ -305,6 +324,8 @@ class TeleopSession:
 
     def set_controller(self, name: str) -> None:
         """Switch the law (bumpless: the plant and the law's own state are kept)."""
+        if not isinstance(name, str):
+            raise ConfigurationError(f"controller name {name!r} must be a string")
         controller = self._controller(name)  # validates now, in the caller's thread
         self.submit(lambda: self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S))
 
@@ -313,8 +334,16 @@ class TeleopSession:
         controller = self.simulation.controller
         for gain in controller.gains_spec:
             if gain.name == name:
+                try:
+                    value = np.asarray(value, float)
+                except (TypeError, ValueError):
+                    raise ConfigurationError(f"gain {name} = {value!r} must be one number or six") from None
                 gain.validate(value)
-                self.submit(lambda: controller.set_gain(name, value))
+                if name in FEEDBACK_GAINS and np.any(value <= 0.0):
+                    raise ConfigurationError(
+                        f"gain {name} = {value.tolist()!r} must be positive: 0 removes the feedback"
+                    )
+                self.submit(lambda checked=value: controller.set_gain(name, checked))
                 return
         raise ConfigurationError(f"{controller.name} has no gain {name!r}")
 
@@ -323,33 +352,50 @@ class TeleopSession:
         self.submit(self.simulation.controller.reset)
 
     def set_plant(self, **changes) -> None:
-        """Change plant settings (re-draws the true robot); the arm's state carries over."""
+        """Change plant settings (re-draws the true robot); the arm's state carries over.
+
+        Everything that can fail is built here, in the caller's thread; the loop only swaps it in.
+        """
+        known = {field.name for field in fields(PlantSettings)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ConfigurationError(f"unknown plant setting {unknown[0]!r}; known: {', '.join(sorted(known))}")
+        if "disturbance_amplitude" in changes:
+            changes["disturbance_amplitude"] = tuple(parse_amplitude(changes["disturbance_amplitude"]))
         settings = replace(self.plant_settings, **changes)
         settings.validate()
+        true_robot, config = self._plant_parts(settings)
 
         def apply() -> None:
             old = self.simulation.plant
-            plant = self._make_plant(settings, old.q.copy(), old.v.copy())
+            plant = Plant(true_robot, config, old.q.copy(), old.v.copy())
             plant.t, plant.steps = old.t, old.steps
             self.simulation.plant = plant
             self.plant_settings = settings
 
         self.submit(apply)
 
-    def set_scenario(self, name: str, path: str | None = None) -> None:
+    def set_scenario(self, name: str, path_csv: str | bytes | None = None, source: str = "the path") -> None:
         """Switch to teleoperation, the paper's circle, or the replay of a path CSV.
 
+        Args:
+            name: one of :data:`SCENARIOS`.
+            path_csv: for ``path``, the CSV text ``t,x,y,z`` [s, m, trocar frame] (never a file name:
+                the page uploads the file and it is parsed here, in memory).
+            source: how messages name the CSV.
+
         The circle and the replay start from their own first point: the arm is reset there.
+        The path is checked (and the whole trajectory built) before anything changes.
         """
-        if name not in SCENARIOS:
+        if not isinstance(name, str) or name not in SCENARIOS:
             raise ConfigurationError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
         trajectory = None
         if name == "circle":
             trajectory = CircleTrajectory()
         elif name == "path":
-            if not path:
-                raise ConfigurationError("the path scenario needs a CSV file of t,x,y,z")
-            trajectory = PathTrajectory.from_csv(path)
+            trajectory = parse_path_csv(path_csv, source)
+            # the first point must be reachable through the trocar: fail now, not in the loop
+            StreamingTrajectoryReference(self.kinematics, trajectory, self.dt, start_step=0)
 
         def apply() -> None:
             simulation = self.simulation
@@ -432,9 +478,14 @@ class TeleopSession:
 
         Ignored while the arm holds after a fault or a scenario other than teleoperation runs.
         """
-        position = np.asarray(position, float)
+        try:
+            position = np.asarray(position, float)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"handle position {position!r} must be three numbers [m]") from None
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise ConfigurationError(f"handle position {position!r} must be three finite numbers [m]")
         with self._master_lock:
-            fresh = self.safety.master_input(dragging)
+            fresh = self.safety.master_input(bool(dragging))
             self.handle_position = position.copy()
             if not fresh:
                 self.mapping.anchor(position)  # after a watchdog hold: continue from here, no jump
@@ -449,13 +500,20 @@ class TeleopSession:
         """The drag ended (the watchdog stops watching)."""
         self.safety.drag_active = False
 
+    def master_lost(self, reason: str) -> None:
+        """The master is gone (its page closed or stopped answering): the tip holds where it is."""
+        self.safety.master_lost(str(reason))
+
     def set_clutch(self, engaged: bool) -> None:
         """Clutch: while engaged the handle moves freely and the tip holds; re-anchored on release."""
+        if not isinstance(engaged, bool | np.bool_):
+            raise ConfigurationError(f"clutch {engaged!r} must be true or false")
         with self._master_lock:
             self.mapping.set_clutch(engaged, self.handle_position)
 
     def set_scale(self, scale: float) -> None:
         """Motion scale in [0.1, 1]."""
+        scale = _number(scale, "motion scale")
         with self._master_lock:
             self.mapping.set_scale(scale, self.handle_position)
 
@@ -469,8 +527,12 @@ class TeleopSession:
             return self.handle_position.copy()
 
     def set_tremor_filter(self, enabled: bool, cutoff_hz: float | None = None) -> None:
-        """Tremor filter on/off and its cutoff [Hz]."""
-        self.teleop_reference.set_tremor_filter(enabled, cutoff_hz)
+        """Tremor filter on/off and its cutoff [Hz] (validated now)."""
+        if not isinstance(enabled, bool | np.bool_):
+            raise ConfigurationError(f"tremor filter switch {enabled!r} must be true or false")
+        if cutoff_hz is not None:
+            cutoff_hz = _number(cutoff_hz, "tremor cutoff")  # the filter checks its range
+        self.teleop_reference.set_tremor_filter(bool(enabled), cutoff_hz)
 
     # --- recorder ---------------------------------------------------------------------------
     def start_recording(self) -> None:
@@ -489,18 +551,54 @@ class TeleopSession:
         tip = self.simulation.reference.at(self.simulation.plant.steps).tip
         rows.append((self.simulation.plant.t - self._record_start, float(tip[0]), float(tip[1]), float(tip[2])))
 
-    def stop_recording(self, path: str | Path) -> int:
-        """Stop recording and write ``t,x,y,z`` [s, m, trocar frame]; returns the rows written.
+    def stop_recording(self) -> str:
+        """Stop recording; returns the CSV text ``t,x,y,z`` [s, m, trocar frame] (nothing is written to disk).
 
         Call from outside the loop's thread; the rows are taken as they are now.
         """
         rows, self._recording = self._recording, None
         if not rows or len(rows) < 2:
             raise ConfigurationError("nothing recorded yet: start the recorder and move the handle first")
-        path = Path(path)
-        with open(path, "w", newline="") as stream:
-            writer = csv.writer(stream)
-            writer.writerow(["t", "x", "y", "z"])
-            for row in rows:
-                writer.writerow([f"{row[0]:.4f}", f"{row[1]:.7f}", f"{row[2]:.7f}", f"{row[3]:.7f}"])
-        return len(rows)
+        stream = io.StringIO()
+        stream.write("t,x,y,z\n")
+        for row in rows:
+            stream.write(f"{row[0]:.4f},{row[1]:.7f},{row[2]:.7f},{row[3]:.7f}\n")
+        return stream.getvalue()
+
+
+def _number(value: object, what: str) -> float:
+    """``value`` as a finite float, or a ConfigurationError naming it."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{what} {value!r} is not a number") from None
+    if not np.isfinite(number):
+        raise ConfigurationError(f"{what} {value!r} must be finite")
+    return number
+
+
+def parse_path_csv(content: str | bytes | None, source: str = "the path") -> PathTrajectory:
+    """A path trajectory from CSV text or bytes held in memory, validated as ``telemanip run --path`` does.
+
+    Args:
+        content: the CSV ``t,x,y,z`` [s, m, trocar frame], at most :data:`MAX_PATH_CSV_BYTES`.
+        source: how messages name it (e.g. the uploaded file's name, quoted).
+
+    Raises:
+        ConfigurationError: missing, too large, not UTF-8 text, or invalid; the message never
+            repeats the content.
+    """
+    if content is None or len(content) == 0:
+        raise ConfigurationError(f"{source} is empty: the path scenario needs a CSV of t,x,y,z [s, m]")
+    if len(content) > MAX_PATH_CSV_BYTES:
+        raise ConfigurationError(
+            f"{source} is {len(content) / 1e6:.1f} MB; a path CSV may hold at most {MAX_PATH_CSV_BYTES / 1e6:.0f} MB"
+        )
+    if isinstance(content, bytes):
+        try:
+            content = content.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ConfigurationError(f"{source} is not UTF-8 text: is it a CSV file of t,x,y,z?") from None
+    if not isinstance(content, str) or "\x00" in content:
+        raise ConfigurationError(f"{source} is not text: is it a CSV file of t,x,y,z?")
+    return PathTrajectory.from_text(content, source)

@@ -1,29 +1,77 @@
-"""The app through its own Python objects: GUI callbacks fired as a given client, the session stepped here."""
+"""The app through its own Python objects: GUI callbacks fired as a given page, the session stepped here.
+
+Each page has its own panel; here two stand-in pages (holder and watcher) get theirs on the
+server's GUI, and a callback is fired as a browser would fire it.
+"""
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import viser
 
+from app.event_log import coalesce
+from app.number_field import format_values, parse_values
 from app.scene import shaft_color
 from app.telemanip_app import TelemanipApp
+from telemanip.errors import ConfigurationError
+from telemanip.teleop.safety import SafetyEvent
 from telemanip.teleop.session import TeleopSession
 
 HOLDER, WATCHER = 11, 22
 
 
+class FakePage:
+    """What the app needs of a viser client: its id, a GUI to build the panel in, notifications, downloads."""
+
+    def __init__(self, client_id, gui):
+        self.client_id = client_id
+        self.gui = gui
+        self.notifications = []
+        self.downloads = []
+        self.camera = SimpleNamespace(position=(0.0, 0.0, 1.0), look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
+
+    def add_notification(self, title, body, **_):
+        self.notifications.append((title, body))
+
+    def send_file_download(self, name, content, **_):
+        self.downloads.append((name, content))
+
+
 @pytest.fixture
 def app():
     application = TelemanipApp(session=TeleopSession(), port=0)
-    application.lock.take(HOLDER)
+    pages = {cid: FakePage(cid, application.server.gui) for cid in (HOLDER, WATCHER)}
+    for page in pages.values():
+        application._on_connect(page)
+    application.pages = pages
+    take(application, HOLDER)
     yield application
     application.server.stop()
+
+
+def event(handle, client_id):
+    return viser.GuiEvent(client=None, client_id=client_id, target=handle)
+
+
+def take(app, client_id):
+    panel = app.panels[client_id]
+    app.on_take(panel, event(panel.take, client_id))
 
 
 def fire(handle, value, client_id):
     """What a browser does: set the widget's value and run its callbacks as ``client_id``."""
     handle._impl.value = type(handle._impl.value)(value) if not handle._impl.is_button else value
     for callback in list(handle._impl.update_cb):
-        callback(viser.GuiEvent(client=None, client_id=client_id, target=handle))
+        callback(event(handle, client_id))
+
+
+def type_and_enter(field, text, client_id):
+    """Type ``text`` into a number field (each keystroke an update) and press Enter (the form submits)."""
+    for i in range(1, len(text) + 1):
+        fire(field.text, text[:i], client_id)
+    for callback in list(field.form._submit_cb):
+        callback(event(field.form, client_id))
 
 
 def drag(app, offset, client_id, steps=10):
@@ -36,26 +84,66 @@ def drag(app, offset, client_id, steps=10):
         app.session.advance(10)
 
 
-def test_the_dropdown_switches_the_law_and_rebuilds_the_gain_sliders(app):
-    fire(app.controller_dropdown, "slotine_li", HOLDER)
+def test_the_dropdown_switches_the_law_and_rebuilds_the_gain_fields_in_every_panel(app):
+    fire(app.panels[HOLDER].inputs["law"], "slotine_li", HOLDER)
     app.session.advance(2)
     assert app.session.controller.name == "slotine_li"
-    assert set(app.gain_sliders) == {"lambda", "K_D", "gamma_inertial", "gamma_friction"}
+    for panel in app.panels.values():
+        assert set(panel.gain_fields) == {"lambda", "K_D", "gamma_inertial", "gamma_friction"}
+        assert panel.inputs["law"].value == "slotine_li"
+    assert app.panels[WATCHER].gain_fields["K_D"].text.disabled  # read-only copy
 
 
-def test_a_gain_slider_scales_the_declared_default(app):
-    fire(app.gain_sliders["K_D"], 0.5, HOLDER)
-    app.session.advance(1)
-    default = np.array(app.session.controller.gains_spec[1].default)
-    np.testing.assert_allclose(app.session.controller.gains["K_D"], 0.5 * default)
+def test_a_gain_is_typed_in_its_unit_commits_only_on_enter_and_accepts_scientific_notation(app):
+    field = app.panels[HOLDER].gain_fields["K_D"]
+    assert "N m s/rad" in field.text.label and "default" in field.note.content and "(in use)" in field.note.content
+    for i in range(1, len("1.5e3") + 1):
+        fire(field.text, "1.5e3"[:i], HOLDER)  # keystrokes: 1, 1., 1.5, 1.5e, 1.5e3
+    app.session.advance(2)
+    default = app.session.controller.gains_spec[1].validate(app.session.controller.gains_spec[1].default)
+    np.testing.assert_allclose(app.session.controller.gains["K_D"], default)  # nothing applied yet
+    assert "Enter" in field.note.content
+    for callback in list(field.form._submit_cb):
+        callback(event(field.form, HOLDER))
+    app.session.advance(2)
+    np.testing.assert_allclose(app.session.controller.gains["K_D"], np.full(6, 1500.0))
+    assert app.panels[WATCHER].gain_fields["K_D"].text.value == "1500"  # shown to the watcher too
+    assert "(in use)" not in field.note.content
 
 
-def test_a_watcher_is_refused_and_the_widget_reverts(app):
-    fire(app.controller_dropdown, "pd_ctc", WATCHER)
+@pytest.mark.parametrize(
+    ("gain", "text", "reason"),
+    [
+        ("K_D", "0", "positive"),
+        ("lambda", "0", "positive"),
+        ("K_D", "abc", "not a number"),
+        ("K_D", "1,2", "or 6"),
+        ("K_D", "1e9", "outside"),
+    ],
+)
+def test_a_refused_gain_snaps_back_with_the_reason_under_the_field(app, gain, text, reason):
+    field = app.panels[HOLDER].gain_fields[gain]
+    before = field.text.value
+    type_and_enter(field, text, HOLDER)
+    app.session.advance(2)
+    assert field.text.value == before
+    assert "refused" in field.note.content and reason in field.note.content
+    assert np.all(app.session.controller.gains[gain] > 0)
+
+
+def test_a_watcher_is_refused_told_and_its_widget_snaps_back(app):
+    watcher = app.panels[WATCHER]
+    assert watcher.inputs["law"].disabled and not app.panels[HOLDER].inputs["law"].disabled
+    fire(watcher.inputs["law"], "pd_ctc", WATCHER)
     app.session.advance(2)
     assert app.session.controller.name == "afsmc_ctc"
-    assert app.controller_dropdown.value == "afsmc_ctc"
+    assert watcher.inputs["law"].value == "afsmc_ctc"
     assert any(e.kind == "refused" and str(WATCHER) in e.message for e in app.session.events)
+    assert app.pages[WATCHER].notifications and "holds control" in app.pages[WATCHER].notifications[-1][1]
+    before = len(app.session.events)
+    fire(watcher.buttons["reset"], True, WATCHER)
+    type_and_enter(watcher.gain_fields["K_D"], "5", WATCHER)
+    assert len(app.session.events) == before + 2  # one event per refused request
 
 
 def test_only_the_holders_drag_moves_the_arm(app):
@@ -72,14 +160,16 @@ def test_only_the_holders_drag_moves_the_arm(app):
     assert snap.rcm_error < 1e-3
 
 
-def test_clutch_holds_the_tip_and_scale_is_applied(app):
-    fire(app.clutch_checkbox, True, HOLDER)
+def test_clutch_holds_the_tip_is_shown_in_the_scene_and_scale_is_applied(app):
+    fire(app.panels[HOLDER].inputs["clutch"], True, HOLDER)
+    app.draw(slow=True)
+    assert app.scene.clutch_label.visible and app.panels[WATCHER].inputs["clutch"].value is True
     tip0 = app.session.latest.snapshot.tip.copy()
     drag(app, [0.05, 0.0, 0.0], HOLDER)
     app.session.advance(500)
     np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-5)
-    fire(app.clutch_checkbox, False, HOLDER)
-    fire(app.scale_slider, 0.5, HOLDER)
+    fire(app.panels[HOLDER].inputs["clutch"], False, HOLDER)
+    fire(app.panels[HOLDER].inputs["scale"], 0.5, HOLDER)
     drag(app, [0.0, 0.02, 0.0], HOLDER)
     app.session.advance(1500)
     moved = app.session.trocar.to_world(app.session.latest.snapshot.tip) - app.session.trocar.to_world(tip0)
@@ -91,21 +181,108 @@ def test_a_fault_drops_to_hold_the_ui_says_why_and_the_button_resumes(app):
     app.session.simulation.plant.q = app.session.simulation.plant.q + np.array([0.05, 0, 0, 0, 0, 0])
     app.session.advance(5)
     app.draw(slow=True)
-    assert app.fault_button.visible
+    assert app.panels[HOLDER].buttons["fault"].visible
     assert "FAULT" in app.status.content and "tracking_fault" in app.status.content
-    assert "tracking_fault" in app.events_markdown.content
-    fire(app.fault_button, True, HOLDER)
+    assert "tracking_fault" in app.events_html.content
+    fire(app.panels[HOLDER].buttons["fault"], True, HOLDER)
     app.session.advance(400)
     app.draw(slow=True)
-    assert app.session.latest.fault is None and not app.fault_button.visible
+    assert app.session.latest.fault is None and not app.panels[HOLDER].buttons["fault"].visible
 
 
-def test_status_shows_the_numbers_with_units(app):
+def test_status_shows_the_numbers_with_units_and_keeps_its_height(app):
     app.session.advance(100)
     app.draw(slow=True)
     text = app.status.content
-    for piece in ("sim time", " s ", "real-time factor", "control rate", "Hz", "late steps", "tip error", "mm", "RCM"):
+    for piece in (
+        "sim time",
+        " s ",
+        "real-time factor",
+        "control rate",
+        "Hz",
+        "late steps",
+        "resyncs",
+        "tip error",
+        "mm",
+        "RCM",
+        "longest lag",
+    ):
         assert piece in text
+    assert "height:" in text and "overflow:hidden" in text
+
+
+def test_the_recorder_sends_a_download_with_the_rows_and_writes_nothing(app, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    fire(app.panels[HOLDER].buttons["record"], True, HOLDER)
+    drag(app, [0.0, 0.03, 0.0], HOLDER)
+    app.session.advance(500)
+    fire(app.panels[HOLDER].buttons["record"], True, HOLDER)
+    ((name, content),) = app.pages[HOLDER].downloads
+    lines = content.decode().splitlines()
+    assert name.endswith(".csv") and lines[0] == "t,x,y,z" and len(lines) > 20
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (b"\x89PNG\r\n\x1a\n\x00\x00", "not UTF-8"),
+        (b"t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"),
+        (b"t,x,y,z\n" + b"0,0,0,0.1\n" * 1_000_000, "MB"),
+        (b"secret line one\nsecret,2\n", "header"),
+    ],
+)
+def test_a_bad_upload_is_refused_with_a_message_that_never_echoes_the_file(app, content, reason):
+    panel = app.panels[HOLDER]
+    from viser._gui_handles import UploadedFile
+
+    panel.upload._impl.value = UploadedFile("bad.csv", content)
+    for callback in list(panel.upload._impl.update_cb):
+        callback(event(panel.upload, HOLDER))
+    app.session.advance(10)
+    assert app.session.scenario == "teleoperation" and app.values["scenario"] == "teleoperation"
+    title, body = app.pages[HOLDER].notifications[-1]
+    assert reason in body and "secret" not in body
+    assert "secret" not in " ".join(e.message for e in app.session.events)
+
+
+def test_a_good_upload_replays_the_path(app):
+    from viser._gui_handles import UploadedFile
+
+    panel = app.panels[HOLDER]
+    panel.upload._impl.value = UploadedFile("ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n2,0.01,0.01,0.1\n")
+    for callback in list(panel.upload._impl.update_cb):
+        callback(event(panel.upload, HOLDER))
+    app.session.advance(10)
+    assert app.session.scenario == "path"
+    assert app.panels[WATCHER].inputs["scenario"].value == "path"
+
+
+def test_leaving_the_endoscope_view_restores_the_camera(app):
+    panel, page = app.panels[HOLDER], app.pages[HOLDER]
+    page.atomic = lambda: __import__("contextlib").nullcontext()
+    page.camera.position, page.camera.look_at = (1.0, 2.0, 3.0), (0.5, 0.5, 0.5)
+    fire(panel.endoscope, True, HOLDER)
+    page.camera.position = (9.0, 9.0, 9.0)  # the display loop moves it to the tip
+    fire(panel.endoscope, False, HOLDER)
+    assert page.camera.position == (1.0, 2.0, 3.0) and page.camera.look_at == (0.5, 0.5, 0.5)
+
+
+def test_number_parsing_and_formatting():
+    np.testing.assert_allclose(parse_values("1e-3", 6), [1e-3])
+    np.testing.assert_allclose(parse_values(" 1, 2,3,4,5 ,6", 6), [1, 2, 3, 4, 5, 6])
+    for bad in ("", "1e", "inf", "nan", "1,2"):
+        with pytest.raises(ConfigurationError):
+            parse_values(bad, 6)
+    assert format_values(np.full(6, 75.0)) == "75"
+    assert parse_values(format_values(np.array([1080.0, 1.5e6, 2e-4, 3, 4, 5])), 6)[1] == pytest.approx(1.5e6)
+
+
+def test_repeated_events_are_coalesced():
+    events = [SafetyEvent(0.1 * i, 0.0, "warning", "watchdog", f"trip {i}") for i in range(5)]
+    events.append(SafetyEvent(1.0, 0.0, "info", "control", "took"))
+    lines = coalesce(events)
+    assert len(lines) == 2 and "(x5)" in lines[1] and "trip 4" in lines[1]
 
 
 def test_shaft_colour_follows_the_rcm_error():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from waiting import wait_until
 
-from telemanip.errors import ConfigurationError
-from telemanip.teleop.engine_process import RemoteSession
+from telemanip.errors import ConfigurationError, TelemanipError
+from telemanip.teleop.engine_process import EngineUnavailableError, RemoteSession
 
 
 def test_remote_session_round_trip_and_engine_death():
@@ -33,5 +33,106 @@ def test_remote_session_round_trip_and_engine_death():
         assert any(e.kind == "scheduling" for e in session.events)
         session._process.kill()
         assert wait_until(lambda: not session.alive)
+    finally:
+        session.stop()
+
+
+#: Every command the engine accepts, each with arguments that must be refused.
+BAD_COMMANDS = [
+    ("set_controller", (42,), {}),
+    ("set_controller", ("nope",), {}),
+    ("set_controller", (), {}),
+    ("set_gain", ("K_D", "abc"), {}),
+    ("set_gain", ("nope", 1.0), {}),
+    ("set_gain", ("K_D", [1.0, 2.0]), {}),
+    ("set_gain", ("K_D", float("nan")), {}),
+    ("set_gain", ("K_D", 0.0), {}),
+    ("reset_adaptation", (1, 2), {}),
+    ("set_plant", (), {"uncertainty": "x"}),
+    ("set_plant", (), {"uncertainty": 2.0}),
+    ("set_plant", (), {"disturbance": 3}),
+    ("set_plant", (), {"friction": "yes"}),
+    ("set_plant", (), {"seed": -1}),
+    ("set_plant", (), {"bogus": 1}),
+    ("set_plant", (), {"disturbance_amplitude": "a,b"}),
+    ("set_scenario", ("spiral",), {}),
+    ("set_scenario", (5,), {}),
+    ("set_scenario", ("path", None), {}),
+    ("set_scenario", ("path", "garbage"), {}),
+    ("set_scenario", ("path", b"\xff\xfe\x00"), {}),
+    ("set_scenario", ("path", "t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n"), {}),
+    ("pause", ("x",), {}),
+    ("resume", ("x",), {}),
+    ("reset", ("x",), {}),
+    ("resume_from_fault", ("x",), {}),
+    ("move_handle", ("abc",), {}),
+    ("move_handle", ([1.0, 2.0],), {}),
+    ("move_handle", ([float("nan"), 0.0, 0.0],), {}),
+    ("end_drag", ("x",), {}),
+    ("master_lost", (), {}),
+    ("set_clutch", ("maybe",), {}),
+    ("set_scale", ("big",), {}),
+    ("set_scale", (float("inf"),), {}),
+    ("set_scale", (5.0,), {}),
+    ("handle_to_tip", ("x",), {}),
+    ("set_tremor_filter", ("on", 2.0), {}),
+    ("set_tremor_filter", (True, -1.0), {}),
+    ("set_tremor_filter", (True, "x"), {}),
+    ("start_recording", ("x",), {}),
+    ("stop_recording", (), {}),  # nothing recorded
+    ("log", ("severe", "x", "y"), {}),
+    ("log", (), {}),
+    ("__init__", (), {}),
+    ("os.system", ("true",), {}),
+]
+
+
+def test_every_command_with_bad_arguments_is_refused_and_the_loop_keeps_1_khz():
+    from telemanip.teleop.engine_process import ALLOWED
+
+    assert {name for name, _, _ in BAD_COMMANDS} >= ALLOWED  # every command type is tried
+    session = RemoteSession()
+    session.start()
+    try:
+        assert wait_until(lambda: session.latest.stats.control_rate_hz > 900)
+        for name, args, kwargs in BAD_COMMANDS:
+            with pytest.raises(TelemanipError) as refused:
+                session._call(name, *args, **kwargs)
+            assert "\n" not in str(refused.value), (name, refused.value)
+            session._cast(name, *args, **kwargs)  # fire-and-forget: refused and logged over there
+        assert session.alive
+        before = session.latest.stats
+        t0 = time.monotonic()
+        time.sleep(2.0)
+        after = session.latest.stats
+        rate = (after.steps - before.steps) / (time.monotonic() - t0)
+        assert rate > 950.0, rate  # still stepping in real time, [steps/s]
+        assert after.control_rate_hz > 950.0 and after.running
+        session.set_controller("smc_ctc")  # and still answering
+        assert wait_until(lambda: session.latest.snapshot.controller == "smc_ctc")
+        assert wait_until(lambda: sum(e.kind == "refused" for e in session.events) >= len(BAD_COMMANDS) - 2)
+    finally:
+        session.stop()
+
+
+def test_a_killed_engine_is_noticed_calls_fail_cleanly_and_restart_keeps_the_settings():
+    session = RemoteSession()
+    session.start()
+    try:
+        session.set_controller("slotine_li")
+        session.set_scale(0.5)
+        session.set_gain("K_D", 500.0)
+        session._process.kill()
+        assert wait_until(lambda: not session.alive, timeout=5.0)
+        assert "SIGKILL" in session.death_cause
+        with pytest.raises(EngineUnavailableError, match="not running"):
+            session.set_scale(0.3)  # no BrokenPipeError
+        with pytest.raises(EngineUnavailableError):
+            session.move_handle([0.0, 0.0, 0.0])
+        t0 = time.monotonic()
+        session.restart()
+        assert time.monotonic() - t0 < 10.0 and session.alive and session.generation == 2
+        assert session.latest.snapshot.controller == "slotine_li" and session.motion_scale == 0.5
+        assert wait_until(lambda: session.latest.stats.steps > 500)
     finally:
         session.stop()

@@ -78,18 +78,22 @@ def test_rcm_alarm_has_hysteresis(supervisor, robot, kinematics):
         assert s.rcm_alarm is alarm
 
 
-def test_watchdog_trips_only_during_a_drag(supervisor):
+def test_watchdog_trips_on_a_frozen_or_lost_master_not_on_a_resting_hand(supervisor):
     s, _, clock, _ = supervisor
     s.master_input(dragging=False)
-    clock.now += 5.0
+    clock.now += 60.0
     assert not s.master_stale()  # no drag: stale input is fine
     s.master_input(dragging=True)
-    clock.now += 0.1
-    assert not s.master_stale()
-    clock.now += 1.0
-    assert s.master_stale() and s.events[-1].kind == "watchdog"
+    clock.now += 5.0
+    assert not s.master_stale()  # a hand resting 5 s mid-drag sends nothing, and is no fault
+    clock.now += 5.5
+    assert s.master_stale() and s.events[-1].kind == "watchdog"  # 10.5 s of silence: a frozen page
+    assert s.master_stale() and sum(e.kind == "watchdog" for e in s.events) == 1  # logged once
     assert s.master_input(dragging=True) is False  # the caller must re-anchor
     assert not s.master_stale()
+    s.master_lost("client 3 disconnected")  # the page went away mid-drag: at once
+    assert s.watchdog_tripped and "client 3 disconnected" in s.events[-1].message
+    assert not s.drag_active
 
 
 def test_bad_limits_are_refused():

@@ -113,10 +113,11 @@ def test_circle_scenario_and_back_to_teleoperation(session):
 def test_recorded_master_path_replays_headless(session, tmp_path, capsys):
     session.start_recording()
     _drag(session, [0.02, 0.03, 0.0], steps=20, settle=500)
-    rows = session.stop_recording(tmp_path / "path.csv")
-    assert abs(rows - 35) <= 1  # 0.7 s at 50 Hz
-    text = (tmp_path / "path.csv").read_text().splitlines()
-    assert text[0] == "t,x,y,z" and len(text) == rows + 1
+    csv_text = session.stop_recording()
+    text = csv_text.splitlines()
+    assert abs(len(text) - 1 - 35) <= 1  # 0.7 s at 50 Hz
+    assert text[0] == "t,x,y,z" and list(tmp_path.iterdir()) == []  # the recorder writes nothing itself
+    (tmp_path / "path.csv").write_text(csv_text)
     assert (
         main(["run", "--scenario", "path", "--path", str(tmp_path / "path.csv"), "--duration", "1.5", "--quiet"]) == 0
     )
@@ -180,3 +181,24 @@ def test_soak_two_minutes_of_random_master_motion(session):
 def _resident_bytes() -> int:
     with open("/proc/self/statm") as stream:
         return int(stream.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def test_the_path_scenario_takes_csv_text_checked_as_the_cli_checks_it(session):
+    with pytest.raises(ConfigurationError, match="NaN"):
+        session.set_scenario("path", "t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n")
+    with pytest.raises(ConfigurationError, match="MB"):
+        session.set_scenario("path", "t,x,y,z\n" + "0,0,0,0.1\n" * 300_000)
+    with pytest.raises(ConfigurationError, match="header") as refused:
+        session.set_scenario("path", "password=hunter2\n1,2\n", source="file 'x.csv'")
+    assert "hunter2" not in str(refused.value)
+    session.advance(2)
+    assert session.scenario == "teleoperation"
+    session.set_scenario("path", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n")
+    session.advance(2)
+    assert session.scenario == "path"
+
+
+def test_feedback_gains_of_zero_are_refused(session):
+    for name in ("lambda", "K_D"):
+        with pytest.raises(ConfigurationError, match="positive"):
+            session.set_gain(name, 0.0)

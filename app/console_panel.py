@@ -1,0 +1,236 @@
+"""One page's panel: its own widgets, editable for the control holder and read-only for a watcher.
+
+viser's shared GUI shows the same widget, enabled or not, to every page. Each page gets
+its own copy of the settings panel instead, so a watcher's copy can be disabled while the
+holder's is live. The app keeps the values in use and shows them in every copy; the
+panel only forwards what its page does (:class:`app.telemanip_app.TelemanipApp` decides).
+
+Layout, top to bottom, for a 1280 x 800 window: the control strip (who holds control,
+*Take control*), the shared status and the chart tabs (see :mod:`app.live_plots`), a note
+line for refusals, then the settings in tabs: Master, Law, Plant, Run, View.
+"""
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import viser
+
+from app.number_field import NumberField
+from telemanip.controllers import CONTROLLERS
+from telemanip.sim import DISTURBANCE_KINDS
+from telemanip.teleop import SCENARIOS
+
+if TYPE_CHECKING:
+    from app.telemanip_app import TelemanipApp
+
+#: Shown under the control strip until the page's first drag.
+HINT = (
+    "**New here?** Press *Take control*, then drag an arrow of the **orange ball** in the 3D view: "
+    "the endoscope tip follows (at the motion scale) through the trocar ring. Drag empty space to turn the camera."
+)
+
+
+class ConsolePanel:
+    """The widgets of one page.
+
+    Args:
+        app: the app (receives every event of this page).
+        client: the page's viser client.
+        values: the values in use, by key (see :attr:`inputs`).
+        gains: the active law's gains in use, by name [their units].
+        token_required: show the token box next to *Take control*.
+    """
+
+    def __init__(
+        self,
+        app: "TelemanipApp",
+        client: viser.ClientHandle,
+        values: dict,
+        gains: dict[str, np.ndarray],
+        token_required: bool,
+    ) -> None:
+        self.app = app
+        self.client = client
+        self.client_id = client.client_id
+        gui = client.gui
+        self.gui = gui
+        #: value widgets by key; their values mirror the app's values in use
+        self.inputs: dict[str, viser.GuiInputHandle] = {}
+        self.buttons: dict[str, viser.GuiButtonHandle] = {}
+        self.number_fields: dict[str, NumberField] = {}
+        self.gain_fields: dict[str, NumberField] = {}
+        self.editable: bool | None = None  # set by the first set_control
+
+        # --- control strip --------------------------------------------------------------
+        self.control_status = gui.add_markdown("", order=0.0)
+        self.token = gui.add_text("Token", "", hint="printed by telemanip serve", order=0.1, visible=token_required)
+        self.take = gui.add_button("Take control", color="green", order=0.2)
+        self.release = gui.add_button("Release control", visible=False, order=0.3)
+        self.hint = gui.add_markdown(HINT, order=0.4)
+        self.take.on_click(lambda event: app.on_take(self, event))
+        self.release.on_click(lambda event: app.on_release(self, event))
+
+        # --- settings ---------------------------------------------------------------------
+        self.note = gui.add_markdown("", order=2.9)
+        tabs = gui.add_tab_group(order=3.0)
+        with tabs.add_tab("Master"):
+            self._input(
+                "clutch",
+                gui.add_checkbox(
+                    "Clutch", values["clutch"], hint="while on, the handle moves freely and the tip holds"
+                ),
+            )
+            self._input(
+                "scale",
+                gui.add_slider(
+                    "Motion scale", 0.1, 1.0, 0.05, values["scale"], hint="tip motion per handle motion; default 0.2"
+                ),
+            )
+            self._button("to_tip", gui.add_button("Handle to tip", hint="put the handle back on the tip"))
+            self._input(
+                "tremor",
+                gui.add_checkbox(
+                    "Tremor filter", values["tremor"], hint="low-pass on the master, against 8-12 Hz tremor"
+                ),
+            )
+            self.number_fields["cutoff"] = NumberField(
+                gui,
+                "Tremor cutoff [Hz]",
+                values["cutoff"],
+                self._number_commit("cutoff"),
+                default=2.0,
+                hint="cutoff of the tremor filter [Hz], 0.05-200",
+            )
+        with tabs.add_tab("Law"):
+            self._input(
+                "law",
+                gui.add_dropdown(
+                    "Law", tuple(CONTROLLERS), initial_value=values["law"], hint="switches live, bumpless"
+                ),
+            )
+            self._button("reset_adaptation", gui.add_button("Reset adaptation", hint="forget the learned parameters"))
+            self.gain_folder = gui.add_folder("Gains (Enter applies)")
+            self.build_gain_fields(values["law"], gains)
+        with tabs.add_tab("Plant"):
+            self._input(
+                "uncertainty",
+                gui.add_slider(
+                    "Uncertainty", 0.0, 0.5, 0.05, values["uncertainty"], hint="spread of the true masses and inertias"
+                ),
+            )
+            self._input(
+                "disturbance", gui.add_dropdown("Disturbance", DISTURBANCE_KINDS, initial_value=values["disturbance"])
+            )
+            self._input(
+                "amplitude",
+                gui.add_slider(
+                    "Disturbance x default",
+                    0.0,
+                    3.0,
+                    0.1,
+                    values["amplitude"],
+                    hint="multiple of 5, 5, 2, 0.5, 0.5, 0.2 N m",
+                ),
+            )
+            self._input("friction", gui.add_checkbox("Friction", values["friction"]))
+            self._input("noise", gui.add_checkbox("Sensor noise", values["noise"]))
+            self._button("redraw", gui.add_button("Re-draw the robot", hint="a new random true robot (next seed)"))
+        with tabs.add_tab("Run"):
+            self._input(
+                "scenario",
+                gui.add_dropdown(
+                    "Scenario", SCENARIOS, initial_value=values["scenario"], hint="path: replay an uploaded CSV"
+                ),
+            )
+            self.upload = gui.add_upload_button(
+                "Replay a path CSV...", mime_type=".csv,text/csv", hint="t,x,y,z [s, m], trocar frame"
+            )
+            self.upload.on_upload(lambda event: app.on_upload(self, event))
+            self._button("record", gui.add_button("Start recording the master path", hint="ends in a CSV download"))
+            self._button("pause", gui.add_button("Pause"))
+            self._button("resume", gui.add_button("Resume"))
+            self._button("reset", gui.add_button("Reset to home"))
+            self._button("fault", gui.add_button("Resume after fault", color="red", visible=False))
+        with tabs.add_tab("View"):
+            # the camera is each page's own: a watcher may look out of the endoscope too
+            self.endoscope = gui.add_checkbox("Endoscope view", False, hint="look out of the endoscope tip")
+            self.optics = gui.add_dropdown("Optics", ("0 deg", "30 deg"), initial_value="0 deg")
+            self.endoscope.on_update(lambda event: app.on_view(self, event))
+            self.optics.on_update(lambda event: app.on_view(self, event))
+
+    # --- wiring -----------------------------------------------------------------------------
+    def _input(self, key: str, handle: viser.GuiInputHandle) -> None:
+        self.inputs[key] = handle
+        handle.on_update(lambda event: self.app.on_input(self, key, event))
+
+    def _button(self, key: str, handle: viser.GuiButtonHandle) -> None:
+        self.buttons[key] = handle
+        handle.on_click(lambda event: self.app.on_button(self, key, event))
+
+    def _number_commit(self, key: str) -> Callable[[viser.GuiEvent, np.ndarray], None]:
+        return lambda event, values: self.app.on_number(self, key, event, values)
+
+    def build_gain_fields(self, law: str, gains: dict[str, np.ndarray]) -> None:
+        """One field per gain of ``law``, in its physical unit, the default marked."""
+        for field in self.gain_fields.values():
+            field.remove()
+        self.gain_fields = {}
+        with self.gain_folder:
+            for gain in CONTROLLERS[law].gains_spec:
+                field = NumberField(
+                    self.gui,
+                    f"{gain.name} [{gain.unit}]",
+                    gains[gain.name],
+                    self._number_commit(f"gain:{gain.name}"),
+                    count=6,
+                    default=gain.validate(gain.default),
+                    hint=f"{gain.description}; one number or six (joints 1-6), in [{gain.low:g}, {gain.high:g}]",
+                )
+                field.set_disabled(not self.editable)
+                self.gain_fields[gain.name] = field
+
+    # --- what the app shows -----------------------------------------------------------------
+    def show(self, key: str, value) -> None:
+        """Show the value in use for ``key`` (the widget's callbacks see no client: not a user action)."""
+        if key in self.inputs:
+            self.inputs[key].value = value
+        elif key in self.number_fields:
+            self.number_fields[key].show(value)
+        elif key.startswith("gain:") and key[5:] in self.gain_fields:
+            self.gain_fields[key[5:]].show(value)
+
+    def commit_pending(self, event: viser.GuiEvent) -> None:
+        """The page went on to another control: commit any number it was typing (the blur rule)."""
+        for field in (*self.number_fields.values(), *self.gain_fields.values()):
+            field.commit_pending(event)
+
+    def say(self, text: str) -> None:
+        """The note line above the settings (a refusal's reason)."""
+        self.note.content = text
+
+    def set_control(self, holder: int | None, engine_note: str | None) -> None:
+        """Who holds control, as this page sees it; the panel is editable only for the holder."""
+        mine = holder == self.client_id
+        if engine_note:
+            text = f"**{engine_note}**"
+        elif holder is None:
+            text = "**Control is free.** Take it to move the arm."
+        elif mine:
+            text = "**You hold control.** Only you can move the arm or change a setting."
+        else:
+            text = f"Client {holder} holds control; **you are watching** (the panel is read-only)."
+        self.control_status.content = text
+        self.take.visible = holder is None and not engine_note
+        self.release.visible = mine
+        self.set_editable(mine)
+
+    def set_editable(self, editable: bool) -> None:
+        """Enable every setting for the holder; disable them for a watcher."""
+        if editable == self.editable:
+            return
+        self.editable = editable
+        for handle in (*self.inputs.values(), *self.buttons.values(), self.upload):
+            handle.disabled = not editable
+        for field in (*self.number_fields.values(), *self.gain_fields.values()):
+            field.set_disabled(not editable)

@@ -1,0 +1,51 @@
+"""The engine process killed under a running app: every page is told, control is released, a new engine
+starts with the last settings within a few seconds, and nothing raises into viser's callbacks meanwhile."""
+
+import time
+
+import numpy as np
+from test_app import HOLDER, WATCHER, FakePage, fire, take
+from waiting import wait_until
+
+from app.telemanip_app import TelemanipApp
+from telemanip.teleop.engine_process import RemoteSession
+
+
+def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be_retaken():
+    app = TelemanipApp(session=RemoteSession(), port=0)
+    pages = {cid: FakePage(cid, app.server.gui) for cid in (HOLDER, WATCHER)}
+    for page in pages.values():
+        app._on_connect(page)
+    app.start()
+    try:
+        take(app, HOLDER)
+        fire(app.panels[HOLDER].inputs["law"], "smc_ctc", HOLDER)
+        fire(app.panels[HOLDER].inputs["scale"], 0.5, HOLDER)
+        assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
+        app.session._process.kill()
+        killed = time.monotonic()
+        # every page is told, control is released
+        assert wait_until(lambda: all(any("stopped" in t for t, _ in p.notifications) for p in pages.values()), 5.0)
+        assert app.lock.holder is None
+        assert "SIGKILL" in app.status.content or "restarting" in app.panels[HOLDER].control_status.content
+        # a request meanwhile is refused in the page, never raised (fire() would propagate an exception)
+        fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)
+        fire(app.panels[HOLDER].buttons["reset"], True, HOLDER)
+        # back within a few seconds, with the last settings, the arm at rest at home
+        assert wait_until(lambda: app.engine_restarts == 1 and app.session.alive, 15.0)
+        restart_s = time.monotonic() - killed
+        assert restart_s < 10.0, restart_s
+        state = app.session.latest
+        assert state.snapshot.controller == "smc_ctc" and app.session.motion_scale == 0.5
+        assert np.abs(state.snapshot.qd).max() < 1e-3
+        assert wait_until(lambda: app.session.latest.stats.steps > 300)
+        assert app.lock.holder is None  # control must be taken again
+        assert all(any("restarted" in t for t, _ in p.notifications) for p in pages.values())
+        messages = [e.message for e in app.session.events]
+        assert any("SIGKILL" in m and "restart" in m for m in messages), messages[-5:]
+        take(app, HOLDER)
+        assert app.lock.holder == HOLDER
+        fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)  # the new engine obeys the new holder
+        assert wait_until(lambda: app.session.latest.snapshot.controller == "pd_ctc")
+    finally:
+        app.stop()
