@@ -81,11 +81,13 @@ class ConsolePanel:
                     "Clutch", values["clutch"], hint="while on, the handle moves freely and the tip holds"
                 ),
             )
-            self._input(
-                "scale",
-                gui.add_slider(
-                    "Motion scale", 0.1, 1.0, 0.05, values["scale"], hint="tip motion per handle motion; default 0.2"
-                ),
+            self.number_fields["scale"] = NumberField(
+                gui,
+                "Motion scale [-]",
+                values["scale"],
+                self._number_commit("scale"),
+                default=0.2,
+                hint="tip motion per handle motion, 0.1-1 (dVRK default 0.2)",
             )
             self._button("to_tip", gui.add_button("Handle to tip", hint="put the handle back on the tip"))
             self._input(
@@ -113,25 +115,24 @@ class ConsolePanel:
             self.gain_folder = gui.add_folder("Gains (Enter applies)")
             self.build_gain_fields(values["law"], gains)
         with tabs.add_tab("Plant"):
-            self._input(
-                "uncertainty",
-                gui.add_slider(
-                    "Uncertainty", 0.0, 0.5, 0.05, values["uncertainty"], hint="spread of the true masses and inertias"
-                ),
+            self.number_fields["uncertainty"] = NumberField(
+                gui,
+                "Uncertainty [-]",
+                values["uncertainty"],
+                self._number_commit("uncertainty"),
+                default=0.2,
+                hint="relative spread of the true masses and inertias, 0 to 0.99",
             )
             self._input(
                 "disturbance", gui.add_dropdown("Disturbance", DISTURBANCE_KINDS, initial_value=values["disturbance"])
             )
-            self._input(
-                "amplitude",
-                gui.add_slider(
-                    "Disturbance x default",
-                    0.0,
-                    3.0,
-                    0.1,
-                    values["amplitude"],
-                    hint="multiple of 5, 5, 2, 0.5, 0.5, 0.2 N m",
-                ),
+            self.number_fields["amplitude"] = NumberField(
+                gui,
+                "Disturbance [x default]",
+                values["amplitude"],
+                self._number_commit("amplitude"),
+                default=1.0,
+                hint="multiple of the default amplitudes 5, 5, 2, 0.5, 0.5, 0.2 N m",
             )
             self._input("friction", gui.add_checkbox("Friction", values["friction"]))
             self._input("noise", gui.add_checkbox("Sensor noise", values["noise"]))

@@ -55,13 +55,13 @@ def operating_room(trocar: Trocar, wall_thickness: float = 0.02) -> list[ScenePa
     torso = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
     torso.apply_scale([0.38, 0.19, torso_half_height])
     torso.apply_translation(torso_centre)
-    parts.append(ScenePart("patient", torso, (226, 180, 160), opacity=0.35))
+    parts.append(ScenePart("patient", torso, (226, 180, 160), opacity=0.25))
 
     # the abdominal wall around the port: an annulus of skin, the hole the trocar's size
     wall = trimesh.creation.annulus(r_min=0.008, r_max=0.09, height=wall_thickness, sections=48)
     wall.apply_translation([0.0, 0.0, -0.5 * wall_thickness])  # top face through the incision
     wall.apply_transform(trocar.pose @ _flip_z())
-    parts.append(ScenePart("abdominal_wall", wall, (200, 120, 110), opacity=0.6))
+    parts.append(ScenePart("abdominal_wall", wall, (200, 120, 110), opacity=0.4))
 
     ring = trimesh.creation.torus(major_radius=0.011, minor_radius=0.003, major_sections=48, minor_sections=12)
     ring.apply_transform(trocar.pose)

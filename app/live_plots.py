@@ -43,7 +43,15 @@ class LivePlots:
         time_axis: uplot.Series = {"label": "t [s]"}  # type: ignore[assignment]
         gui = server.gui
 
-        def add(y_label: str, series: list, visible: bool = True) -> viser.GuiUplotHandle:
+        def add(y_label: str, series: list, visible: bool = True, least: tuple = ()) -> viser.GuiUplotHandle:
+            # uPlot labels a range of 1e-5 "0, 0, 0": a soft range keeps the axis at least ``least`` wide
+            y_scale: dict = {"auto": True}
+            if least:
+                y_scale["range"] = {
+                    "min": {"pad": 0.1, "soft": least[0], "mode": 1},
+                    "max": {"pad": 0.1, "soft": least[1], "mode": 1},
+                }
+
             return gui.add_uplot(
                 data=tuple(empty for _ in range(len(series) + 1)),
                 series=(time_axis, *series),
@@ -51,15 +59,17 @@ class LivePlots:
                 # room on the left for tick labels like -0.0012, at the top for the highest tick
                 padding=(12, 8, 0, 4),
                 axes=({"label": "t [s]", "size": 30}, {"label": y_label, "size": 58}),  # type: ignore[typeddict-item]
-                scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+                scales={"x": {"time": False, "auto": True}, "y": y_scale},  # type: ignore[dict-item]
                 visible=visible,
             )
 
         self.tabs = gui.add_tab_group(order=order)
         with self.tabs.add_tab("Tip & RCM"):
-            self.errors = add("error [mm]", [_series("tip", "#1f77b4"), _series("RCM", "#d62728")])
+            self.errors = add("error [mm]", [_series("tip", "#1f77b4"), _series("RCM", "#d62728")], least=(0.0, 0.01))
         with self.tabs.add_tab("Joints"):
-            self.joints = add("q_d - q [mrad]", [_series(f"e{j + 1}", JOINT_COLORS[j]) for j in range(6)])
+            self.joints = add(
+                "q_d - q [mrad]", [_series(f"e{j + 1}", JOINT_COLORS[j]) for j in range(6)], least=(-0.01, 0.01)
+            )
         with self.tabs.add_tab("Torque"):
             self.torque_big = add(
                 "tau 1-3 [N m]",

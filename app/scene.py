@@ -22,7 +22,7 @@ TRAIL_COLOR = np.array([80, 200, 255], float)
 BACKGROUND = np.array([245, 245, 245], float)
 
 #: The master handle's ball: its colour, its colour while the clutch is on, its radius [m].
-HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.014
+HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.025
 LINK_COLOR = (255, 120, 0)
 
 
@@ -84,11 +84,21 @@ class ArmScene:
             scale=0.22,
             line_width=4.0,
             disable_rotations=True,
+            disable_sliders=True,  # arrows only: what the hint says to drag
             position=tuple(handle_position),
             depth_test=False,
         )
-        self.ball = scene.add_icosphere("/master_handle/ball", radius=HANDLE_RADIUS, color=HANDLE_COLOR)
-        self.clutch_label = scene.add_label("/master_handle/clutch", "CLUTCH ON: the tip holds", visible=False)
+        # a sibling, not a child of the gizmo (a child mesh of transform controls is not drawn):
+        # the display loop moves it with the handle
+        self.ball = scene.add_icosphere(
+            "/master_ball", radius=HANDLE_RADIUS, color=HANDLE_COLOR, position=tuple(handle_position)
+        )
+        # labels draw over everything: the handle can be found even where it sits inside the patient
+        above = (0.0, 0.0, 0.06)  # [m]: the labels sit above the ball, not over it
+        self.name_label = scene.add_label("/master_handle/name", "master handle: drag an arrow", position=above)
+        self.clutch_label = scene.add_label(
+            "/master_handle/clutch", "CLUTCH ON: the tip holds", visible=False, position=above
+        )
         self.link = scene.add_line_segments(
             "/master_link",
             np.zeros((1, 2, 3)),
@@ -122,6 +132,7 @@ class ArmScene:
             return
         self._link_ends = ends
         self.link.points = ends[None]
+        self.ball.position = ends[0]
 
     def set_clutch(self, engaged: bool) -> None:
         """Show the clutch state on the handle."""
@@ -130,6 +141,7 @@ class ArmScene:
         self._clutched = engaged
         self.ball.color = HANDLE_CLUTCHED_COLOR if engaged else HANDLE_COLOR
         self.clutch_label.visible = engaged
+        self.name_label.visible = not engaged
 
     def set_rcm_error(self, rcm_error_mm: float) -> None:
         """Colour the shaft by the RCM error."""

@@ -21,6 +21,8 @@ is refused (a watcher's handle drag is snapped back). Nothing names a server pat
 recorder ends in a browser download and a replay starts from an upload parsed in memory.
 """
 
+import ctypes
+import ctypes.util
 import html
 import sys
 import threading
@@ -46,6 +48,9 @@ DISPLAY_HZ = 30.0
 
 #: GIL switch interval while the app runs [s] (see :meth:`TelemanipApp.start`).
 SWITCH_INTERVAL_S = 2e-4
+
+#: How often the display loop hands freed heap back to the OS [s] (see :func:`_release_free_heap`).
+HEAP_TRIM_PERIOD_S = 10.0
 
 #: Largest upload the app reads [bytes]; larger files are refused before any parsing.
 MAX_UPLOAD_BYTES = 2_000_000
@@ -228,7 +233,7 @@ class TelemanipApp:
     # --- the panel's events ------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
         trocar = self.session.trocar.origin
-        client.camera.position = (trocar[0] - 0.9, trocar[1] - 1.1, trocar[2] + 0.7)
+        client.camera.position = (trocar[0] - 0.75, trocar[1] - 0.9, trocar[2] + 0.55)
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
         panel = ConsolePanel(
             self, client, self.values, self._gains_in_use(str(self.values["law"])), self.access.required
@@ -308,10 +313,14 @@ class TelemanipApp:
             from telemanip.errors import ConfigurationError
 
             raise ConfigurationError("you do not hold control")
-        if key == "cutoff":
-            self.session.set_tremor_filter(bool(self.values["tremor"]), float(values[0]))
-            self.values["cutoff"] = float(values[0])
-            self._show_everywhere("cutoff", float(values[0]), but=panel)
+        if not key.startswith("gain:"):
+            value = float(values[0])
+            if key == "cutoff":
+                self.session.set_tremor_filter(bool(self.values["tremor"]), value)
+            else:
+                self._apply(key, value)
+            self.values[key] = value
+            self._show_everywhere(key, value, but=panel)
             return
         name = key[5:]
         law = str(self.values["law"])
@@ -544,7 +553,11 @@ class TelemanipApp:
         period = 1.0 / DISPLAY_HZ
         wait_for_state = getattr(self.session, "wait_for_state", None)
         frame = 0
+        next_trim = time.monotonic() + HEAP_TRIM_PERIOD_S
         while not self._stop.is_set():
+            if time.monotonic() > next_trim:
+                _release_free_heap()
+                next_trim += HEAP_TRIM_PERIOD_S
             if wait_for_state is not None:
                 wait_for_state(2.0 * period)
             else:
@@ -634,6 +647,30 @@ class TelemanipApp:
         if self._engine_note:
             lines = [f"<b style='color:#c00'>{html.escape(self._engine_note)}</b>", *lines[:4]]
         return _fixed_box("<br>".join(lines), lines=5)
+
+
+def _release_free_heap() -> None:
+    """Return freed heap pages to the OS (glibc ``malloc_trim``; nothing elsewhere).
+
+    The server's threads (websocket, thread pool, display, pipe receiver) each allocate
+    and free message buffers of tens of kB in their own malloc arenas; glibc keeps the
+    freed pages, and the resident memory crept up by about 30 kB/s with two pages open
+    while Python's own allocations stayed flat (tracemalloc). Trimming hands them back.
+    """
+    trim = _MALLOC_TRIM
+    if trim is not None:
+        trim(0)
+
+
+def _find_malloc_trim():
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):
+        return None
+
+
+_MALLOC_TRIM = _find_malloc_trim()
 
 
 def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:

@@ -16,6 +16,11 @@ CHROMIUM_ARGS = [
     "--disable-background-networking",
     "--disable-component-update",
     "--disable-sync",
+    # two pages in one browser: the one not in front would have its timers throttled to 1 Hz
+    # (a drag paced by setTimeout would crawl), as a surgeon's second monitor would not
+    "--disable-background-timer-throttling",
+    "--disable-renderer-backgrounding",
+    "--disable-backgrounding-occluded-windows",
 ]
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 

@@ -169,7 +169,7 @@ def test_clutch_holds_the_tip_is_shown_in_the_scene_and_scale_is_applied(app):
     app.session.advance(500)
     np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-5)
     fire(app.panels[HOLDER].inputs["clutch"], False, HOLDER)
-    fire(app.panels[HOLDER].inputs["scale"], 0.5, HOLDER)
+    type_and_enter(app.panels[HOLDER].number_fields["scale"], "0.5", HOLDER)
     drag(app, [0.0, 0.02, 0.0], HOLDER)
     app.session.advance(1500)
     moved = app.session.trocar.to_world(app.session.latest.snapshot.tip) - app.session.trocar.to_world(tip0)

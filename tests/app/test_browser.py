@@ -5,7 +5,9 @@ Under CI=true a missing browser fails these tests instead of skipping them.
 
 import io
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,17 +22,15 @@ except ImportError:  # a failure in CI, a skip on a machine without the test ext
 
 from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium, send_drag  # noqa: E402
 
+REPO = Path(__file__).resolve().parents[2]
+
 
 @pytest.fixture(scope="module")
 def app():
     from app.telemanip_app import TelemanipApp
     from telemanip.teleop.engine_process import RemoteSession
-    from telemanip.teleop.safety import SafetyLimits
 
-    # the engine in its own process, as in `telemanip serve`. Two software-rendered pages on two
-    # cores fire their timers up to 0.5 s late, so the master watchdog (tested headless in
-    # test_safety.py) is widened here: these tests are about the page and the control lock.
-    application = TelemanipApp(session=RemoteSession(safety_limits=SafetyLimits(watchdog_s=3.0)), port=0)
+    application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
     application.start()
     yield application
     application.stop()
@@ -45,7 +45,7 @@ def browser():
 
 
 def _open(browser, app, viewport=(1280, 800)):
-    page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+    page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
     page.add_init_script(CAPTURE_SOCKETS)
     page.goto(app.url)
     page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
@@ -54,65 +54,216 @@ def _open(browser, app, viewport=(1280, 800)):
     return page
 
 
+def _take(page, app):
+    page.get_by_role("button", name="Take control").click()
+    assert wait_until(lambda: app.lock.holder is not None)
+    page.get_by_text("You hold control").wait_for(timeout=10_000)
+
+
+def _release(page, app):
+    page.get_by_role("button", name="Release control").click()
+    assert wait_until(lambda: app.lock.holder is None)
+
+
+def _text_box(page, label):
+    """The text input beside ``label`` (viser's text inputs are not tied to their label element)."""
+    label = page.locator("label", has_text=label).first
+    return label.locator("xpath=ancestor::div[.//input][1]//input").first
+
+
 def _tip_world(app):
     return app.session.trocar.to_world(app.session.latest.snapshot.tip)
 
 
-def test_page_renders_the_robot_and_the_panel(browser, app):
+def _steps_per_second(app, seconds=1.5):
+    before, t0 = app.session.latest.stats.steps, time.monotonic()
+    time.sleep(seconds)
+    return (app.session.latest.stats.steps - before) / (time.monotonic() - t0)
+
+
+def _inside(box, width=1280, height=800):
+    return (
+        box is not None
+        and box["x"] >= 0
+        and box["y"] >= 0
+        and box["x"] + box["width"] <= width
+        and (box["y"] + box["height"] <= height)
+    )
+
+
+def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit_the_window(browser, app):
     from PIL import Image
 
     page = _open(browser, app)
-    page.get_by_role("button", name="Take control").wait_for()
-    page.wait_for_timeout(2000)
+    page.get_by_text("New here?").wait_for()
+    _take(page, app)
+    send_drag(page, "/master_handle", np.array(app.scene.handle.position, float), [0.0, 0.03, 0.0])
+    page.wait_for_timeout(2500)
     ARTIFACTS.mkdir(exist_ok=True)
-    shot = page.locator("canvas").first.screenshot(path=str(ARTIFACTS / "page.png"))
+    page.screenshot(path=str(ARTIFACTS / "console.png"))  # committed as docs/console.png
+    shot = page.locator("canvas").first.screenshot()
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
     assert pixels.std() > 20.0  # not a blank canvas
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 30  # a lit scene, many shades
-    for text in ("Law", "Motion scale", "Tremor filter", "Live plots (last 10 s)"):
-        assert page.get_by_text(text).first.is_visible()
+    # the status is redrawn 10 times a second (its nodes come and go): ask until a box is returned
+    plot = page.locator(".uplot >> visible=true").first
+    assert wait_until(lambda: _inside(plot.bounding_box())), plot.bounding_box()  # the tip/RCM chart, no scrolling
+    for text in ("tip error", "real-time factor", "late steps"):
+        status = page.locator(f"text={text} >> visible=true").first
+        assert wait_until(lambda status=status: _inside(status.bounding_box())), text
+    _release(page, app)
     page.close()
 
 
 def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(browser, app):
     page = _open(browser, app)
-    page.get_by_role("button", name="Take control").click()
-    assert wait_until(lambda: app.lock.holder is not None)
+    _take(page, app)
     tip0 = _tip_world(app)
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.04, 0.0])
     assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.0, 0.008, 0.0]) < 3e-4), _tip_world(app) - tip0
     time.sleep(0.5)
     assert app.session.latest.snapshot.rcm_error < 1e-3  # m
+    page.get_by_role("tab", name="Law").click()
     page.get_by_role("textbox", name="Law").or_(page.get_by_label("Law")).first.click()
     page.get_by_role("option", name="smc_ctc", exact=True).click()
     assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
-    page.get_by_role("button", name="Release control").click()
-    assert wait_until(lambda: app.lock.holder is None)
+    _release(page, app)
     page.close()
 
 
-def test_two_pages_contend_for_control_and_only_the_holder_moves_the_arm(browser, app):
-    # two software-rendered pages share two cores with the server: small windows keep each page's
-    # frame time (and so its input cadence) well inside the master watchdog's 0.5 s
-    first, second = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
-    first.get_by_role("button", name="Take control").click()
-    assert wait_until(lambda: app.lock.holder is not None)
-    second.get_by_text("holds control; you are watching").wait_for(timeout=10_000)
-    assert not second.get_by_role("button", name="Take control").is_visible()
-    time.sleep(0.5)
+def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(browser, app):
+    page = _open(browser, app)
+    _take(page, app)
+    page.get_by_role("tab", name="Law").click()
+    box = _text_box(page, "lambda [1/s]")
+    box.fill("0")
+    box.press("Enter")
+    page.get_by_text("must be positive").first.wait_for(timeout=10_000)
+    assert wait_until(lambda: box.input_value() == "75")  # snapped back to the value in use
+    box.fill("9e1")
+    time.sleep(1.0)
+    assert app.gains.get(app.values["law"], {}).get("lambda") is None  # typed, not applied
+    box.press("Enter")
+    assert wait_until(lambda: "lambda" in app.gains.get(app.values["law"], {}))
+    np.testing.assert_allclose(app.gains[app.values["law"]]["lambda"], 90.0)
+    box.fill("75")
+    box.press("Enter")
+    _release(page, app)
+    page.close()
+
+
+def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_told(browser, app):
+    holder, watcher = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
+    _take(holder, app)
+    watcher.get_by_text("you are watching").wait_for(timeout=10_000)
+    assert not watcher.get_by_role("button", name="Take control").is_visible()
+    buttons = {
+        "Master": ["Handle to tip"],
+        "Law": ["Reset adaptation"],
+        "Plant": ["Re-draw the robot"],
+        "Run": ["Replay a path CSV...", "Start recording the master path", "Pause", "Resume", "Reset to home"],
+    }
+    for tab, names in buttons.items():
+        watcher.get_by_role("tab", name=tab).click()
+        watcher.wait_for_timeout(300)
+        inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
+        assert inputs.count() > 0 or tab == "Run", tab
+        for i in range(inputs.count()):
+            assert inputs.nth(i).is_disabled(), (tab, inputs.nth(i).evaluate("e => e.outerHTML")[:200])
+        for name in names:
+            assert watcher.get_by_role("button", name=name).is_disabled(), (tab, name)
+        # a click on a disabled control does nothing
+        watcher.get_by_role("button", name=names[0]).click(force=True)
+    watcher.get_by_role("tab", name="Law").click()
+    law_box = watcher.locator("label", has_text="Law").first.locator("xpath=ancestor::div[.//input][1]//input").first
+    assert law_box.is_disabled()
+    # a page that sends the update anyway (a forged message) is refused and told
+    watcher_id = next(cid for cid in app.panels if cid != app.lock.holder)
+    law = app.panels[watcher_id].inputs["law"]
+    watcher.evaluate(
+        "(uuid) => window.__viserSend({type: 'GuiUpdateMessage', uuid, updates: {value: 'pd_gravity'}})",
+        law._impl.uuid,
+    )
+    watcher.get_by_text("Not in control").first.wait_for(timeout=10_000)
+    assert app.session.latest.snapshot.controller != "pd_gravity"
+    # and a watcher's drag does nothing
     tip0 = _tip_world(app)
     handle = np.array(app.session.handle_position, float)
-    send_drag(second, "/master_handle", handle, [0.03, 0.0, 0.0])
+    send_drag(watcher, "/master_handle", handle, [0.03, 0.0, 0.0])
     time.sleep(1.0)
-    assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4  # the watcher's drag did nothing
-    send_drag(first, "/master_handle", handle, [0.03, 0.0, 0.0])
-    assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.006, 0.0, 0.0]) < 3e-4), (
-        _tip_world(app) - tip0,
-        "\n".join(e.format() for e in app.session.events[-8:]),
-    )
-    first.close()  # the holder leaves: control is free again
+    assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4
+    holder.close()  # the holder leaves: control is free again
     assert wait_until(lambda: app.lock.holder is None)
-    second.get_by_role("button", name="Take control").click()
+    watcher.get_by_role("button", name="Take control").click()
     assert wait_until(lambda: app.lock.holder is not None)
-    second.close()
+    _release(watcher, app)
+    watcher.close()
+
+
+def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_server(browser, app, tmp_path):
+    page = _open(browser, app)
+    _take(page, app)
+    page.get_by_role("tab", name="Run").click()
+    written = []
+
+    def audit(event, args):  # every file this process opens for writing
+        if event == "open" and args[0] is not None and isinstance(args[1], str) and set(args[1]) & set("wax+"):
+            written.append(str(args[0]))
+
+    marker = tmp_path / "marker"
+    marker.write_text("")
+    sys.addaudithook(audit)
+    watch = [REPO, Path.home(), Path.cwd()]
+    page.get_by_role("button", name="Start recording the master path").click()
+    assert wait_until(lambda: app.session.latest.recording)
+    handle = np.array(app.scene.handle.position, float)
+    send_drag(page, "/master_handle", handle, [0.0, 0.03, 0.0], steps=15)
+    time.sleep(1.0)
+    with page.expect_download(timeout=20_000) as download:
+        page.get_by_role("button", name="Stop and download the master path").click()
+    content = Path(download.value.path()).read_text().splitlines()
+    recording_over = list(written)
+    written.append("(audit hooks cannot be removed: this list is no longer read)")
+    assert download.value.suggested_filename.endswith(".csv")
+    assert content[0] == "t,x,y,z" and len(content) > 40  # 1.3 s at 50 rows/s
+    rows = np.array([[float(v) for v in line.split(",")] for line in content[1:]])
+    assert np.all(np.diff(rows[:, 0]) > 0) and np.ptp(rows[:, 1:], axis=0).max() > 1e-3  # the tip moved [m]
+    assert recording_over == [], recording_over
+    newer = [
+        p
+        for root in watch
+        for p in root.rglob("*")
+        if p.is_file()
+        and p.stat().st_mtime > marker.stat().st_mtime
+        and ".pytest_cache" not in p.parts
+        and "test-artifacts" not in p.parts
+        and "__pycache__" not in p.parts
+    ]
+    assert newer == [], newer[:5]
+    _release(page, app)
+    page.close()
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "reason"),
+    [
+        ("photo.csv", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)), "not UTF-8"),
+        ("nan.csv", b"t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"),
+        ("huge.csv", b"t,x,y,z\n" + b"0.000,0.0000000,0.0000000,0.1000000\n" * 280_000, "MB"),
+    ],
+)
+def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(browser, app, name, content, reason):
+    page = _open(browser, app)
+    _take(page, app)
+    page.get_by_role("tab", name="Run").click()
+    with page.expect_file_chooser() as chooser:
+        page.get_by_role("button", name="Replay a path CSV...").click()
+    chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
+    page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
+    page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=10_000)
+    assert app.session.latest.scenario == "teleoperation"
+    assert _steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
+    assert "IHDR" not in " ".join(e.message for e in app.session.events)
+    _release(page, app)
+    page.close()

@@ -4,7 +4,7 @@ starts with the last settings within a few seconds, and nothing raises into vise
 import time
 
 import numpy as np
-from test_app import HOLDER, WATCHER, FakePage, fire, take
+from test_app import HOLDER, WATCHER, FakePage, fire, take, type_and_enter
 from waiting import wait_until
 
 from app.telemanip_app import TelemanipApp
@@ -20,7 +20,7 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
     try:
         take(app, HOLDER)
         fire(app.panels[HOLDER].inputs["law"], "smc_ctc", HOLDER)
-        fire(app.panels[HOLDER].inputs["scale"], 0.5, HOLDER)
+        type_and_enter(app.panels[HOLDER].number_fields["scale"], "0.5", HOLDER)
         assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
         app.session._process.kill()
         killed = time.monotonic()

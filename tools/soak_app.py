@@ -1,0 +1,166 @@
+"""Soak benchmark of the browser app: two real pages for a long time, memory and loop timing per minute.
+
+    python tools/soak_app.py [--minutes 30] [--warmup 5] [--tracemalloc]
+
+Starts the app as `telemanip serve` does (engine in its own process) and opens two headless
+Debian chromium pages (1280 x 800): the first takes control and drags the master handle in
+random strokes, switches the law every 20 s and reloads itself every 5 minutes; the second
+watches. Every minute it prints the resident memory of the server process and of the
+engine process, and the loop's figures. At the end it prints:
+
+* memory growth of each process per minute after the warm-up [MiB/min] (least-squares slope
+  of RSS against time; target < 0.1 MiB/min);
+* the loop: steps, late steps (started more than 1 ms after due), resynchronisations (lag
+  above 0.25 s: the loop gave up catching up), the longest stall, and the p99 start lag
+  (the upper edge of the histogram bin holding the 99th percentile).
+
+``--tracemalloc`` also prints where the server process's Python allocations grew most
+between the end of the warm-up and the end (slower; for finding a leak).
+"""
+
+import argparse
+import os
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, launch_chromium  # noqa: E402
+
+LAWS = ("afsmc_ctc", "smc_ctc", "pd_ctc", "slotine_li")
+
+
+def rss_mib(pid: int) -> float:
+    """Resident set size of process ``pid`` [MiB] (Linux /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def p99_lag_ms(histogram: np.ndarray) -> str:
+    """The upper edge of the start-lag bin that holds the 99th percentile."""
+    from telemanip.teleop.realtime import LAG_BINS_MS
+
+    total = histogram.sum()
+    if total == 0:
+        return "n/a"
+    k = int(np.searchsorted(np.cumsum(histogram), 0.99 * total))
+    return f"< {LAG_BINS_MS[k]:g} ms" if k < len(LAG_BINS_MS) else f">= {LAG_BINS_MS[-1]:g} ms"
+
+
+def growth_per_minute(minutes: list[float], mib: list[float]) -> float:
+    """Least-squares slope [MiB/min]."""
+    if len(minutes) < 2:
+        return float("nan")
+    return float(np.polyfit(minutes, mib, 1)[0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=30.0, help="length of the soak [min] (default 30)")
+    parser.add_argument("--warmup", type=float, default=5.0, help="minutes left out of the growth fit (default 5)")
+    parser.add_argument("--tracemalloc", action="store_true", help="also show where server allocations grew")
+    args = parser.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    from app.telemanip_app import TelemanipApp
+
+    if args.tracemalloc:
+        tracemalloc.start(12)
+    app = TelemanipApp(port=0)
+    app.start()
+    server_pid = os.getpid()
+    rng = np.random.default_rng(7)
+    samples: list[tuple[float, float, float]] = []  # (minute, server MiB, engine MiB)
+    warm_snapshot = None
+    try:
+        with sync_playwright() as playwright:
+            browser = launch_chromium(playwright)
+            holder = browser.new_page(viewport={"width": 1280, "height": 800})
+            watcher = browser.new_page(viewport={"width": 1280, "height": 800})
+            for page in (holder, watcher):
+                page.add_init_script(CAPTURE_SOCKETS)
+                page.goto(app.url)
+            holder.get_by_role("button", name="Take control").click(timeout=180_000)
+            while app.lock.holder is None:
+                time.sleep(0.05)
+            first = app.session.latest.stats
+            t0 = time.perf_counter()
+            next_sample, next_law, next_reload, law = 0.0, 20.0, 300.0, 0
+            strokes = 0
+            while (elapsed := time.perf_counter() - t0) < 60.0 * args.minutes:
+                if elapsed >= next_sample:
+                    minute = elapsed / 60.0
+                    samples.append((minute, rss_mib(server_pid), rss_mib(app.session._process.pid)))
+                    stats = app.session.latest.stats
+                    print(
+                        f"{minute:5.1f} min  server {samples[-1][1]:7.1f} MiB  engine {samples[-1][2]:7.1f} MiB  "
+                        f"late {stats.late_steps - first.late_steps}  resyncs {stats.resyncs - first.resyncs}  "
+                        f"max lag {stats.max_lag_ms:.1f} ms  strokes {strokes}",
+                        flush=True,
+                    )
+                    if args.tracemalloc and warm_snapshot is None and minute >= args.warmup:
+                        warm_snapshot = tracemalloc.take_snapshot()
+                    next_sample += 60.0
+                if elapsed >= next_law:
+                    law = (law + 1) % len(LAWS)
+                    panel = app.panels.get(app.lock.holder)
+                    if panel is not None:
+                        app._apply("law", LAWS[law])
+                        app._show_everywhere("law", LAWS[law])
+                    next_law += 20.0
+                if elapsed >= next_reload:
+                    holder.reload()
+                    holder.get_by_role("button", name="Take control").click(timeout=180_000)
+                    while app.lock.holder is None:
+                        time.sleep(0.05)
+                    next_reload += 300.0
+                start = np.array(app.session.handle_position, float)
+                home = app.session.home_handle_position()
+                offset = np.clip(start + rng.normal(scale=0.02, size=3) - home, -0.08, 0.08) + home - start
+                holder.evaluate(DRAG_SCRIPT, ["/master_handle", start.tolist(), offset.tolist(), 15])
+                strokes += 1
+                time.sleep(rng.uniform(0.3, 1.0))
+            samples.append((elapsed / 60.0, rss_mib(server_pid), rss_mib(app.session._process.pid)))
+            last = app.session.latest.stats
+            end_snapshot = tracemalloc.take_snapshot() if args.tracemalloc else None
+            browser.close()
+    finally:
+        app.stop()
+    steps = last.steps - first.steps
+    late = last.late_steps - first.late_steps
+    histogram = np.array(last.lag_histogram) - np.array(first.lag_histogram)
+    warm = [s for s in samples if s[0] >= args.warmup]
+    minutes = [s[0] for s in warm]
+    print(f"soak: {elapsed / 60:.1f} min, two chromium pages 1280 x 800 (holder dragging, {strokes} strokes, a law")
+    print("      switch every 20 s, a reload every 5 min; one watcher)")
+    if len(warm) >= 2:
+        server_slope = growth_per_minute(minutes, [s[1] for s in warm])
+        engine_slope = growth_per_minute(minutes, [s[2] for s in warm])
+        print(
+            f"memory growth after {args.warmup:g} min warm-up: server {server_slope:+.3f} MiB/min "
+            f"({warm[0][1]:.1f} -> {warm[-1][1]:.1f} MiB), engine {engine_slope:+.3f} MiB/min "
+            f"({warm[0][2]:.1f} -> {warm[-1][2]:.1f} MiB)"
+        )
+    else:
+        print("memory growth: too short for a fit after the warm-up")
+    print(
+        f"control loop: {steps} steps, {late} late ({100 * late / max(steps, 1):.3f} %), "
+        f"{last.resyncs - first.resyncs} resynchronisations, longest stall {last.max_lag_ms:.1f} ms, "
+        f"p99 start lag {p99_lag_ms(histogram)}, rate {last.control_rate_hz:.1f} Hz"
+    )
+    if end_snapshot is not None and warm_snapshot is not None:
+        print("server allocations that grew most since the warm-up:")
+        for stat in end_snapshot.compare_to(warm_snapshot, "traceback")[:8]:
+            print(f"  {stat.size_diff / 1024:+9.1f} KiB  {stat.count_diff:+7d} blocks")
+            for line in stat.traceback.format()[-6:]:
+                print("     " + line)
+
+
+if __name__ == "__main__":
+    main()
