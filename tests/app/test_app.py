@@ -303,3 +303,26 @@ def test_endoscope_camera_looks_along_the_shaft(app):
     wxyz30, _ = app.scene.endoscope_camera(tip, 30.0)
     r30 = Quaternion(*wxyz30).toRotationMatrix()
     assert np.degrees(np.arccos(r30[:, 2] @ tip[:3, 2])) == pytest.approx(30.0)
+
+
+def test_beyond_loopback_take_control_needs_the_token(app):
+    from app.access import AccessToken, is_loopback
+
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.4")
+    assert not AccessToken("127.0.0.1").required and AccessToken("127.0.0.1").accepts(None)
+    drawn = {AccessToken("0.0.0.0").token for _ in range(3)}
+    assert len(drawn) == 3 and all(len(t) >= 20 for t in drawn)  # random, long enough to guess never
+    assert "WARNING" in AccessToken("0.0.0.0").warning("http://0.0.0.0:8080")
+    app.access = AccessToken("0.0.0.0", token="s3cret-token")
+    fire(app.panels[HOLDER].release, True, HOLDER)
+    assert app.lock.holder is None
+    take(app, WATCHER)
+    assert app.lock.holder is None and "Wrong token" in app.pages[WATCHER].notifications[-1][0]
+    assert any(e.kind == "refused" and "token" in e.message for e in app.session.events)
+    app.panels[WATCHER].token._impl.value = "wrong"
+    take(app, WATCHER)
+    assert app.lock.holder is None
+    app.panels[WATCHER].token._impl.value = " s3cret-token "
+    take(app, WATCHER)
+    assert app.lock.holder == WATCHER
