@@ -1,0 +1,257 @@
+"""N plants in lockstep: one true robot, N states, one ``abaInParallel`` per sub-step.
+
+The physics is :class:`~telemanip.sim.plant.Plant`'s, column by column: zero-order hold
+of the command, torque saturation at the drive limits, the disturbance, the drive's
+viscous and tanh-smoothed Coulomb friction, spring-damper joint-limit stops,
+semi-implicit Euler or RK4 over ``substeps`` sub-steps, and the divergence test.
+All trials share the true robot (one uncertainty draw: a ``pin.ModelPool`` holds one
+model per thread, not per trial) and the integration settings; each trial has its own
+state, disturbance (kind, amplitude, seed, sine phase) and sensor noise (seed, levels,
+quantisation), so trial n reproduces the single plant built from ``configs[n]``.
+
+The only difference to the single plant is pinocchio's ABA convention (WORLD in
+``abaInParallel``, LOCAL in ``pin.aba``): accelerations agree to about 1e-15 relative.
+"""
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError, PlantDivergenceError
+from telemanip.model.batch_dynamics import BatchDynamics
+from telemanip.model.batch_signals import BatchMeasurement
+from telemanip.model.robot import Robot
+from telemanip.sim.batch_disturbance import BatchDisturbance
+from telemanip.sim.normal_streams import NormalStreams
+from telemanip.sim.plant import PlantConfig
+
+#: PlantConfig fields every trial of a batch must share (they fix the integration, not the trial).
+SHARED_FIELDS = (
+    "dt",
+    "substeps",
+    "integrator",
+    "friction",
+    "friction_smoothing",
+    "joint_stops",
+    "torque_saturation",
+    "runaway_factor",
+)
+
+
+def _column(values: np.ndarray) -> np.ndarray:
+    """A per-joint constant as a (6, 1) column that broadcasts over trials."""
+    return np.asarray(values, float).reshape(-1, 1).copy()
+
+
+def friction_smoothing(robot: Robot, config: PlantConfig) -> np.ndarray:
+    """Coulomb smoothing speed per joint [rad/s], derived and checked as :class:`Plant` does.
+
+    Raises:
+        ConfigurationError: a given smoothing is below the stable minimum for the sub-step.
+    """
+    drive, h = robot.drive, config.substep
+    coulomb_level = np.maximum(drive.coulomb_positive, -drive.coulomb_negative)
+    stable = h * coulomb_level / drive.armature
+    if config.friction_smoothing is None:
+        return np.maximum(stable, 1e-6)
+    eps = np.broadcast_to(np.asarray(config.friction_smoothing, float), (6,)).copy()
+    if np.any(~np.isfinite(eps)) or np.any(eps < stable):
+        j = int(np.argmax(~np.isfinite(eps) | (eps < stable)))
+        raise ConfigurationError(
+            f"friction_smoothing {eps[j]!r} rad/s at joint {j + 1} is below the stable minimum "
+            f"{stable[j]:.3g} rad/s for a {h * 1e3:g} ms step; raise it or add substeps"
+        )
+    return eps
+
+
+class BatchPlant:
+    """The true robot and N states, integrated together.
+
+    Args:
+        robot: the "true" robot every trial shares.
+        configs: one plant configuration per trial; the :data:`SHARED_FIELDS` must agree.
+        q0: (6, N) initial joint angles [rad].
+        v0: (6, N) initial joint velocities [rad/s]; zero if None.
+        phases: per-trial phase of a sine disturbance [rad]; zero if None.
+        threads: pinocchio threads (1: one core).
+
+    Raises:
+        ConfigurationError: no trials, shared fields that differ, or a bad initial state.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        configs: Sequence[PlantConfig],
+        q0: np.ndarray,
+        v0: np.ndarray | None = None,
+        phases: Sequence[float] | None = None,
+        threads: int = 1,
+    ) -> None:
+        configs = list(configs)
+        if not configs:
+            raise ConfigurationError("a batch needs at least one trial")
+        first = configs[0]
+        for n, config in enumerate(configs):
+            for name in SHARED_FIELDS:
+                if getattr(config, name) != getattr(first, name):
+                    raise ConfigurationError(
+                        f"trial {n} has {name} = {getattr(config, name)!r}, trial 0 {getattr(first, name)!r}: "
+                        f"a batch shares its integration settings"
+                    )
+        self.robot = robot
+        self.configs = configs
+        self.size = len(configs)
+        self.dynamics = BatchDynamics(robot, threads)
+        drive = robot.drive
+        h = first.substep
+        self._h = h
+        self._dt = first.dt
+        self._substeps = first.substeps
+        self._semi_implicit = first.integrator == "semi_implicit_euler"
+        self._friction = first.friction
+        self._joint_stops = first.joint_stops
+        self._saturate = first.torque_saturation
+        self.friction_smoothing = friction_smoothing(robot, first)
+        self._eps = _column(self.friction_smoothing)
+        self._viscous = _column(drive.viscous)
+        self._coulomb_positive = _column(drive.coulomb_positive)
+        self._coulomb_negative_level = _column(-drive.coulomb_negative)
+        self._stop_stiffness = _column(0.25 * drive.armature / h**2)
+        self._stop_damping = _column(0.5 * drive.armature / h)
+        self._lower = _column(robot.joint_lower)
+        self._upper = _column(robot.joint_upper)
+        self._torque_limit = _column(drive.torque_limit)
+        self._negative_limit = _column(-drive.torque_limit)
+        self._runaway = _column(first.runaway_factor * drive.velocity_limit)
+        self._inverse_runaway = 1.0 / self._runaway
+        self._runaway_floor = float(self._runaway.min())
+        self.disturbance = BatchDisturbance([c.disturbance for c in configs], first.dt, phases)
+        sensors = [c.sensor for c in configs]
+        self._position_noise = np.array([[s.position_noise for s in sensors]])
+        self._velocity_noise = np.array([[s.velocity_noise for s in sensors]])
+        self._noisy = bool(np.any(self._position_noise) or np.any(self._velocity_noise))
+        self._quantized = np.array([[s.quantize for s in sensors]])
+        self._any_quantized = bool(self._quantized.any())
+        self._all_quantized = bool(self._quantized.all())
+        self._resolution = _column(drive.encoder_resolution)
+        self.reset(q0, v0)
+
+    def reset(self, q0: np.ndarray, v0: np.ndarray | None = None) -> None:
+        """Put every trial at its column of ``q0`` [rad] with speed ``v0`` [rad/s] and time 0."""
+        shape = (6, self.size)
+        q0 = np.asfortranarray(np.array(q0, float))
+        v0 = np.zeros(shape, order="F") if v0 is None else np.asfortranarray(np.array(v0, float))
+        for name, value in (("q0", q0), ("v0", v0)):
+            if value.shape != shape or not np.all(np.isfinite(value)):
+                raise ConfigurationError(f"batch plant {name} must be {shape} finite numbers, got shape {value.shape}")
+        self.q = q0
+        self.v = v0
+        self.t = 0.0
+        self.steps = 0
+        self.last_torque = np.zeros(shape, order="F")
+        self.last_saturated = np.zeros(shape, bool, order="F")
+        self.last_saturated_any = np.zeros(self.size, bool)
+        self.disturbance.reset()
+        # each trial's sensor generator draws its angle noise, then its speed noise, every step (Plant.measure)
+        sensors = [c.sensor for c in self.configs]
+        position = [6 if s.position_noise > 0.0 else 0 for s in sensors]
+        velocity = [6 if s.velocity_noise > 0.0 else 0 for s in sensors]
+        self._sensor_noise = NormalStreams(
+            [np.random.default_rng(c.seed) for c in self.configs],
+            [p + v for p, v in zip(position, velocity, strict=True)],
+            12,
+            offsets=[0 if p else 6 for p in position],
+        )
+
+    # ---- dynamics ---------------------------------------------------------------------
+
+    def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Friction and joint-stop torques at (q, v) [N m], per column as ``Plant._external``."""
+        if self._friction:
+            level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative_level)
+            tau = -(self._viscous * v + level * np.tanh(v / self._eps))
+        else:
+            tau = np.zeros(q.shape, order="F")
+        if self._joint_stops and not ((q < self._upper).all() and (q > self._lower).all()):
+            penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
+            outside = penetration != 0.0
+            tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
+        return tau
+
+    def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return self.dynamics.aba(q, v, tau + self._external(q, v))
+
+    def step(self, tau_command: np.ndarray) -> np.ndarray:
+        """Advance every trial one control period under its column of commanded torque.
+
+        Args:
+            tau_command: (6, N) joint torques from the controllers [N m].
+
+        Returns:
+            The (6, N) torques the drives applied, after saturation [N m].
+
+        Raises:
+            PlantDivergenceError: a command is not finite (no trial is stepped), or a state
+                became non-finite or ran away (named by trial and joint).
+        """
+        if tau_command.shape != (6, self.size):
+            raise ConfigurationError(f"torque batch must be (6, {self.size}), got shape {tau_command.shape}")
+        if not math.isfinite(tau_command.sum()):
+            j, n = np.unravel_index(int(np.argmax(~np.isfinite(tau_command.T))), (6, self.size), order="F")
+            raise PlantDivergenceError(
+                f"non-finite torque command {float(tau_command[j, n])!r} at joint {j + 1} of trial {n}, "
+                f"t = {self.t:.4f} s; plant not stepped"
+            )
+        if self._saturate:
+            tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
+            self.last_saturated = tau != tau_command
+            self.last_saturated_any = self.last_saturated.any(axis=0)
+        else:
+            tau = tau_command
+        self.last_torque = tau
+        disturbance = self.disturbance.torque(self.t)
+        tau_total = tau if disturbance is None else tau + disturbance
+        q, v, h = self.q, self.v, self._h
+        if self._semi_implicit:
+            for _ in range(self._substeps):
+                v = v + h * self._acceleration(q, v, tau_total)
+                q = q + h * v
+        else:
+            for _ in range(self._substeps):
+                a1 = self._acceleration(q, v, tau_total)
+                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+                a2 = self._acceleration(q2, v2, tau_total)
+                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+                a3 = self._acceleration(q3, v3, tau_total)
+                q4, v4 = q + h * v3, v + h * a3
+                a4 = self._acceleration(q4, v4, tau_total)
+                q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+                v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        self.steps += 1
+        self.t = self.steps * self._dt
+        # one test catches NaN, inf and runaway speed in every trial (see Plant.step)
+        if not (np.abs(v).max() < self._runaway_floor) and not (
+            (np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())
+        ):
+            bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)
+            j, n = np.unravel_index(int(np.argmax(bad.T)), (6, self.size), order="F")
+            raise PlantDivergenceError(
+                f"plant diverged at joint {j + 1} of trial {n}, t = {self.t:.4f} s: q = {float(q[j, n])!r} rad, "
+                f"v = {float(v[j, n])!r} rad/s (runaway above {self._runaway[j, 0]:.3g} rad/s)"
+            )
+        self.q, self.v = q, v
+        return tau
+
+    def measure(self) -> BatchMeasurement:
+        """Every trial's sensor reading of its current state (one noise draw per call, as ``Plant.measure``)."""
+        q, qd = self.q, self.v
+        if self._noisy:
+            noise = self._sensor_noise.next()
+            q = q + self._position_noise * noise[:6]
+            qd = qd + self._velocity_noise * noise[6:]
+        if self._any_quantized:
+            rounded = np.round(q / self._resolution) * self._resolution
+            q = rounded if self._all_quantized else np.where(self._quantized, rounded, q)
+        return BatchMeasurement(self.t, q, qd)

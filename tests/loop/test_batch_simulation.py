@@ -1,0 +1,101 @@
+"""Every batched trial equals its single run (Simulation with the law classes) in every metric."""
+
+import numpy as np
+import pytest
+from metrics_equality import assert_same_metrics
+
+from telemanip.controllers import make_controller
+from telemanip.controllers.batch_laws import BATCH_LAWS, batch_law
+from telemanip.errors import ConfigurationError, PlantDivergenceError
+from telemanip.loop.batch_simulation import BatchSimulation
+from telemanip.loop.simulation import Simulation
+from telemanip.model.batch_dynamics import BatchDynamics
+from telemanip.sim.batch_kinematics import BatchTipKinematics
+from telemanip.sim.batch_plant import BatchPlant
+from telemanip.sim.batch_reference import BatchReference
+from telemanip.sim.disturbance import Disturbance
+from telemanip.sim.plant import Plant, PlantConfig, SensorModel
+from telemanip.sim.reference import TrajectoryReference
+from telemanip.sim.trajectory import CircleTrajectory
+
+DURATION = 1.5  # [s]: past the circle's 1 s speed ramp
+
+
+@pytest.fixture(scope="module")
+def circles(kinematics):
+    """Two circles (the paper's and a smaller, faster one), each solved once and shared by its trials."""
+    return [
+        TrajectoryReference(kinematics, CircleTrajectory(0.02, 4.0, 0.10), 1e-3),
+        TrajectoryReference(kinematics, CircleTrajectory(0.012, 2.0, 0.08), 1e-3),
+    ]
+
+
+def trials(law):
+    """Per trial: circle, plant config (seeds, sensors, disturbances differ) and gains (scaled by trial)."""
+    variants = [
+        (0, SensorModel(), Disturbance("sine", seed=1), 1.0),
+        (1, SensorModel(), Disturbance("none"), 1.0),
+        (0, SensorModel.realistic(), Disturbance("noise", frequency=5.0, seed=2), 0.8),
+        (1, SensorModel.realistic(), Disturbance("step", step_time=0.5, seed=3), 1.2),
+        (0, SensorModel(), Disturbance("sine", amplitude=(8, 8, 3, 1, 1, 0.3), frequency=2.0), 0.6),
+    ]
+    cases = []
+    for n, (circle, sensor, disturbance, scale) in enumerate(variants):
+        controller = make_controller(law, nominal_robot(), dt=1e-3)
+        for name, value in list(controller.gains.items()):
+            if name in ("Kp", "Kv", "K_D", "Kd", "lambda", "Gamma"):
+                controller.set_gain(name, value * scale)
+        cases.append((circle, PlantConfig(sensor=sensor, disturbance=disturbance, seed=100 + n), controller))
+    return cases
+
+
+_NOMINAL = []
+
+
+def nominal_robot():
+    if not _NOMINAL:
+        from telemanip.model.robot import puma560
+
+        _NOMINAL.append(puma560())
+    return _NOMINAL[0]
+
+
+@pytest.mark.parametrize("law", sorted(BATCH_LAWS))
+@pytest.mark.parametrize("robot_seed", [3, 11])
+def test_each_batched_trial_equals_its_single_run(kinematics, circles, law, robot_seed):
+    nominal = nominal_robot()
+    true_robot = nominal.perturbed(0.2, seed=robot_seed)
+    cases = trials(law)
+    singles = []
+    for circle, config, controller in cases:
+        plant = Plant(true_robot, config, circles[circle].initial_q)
+        singles.append(Simulation(plant, controller, circles[circle], kinematics).run(DURATION))
+    # fresh controllers for the batch: the single runs have adapted theirs
+    batch_cases = trials(law)
+    reference = BatchReference([circles[circle] for circle, _, _ in batch_cases])
+    plant = BatchPlant(true_robot, [config for _, config, _ in batch_cases], reference.initial_q)
+    laws = batch_law([controller for _, _, controller in batch_cases], BatchDynamics(nominal))
+    simulation = BatchSimulation(plant, laws, reference, BatchTipKinematics(nominal, kinematics.trocar))
+    batched = simulation.run(DURATION)
+    for n, (single, trial) in enumerate(zip(singles, batched, strict=True)):
+        assert_same_metrics(trial, single, label=f"{law} trial {n}")
+    # the trials really differ from one another (circles, noise, gains)
+    assert len({round(m.tip_error_max_mm, 9) for m in batched}) == len(batched)
+
+
+def test_a_law_without_a_batched_form_is_named(robot):
+    with pytest.raises(ConfigurationError, match="slotine_li"):
+        batch_law([make_controller("slotine_li", robot)], BatchDynamics(robot))
+
+
+def test_a_non_finite_law_torque_names_the_trial_and_steps_nothing(kinematics, circles, robot):
+    reference = BatchReference([circles[0], circles[0]])
+    plant = BatchPlant(robot, [PlantConfig(), PlantConfig()], reference.initial_q)
+    # PD plus gravity: no inertia couples the joints, so only joint 3's torque is NaN
+    controllers = [make_controller("pd_gravity", robot), make_controller("pd_gravity", robot)]
+    law = batch_law(controllers, BatchDynamics(robot))
+    law.gains["Kp"][2, 1] = np.nan
+    simulation = BatchSimulation(plant, law, reference, BatchTipKinematics(robot, kinematics.trocar))
+    with pytest.raises(PlantDivergenceError, match="pd_gravity commanded nan N m at joint 3 of trial 1"):
+        simulation.step()
+    assert plant.steps == 0
