@@ -23,6 +23,11 @@ def column_major(shape: tuple[int, int]) -> np.ndarray:
     return np.zeros(shape, order="F")
 
 
+def _as_batch(result: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """pinocchio returns a batch of one as a plain vector: give it back its (6, 1) shape."""
+    return result if result.ndim == 2 else result.reshape(like.shape)
+
+
 class BatchDynamics:
     """Batched ``rnea``, ``aba`` and gravity of one robot.
 
@@ -49,7 +54,7 @@ class BatchDynamics:
             out: (6, N) column-major array to write into; a new one if None.
         """
         if out is None:
-            return pin.rneaInParallel(self.threads, self.pool, q, v, a)
+            return _as_batch(pin.rneaInParallel(self.threads, self.pool, q, v, a), q)
         pin.rneaInParallel(self.threads, self.pool, q, v, a, out)
         return out
 
@@ -63,11 +68,11 @@ class BatchDynamics:
             out: (6, N) column-major array to write into; a new one if None.
         """
         if out is None:
-            return pin.abaInParallel(self.threads, self.pool, q, v, tau)
+            return _as_batch(pin.abaInParallel(self.threads, self.pool, q, v, tau), q)
         pin.abaInParallel(self.threads, self.pool, q, v, tau, out)
         return out
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque g(q) per column [N m] (rnea at rest)."""
         zero = column_major(q.shape)
-        return pin.rneaInParallel(self.threads, self.pool, q, zero, zero)
+        return _as_batch(pin.rneaInParallel(self.threads, self.pool, q, zero, zero), q)

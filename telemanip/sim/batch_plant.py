@@ -167,21 +167,21 @@ class BatchPlant:
 
     # ---- dynamics ---------------------------------------------------------------------
 
-    def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Friction and joint-stop torques at (q, v) [N m], per column as ``Plant._external``."""
+    def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """ABA under ``tau`` plus friction and joint stops, per column as ``Plant._acceleration``."""
         if self._friction:
             level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative_level)
-            tau = -(self._viscous * v + level * np.tanh(v / self._eps))
+            friction = self._viscous * v + level * np.tanh(v / self._eps)
         else:
-            tau = np.zeros(q.shape, order="F")
+            friction = None
         if self._joint_stops and not ((q < self._upper).all() and (q > self._lower).all()):
+            external = -friction if friction is not None else np.zeros(q.shape, order="F")
             penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
             outside = penetration != 0.0
-            tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
-        return tau
-
-    def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return self.dynamics.aba(q, v, tau + self._external(q, v))
+            external -= self._stop_stiffness * penetration + outside * self._stop_damping * v
+            return self.dynamics.aba(q, v, tau + external)
+        # tau + (-friction) is tau - friction exactly: one negation fewer on the common path
+        return self.dynamics.aba(q, v, tau if friction is None else tau - friction)
 
     def step(self, tau_command: np.ndarray) -> np.ndarray:
         """Advance every trial one control period under its column of commanded torque.

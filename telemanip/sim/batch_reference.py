@@ -38,6 +38,8 @@ class BatchReference:
         self.size = len(sources)
         self._shared = len(self.sources) == 1
         self._table = np.empty((0, len(self.sources), _WIDTH))
+        self._last_step = -1
+        self._last: BatchJointReference | None = None
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -65,10 +67,14 @@ class BatchReference:
 
     def at(self, step: int) -> BatchJointReference:
         """The reference of every trial at control step ``step``: (6, N) arrays, or (6, 1) if all share it."""
+        if step == self._last_step:  # the loop asks for k + 1 after a step, then for k again
+            return self._last
         if step >= len(self._table):
             self.prepare(max(step, 2 * len(self._table)))
         if self._shared:
             row = self._table[step, 0][:, None]
         else:
             row = self._table[step][self.index].T  # (21, N), trial-major memory: column-major views
-        return BatchJointReference(row[0:6], row[6:12], row[12:18], row[18:21])
+        self._last_step = step
+        self._last = BatchJointReference(row[0:6], row[6:12], row[12:18], row[18:21])
+        return self._last

@@ -7,7 +7,7 @@ import pytest
 from telemanip.errors import ConfigurationError
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import default_trocar
-from telemanip.sim.batch_kinematics import BatchTipKinematics
+from telemanip.sim.batch_kinematics import BatchTipKinematics, half_angle_cos_sin
 
 
 def random_states(robot, rng, count):
@@ -53,3 +53,11 @@ def test_a_robot_without_the_tip_frame_is_refused():
 def test_a_batch_of_the_wrong_shape_is_refused(robot):
     with pytest.raises(ConfigurationError, match=r"\(6, M\)"):
         BatchTipKinematics(robot, default_trocar()).tip_pose(np.zeros((5, 3)))
+
+
+def testhalf_angle_cos_sin_from_the_half_angle_tangent_keep_full_accuracy():
+    """Against numpy's cos and sin, on a grid through 0, +-pi/2, +-pi and the joint range ends (+-266 deg)."""
+    q = np.concatenate([np.linspace(-4.65, 4.65, 20001), [0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi]])[None, :]
+    c, s = half_angle_cos_sin(q)
+    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=4e-16)
+    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=4e-16)
