@@ -143,8 +143,7 @@ def afsmc_ctc_torque(
     tau += gains["W"] * saturation(sv.s, slope) + f_hat
     theta += (dt * gains["Gamma"] * sv.s)[:, :, None] * xi
     bound = gains["theta_max"][:, :, None]
-    np.minimum(theta, bound, out=theta)
-    np.maximum(theta, -bound, out=theta)
+    np.clip(theta, -bound, bound, out=theta)  # max(min(theta, b), -b) of the single law, as b >= 0
     return tau, sv, f_hat
 
 
@@ -195,12 +194,12 @@ class BatchLaw(ABC):
             name: np.asfortranarray(np.column_stack([c.gains[name] for c in controllers]))
             for name in controllers[0].gains
         }
-        law = cls(dynamics, gains, controllers[0].dt)
-        law.adopt(controllers)
-        return law
+        return cls(dynamics, gains, controllers[0].dt, **cls.structure_of(controllers))
 
-    def adopt(self, controllers: Sequence[Controller]) -> None:  # noqa: B027 - laws with structure override it
-        """Take over what the single controllers hold beyond their gains (e.g. a fuzzy partition)."""
+    @classmethod
+    def structure_of(cls, controllers: Sequence[Controller]) -> dict:
+        """What the single controllers hold beyond their gains (e.g. a fuzzy partition), as constructor keywords."""
+        return {}
 
     def reset(self) -> None:  # noqa: B027 - stateless laws keep it empty
         """Forget internal state."""
@@ -252,7 +251,16 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
 
     name = "afsmc_ctc"
 
-    def adopt(self, controllers: Sequence[Controller]) -> None:
+    def __init__(
+        self, dynamics: BatchDynamics, gains: dict[str, np.ndarray], dt: float, basis: tuple[np.ndarray, np.ndarray]
+    ) -> None:
+        """Args as :class:`BatchLaw`, and ``basis``: (centres, 1 / (2 sigma^2)) of the velocity partition."""
+        self.basis = basis
+        super().__init__(dynamics, gains, dt)
+
+    @classmethod
+    def structure_of(cls, controllers: Sequence[Controller]) -> dict:
+        """The single laws' fuzzy partition (the same for every trial)."""
         basis = controllers[0].basis
         for n, controller in enumerate(controllers):
             other = controller.basis
@@ -262,15 +270,13 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
                 raise ConfigurationError(f"trial {n} has another fuzzy partition than trial 0")
         if len(basis.centres) != 1:
             raise ConfigurationError(f"the batched adaptive law has one fuzzy input, not {len(basis.centres)}")
-        self.basis = (basis.centres[0], 0.5 / basis.sigmas[0] ** 2)
-        self.reset()
+        return {"basis": (basis.centres[0], 0.5 / basis.sigmas[0] ** 2)}
 
     def reset(self) -> None:
         """Forget the learned fuzzy weights (theta = 0)."""
         self._slope = saturation_slope(self.gains["phi"])
-        terms = self.basis[0].shape[1] if hasattr(self, "basis") else 0
         # trial-major memory, so that sums over the terms come out column-major for pinocchio
-        self.theta = np.zeros((self.size, 6, terms)).transpose(1, 0, 2)
+        self.theta = np.zeros((self.size, 6, self.basis[0].shape[1])).transpose(1, 0, 2)
         self._last_s = np.zeros((6, self.size))
         self._last_f = np.zeros((6, self.size))
 
