@@ -14,12 +14,12 @@ filter) and ``slotine_li`` (pinocchio has no batched regressor).
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
 from telemanip.controllers.base import Controller
-from telemanip.controllers.sliding import SurfaceState, saturation_slope
+from telemanip.controllers.sliding import saturation_slope
 from telemanip.errors import ConfigurationError
 from telemanip.model.batch_dynamics import BatchDynamics
 from telemanip.model.batch_signals import BatchJointReference, BatchMeasurement
@@ -28,11 +28,27 @@ from telemanip.model.batch_signals import BatchJointReference, BatchMeasurement
 InverseDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def sliding_surface(q: np.ndarray, qd: np.ndarray, reference: BatchJointReference, lam: np.ndarray) -> SurfaceState:
-    """e, e_dot, s = e_dot + lambda e, qd_r and qdd_r per column (as ``SlidingSurfaceController.surface``)."""
+class BatchSurface(NamedTuple):
+    """The sliding variables of N trials, (6, N) each (the batched laws need no qd_r).
+
+    Attributes:
+        e: joint error q_d - q [rad].
+        e_dot: joint rate error [rad/s].
+        s: sliding variable e_dot + lambda e [rad/s].
+        qdd_r: reference acceleration qdd_d + lambda e_dot [rad/s^2].
+    """
+
+    e: np.ndarray
+    e_dot: np.ndarray
+    s: np.ndarray
+    qdd_r: np.ndarray
+
+
+def sliding_surface(q: np.ndarray, qd: np.ndarray, reference: BatchJointReference, lam: np.ndarray) -> BatchSurface:
+    """e, e_dot, s = e_dot + lambda e and qdd_r = qdd_d + lambda e_dot per column (as ``SlidingSurfaceController``)."""
     e = reference.q - q
     e_dot = reference.qd - qd
-    return SurfaceState(e, e_dot, e_dot + lam * e, reference.qd + lam * e, reference.qdd + lam * e_dot)
+    return BatchSurface(e, e_dot, e_dot + lam * e, reference.qdd + lam * e_dot)
 
 
 def saturation(s: np.ndarray, slope: np.ndarray) -> np.ndarray:
@@ -69,7 +85,7 @@ def smc_ctc_torque(
     K_D: np.ndarray,
     K: np.ndarray,
     slope: np.ndarray,
-) -> tuple[np.ndarray, SurfaceState]:
+) -> tuple[np.ndarray, BatchSurface]:
     """Sliding-mode computed torque, tau = M_hat qdd_r + N_hat + K_D s + K sat(s / phi) [N m].
 
     Args:
@@ -91,19 +107,22 @@ def smc_ctc_torque(
 
 
 def normalised_gaussian_basis(x: np.ndarray, centres: np.ndarray, inv_two_var: np.ndarray) -> np.ndarray:
-    """xi(x) of a one-input normalised Gaussian basis per joint and trial: (6, N, terms).
+    """xi(x) of a one-input normalised Gaussian basis per joint and trial: (terms, 6, N).
+
+    The terms run along the first axis, so that every elementwise operation on the
+    fuzzy weights runs long inner loops over the 6 x N joints and trials.
 
     Args:
-        x: (6, N) inputs.
-        centres: (6, terms) Gaussian centres per joint.
-        inv_two_var: (6, terms) 1 / (2 sigma^2).
+        x: (6, N) inputs (N = 1 for a reference every trial shares).
+        centres: (terms, 6, 1) Gaussian centres per joint.
+        inv_two_var: (terms, 6, 1) 1 / (2 sigma^2).
     """
-    d = x[:, :, None] - centres[:, None, :]
-    exponent = d * d * inv_two_var[:, None, :]
+    d = x - centres
+    exponent = d * d * inv_two_var
     # the smallest exponent cancels in the normalisation; subtracting it keeps far inputs finite
-    exponent -= exponent.min(axis=2, keepdims=True)
+    exponent -= exponent.min(axis=0)
     grade = np.exp(-exponent)
-    return grade / grade.sum(axis=2, keepdims=True)
+    return grade / grade.sum(axis=0)
 
 
 def afsmc_ctc_torque(
@@ -116,7 +135,7 @@ def afsmc_ctc_torque(
     theta: np.ndarray,
     basis: tuple[np.ndarray, np.ndarray],
     dt: float,
-) -> tuple[np.ndarray, SurfaceState, np.ndarray]:
+) -> tuple[np.ndarray, BatchSurface, np.ndarray]:
     """Adaptive fuzzy sliding computed torque; adapts ``theta`` in place over the step that follows.
 
     tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat, F_hat_j = theta_j^T xi(qd_d_j),
@@ -129,8 +148,8 @@ def afsmc_ctc_torque(
         reference: the references.
         gains: (6, N) arrays ``lambda``, ``K_D``, ``W``, ``Gamma``, ``theta_max``.
         slope: (6, N) 1 / phi of the boundary layers [s/rad].
-        theta: (6, N, terms) fuzzy weights [N m], updated in place.
-        basis: (centres, 1 / (2 sigma^2)) of the velocity partition, (6, terms) each.
+        theta: (terms, 6, N) fuzzy weights [N m], updated in place.
+        basis: (centres, 1 / (2 sigma^2)) of the velocity partition, (terms, 6, 1) each.
         dt: control period [s].
 
     Returns:
@@ -138,12 +157,13 @@ def afsmc_ctc_torque(
     """
     sv = sliding_surface(q, qd, reference, gains["lambda"])
     xi = normalised_gaussian_basis(reference.qd, *basis)
-    f_hat = (theta * xi).sum(axis=2)
+    f_hat = (theta * xi).sum(axis=0)
     tau = rnea(q, qd, sv.qdd_r) + gains["K_D"] * sv.s
     tau += gains["W"] * saturation(sv.s, slope) + f_hat
-    theta += (dt * gains["Gamma"] * sv.s)[:, :, None] * xi
-    bound = gains["theta_max"][:, :, None]
-    np.clip(theta, -bound, bound, out=theta)  # max(min(theta, b), -b) of the single law, as b >= 0
+    theta += (dt * gains["Gamma"] * sv.s) * xi
+    bound = gains["theta_max"]
+    np.minimum(theta, bound, out=theta)
+    np.maximum(theta, -bound, out=theta)
     return tau, sv, f_hat
 
 
@@ -247,7 +267,7 @@ class BatchSlidingModeComputedTorque(BatchLaw):
 
 
 class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
-    """:func:`afsmc_ctc_torque` with per-trial gains and fuzzy weights (N x 6 x terms)."""
+    """:func:`afsmc_ctc_torque` with per-trial gains and fuzzy weights (terms x 6 x N)."""
 
     name = "afsmc_ctc"
 
@@ -270,13 +290,12 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
                 raise ConfigurationError(f"trial {n} has another fuzzy partition than trial 0")
         if len(basis.centres) != 1:
             raise ConfigurationError(f"the batched adaptive law has one fuzzy input, not {len(basis.centres)}")
-        return {"basis": (basis.centres[0], 0.5 / basis.sigmas[0] ** 2)}
+        return {"basis": (basis.centres[0].T[:, :, None].copy(), (0.5 / basis.sigmas[0] ** 2).T[:, :, None].copy())}
 
     def reset(self) -> None:
         """Forget the learned fuzzy weights (theta = 0)."""
         self._slope = saturation_slope(self.gains["phi"])
-        # trial-major memory, so that sums over the terms come out column-major for pinocchio
-        self.theta = np.zeros((self.size, 6, self.basis[0].shape[1])).transpose(1, 0, 2)
+        self.theta = np.zeros((self.basis[0].shape[0], 6, self.size))
         self._last_s = np.zeros((6, self.size))
         self._last_f = np.zeros((6, self.size))
 
@@ -300,7 +319,7 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
         return {
             "s": self._last_s.copy(),
             "fuzzy_torque": self._last_f.copy(),
-            "theta_norm": np.linalg.norm(self.theta, axis=2),
+            "theta_norm": np.linalg.norm(self.theta, axis=0),
         }
 
 

@@ -6,6 +6,9 @@ metrics' share (tip and RCM by the vectorised kinematics, once per chunk). Every
 trial of the batch runs the default experiment (the paper's circle, 20 % uncertainty,
 friction, sine disturbance, ideal sensors) on the same true robot, with its own state.
 The single figure is ``telemanip bench``'s step (:func:`telemanip.studies.bench.time_law`).
+Each figure is given as wall-clock time (what ``telemanip bench`` reports) and as this
+process's CPU time, which leaves out the waits for a core on a shared machine; the
+"floor" row is the CPU time of the batched rnea and aba alone on the same arrays.
 
     python -m telemanip.studies.batch_bench [--laws pd_ctc,afsmc_ctc] [--sizes 1,16,64,256] [--profile]
 
@@ -23,6 +26,8 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from telemanip.studies.batch_experiment import build_batch_simulation, reference_key
 from telemanip.studies.bench import time_law
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
@@ -31,26 +36,80 @@ SIZES = (1, 16, 64, 256)
 LAWS = ("pd_ctc", "afsmc_ctc")
 
 
+def _timed(run_steps: Callable[[int], None], steps: int, repeats: int, per: int) -> dict:
+    """Median, min and max wall-clock and CPU microseconds per ``per`` x step over the repeats.
+
+    The CPU time (``time.process_time``) leaves out the time this process waited for a core,
+    which on a machine shared with other jobs is most of the spread of the wall time.
+    """
+    run_steps(min(100, steps))  # warm up
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
+        run_steps(steps)
+        wall.append((time.perf_counter() - start_wall) / (steps * per) * 1e6)
+        cpu.append((time.process_time() - start_cpu) / (steps * per) * 1e6)
+    return {
+        "median_us": statistics.median(wall),
+        "min_us": min(wall),
+        "max_us": max(wall),
+        "cpu_median_us": statistics.median(cpu),
+        "cpu_min_us": min(cpu),
+        "steps": steps,
+        "repeats": repeats,
+    }
+
+
 def time_batched(law: str, size: int, steps: int, repeats: int, references: dict) -> dict:
-    """Median, min and max microseconds per trial-step of a batch of ``size`` default runs of ``law``."""
-    duration = (repeats + 1) * steps * 1e-3 + 0.5
+    """Microseconds per trial-step of a batch of ``size`` default runs of ``law``, and of its rnea + aba alone.
+
+    Returns:
+        :func:`_timed`'s figures with ``us_per_trial_step`` (the wall-clock median), and
+        ``pinocchio_cpu_us``: the CPU time per trial of the law's batched rnea plus the
+        plant's batched aba on the same arrays, the floor no numpy work can go below.
+    """
+    duration = (repeats + 2) * steps * 1e-3 + 0.5
     simulation = build_batch_simulation([ExperimentConfig(controller=law, duration=duration)] * size, references)
     simulation.reference.prepare(int(round(duration / simulation.dt)) + 1)
     step = simulation.step
-    for _ in range(min(100, steps)):  # warm up
-        step()
-    per_trial_step = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(steps):
+
+    def run_steps(n: int) -> None:
+        for _ in range(n):
             step()
-        per_trial_step.append((time.perf_counter() - start) / (steps * size) * 1e6)
+
+    timing = _timed(run_steps, steps, repeats, size)
+    timing["us_per_trial_step"] = timing["median_us"]
+    plant, law_dynamics = simulation.plant, simulation.law.dynamics
+    q, v, a = plant.q, plant.v, np.zeros((6, size), order="F")
+
+    def pinocchio_only(n: int) -> None:
+        for _ in range(n):
+            law_dynamics.rnea(q, v, a)
+            plant.dynamics.aba(q, v, a)
+
+    timing["pinocchio_cpu_us"] = _timed(pinocchio_only, steps, repeats, size)["cpu_median_us"]
+    return timing
+
+
+def time_single(law: str, steps: int, repeats: int, reference) -> dict:
+    """``telemanip bench``'s single step (:func:`time_law`, wall clock) and the same loop's CPU time."""
+    bench = time_law(law, steps, repeats, reference)
+    config = ExperimentConfig(controller=law, duration=(repeats + 2) * steps * 1e-3 + 1.0)
+    simulation = build_simulation(config, reference)
+    simulation.reference.prepare(int(config.duration / config.dt) + 2)
+
+    def run_steps(n: int) -> None:
+        step = simulation.step
+        for _ in range(n):
+            step()
+
+    cpu = _timed(run_steps, steps, repeats, 1)
     return {
-        "us_per_trial_step": statistics.median(per_trial_step),
-        "min_us": min(per_trial_step),
-        "max_us": max(per_trial_step),
-        "steps": steps,
-        "repeats": repeats,
+        "us_per_step": bench.median_us,
+        "min_us": bench.min_us,
+        "max_us": bench.max_us,
+        "cpu_median_us": cpu["cpu_median_us"],
+        "cpu_min_us": cpu["cpu_min_us"],
     }
 
 
@@ -88,31 +147,45 @@ def run_batch_bench(
     references[reference_key(ExperimentConfig())] = reference
     result: dict = {"single": {}, "batched": {}}
     for law in laws:
-        single = time_law(law, single_steps, repeats, reference)
-        result["single"][law] = {"us_per_step": single.median_us, "min_us": single.min_us, "max_us": single.max_us}
-        say(f"{law:12} single            {single.median_us:8.2f} us/step")
+        single = time_single(law, single_steps, repeats, reference)
+        result["single"][law] = single
+        say(f"{law:12} single            {single['us_per_step']:8.2f} us/step (CPU {single['cpu_median_us']:.2f})")
         result["batched"][law] = {}
         for size in sizes:
             steps = max(200, 40000 // size)  # about the same work per size
             timing = time_batched(law, size, steps, repeats, references)
             result["batched"][law][size] = timing
-            say(f"{law:12} batched N = {size:<5d} {timing['us_per_trial_step']:8.2f} us/trial-step")
+            say(
+                f"{law:12} batched N = {size:<5d} {timing['us_per_trial_step']:8.2f} us/trial-step "
+                f"(CPU {timing['cpu_median_us']:.2f}, of which rnea + aba {timing['pinocchio_cpu_us']:.2f})"
+            )
     return result
 
 
 def format_batch_bench(result: dict) -> str:
-    """The table: per law, the single step and the batched trial-step per N, and their ratio."""
+    """The table: per law, the single step and the batched trial-step per N (wall clock, then CPU time)."""
     sizes = sorted({size for law in result["batched"].values() for size in law})
-    header = f"{'law':12}{'single':>10}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'speed-up':>10}"
-    units = f"{'':12}{'[us/step]':>10}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}"
+    header = (
+        f"{'law':12}{'clock':>6}{'single':>11}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'speed-up':>10}"
+    )
+    units = f"{'':18}{'[us/step]':>11}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}"
     lines = [header, units]
     for law, single in result["single"].items():
         batched = result["batched"][law]
-        best = min(batched[n]["us_per_trial_step"] for n in sizes)
+        for clock, single_key, batch_key in (
+            ("wall", "us_per_step", "us_per_trial_step"),
+            ("CPU", "cpu_median_us", "cpu_median_us"),
+        ):
+            best = min(batched[n][batch_key] for n in sizes)
+            lines.append(
+                f"{law:12}{clock:>6}{single[single_key]:11.2f}"
+                + "".join(f"{batched[n][batch_key]:10.2f}" for n in sizes)
+                + f"{single[single_key] / best:10.1f}"
+            )
         lines.append(
-            f"{law:12}{single['us_per_step']:10.2f}"
-            + "".join(f"{batched[n]['us_per_trial_step']:10.2f}" for n in sizes)
-            + f"{single['us_per_step'] / best:10.1f}"
+            f"{law:12}{'floor':>6}{'':11}"
+            + "".join(f"{batched[n]['pinocchio_cpu_us']:10.2f}" for n in sizes)
+            + "   (CPU of the batched rnea + aba alone)"
         )
     return "\n".join(lines)
 
