@@ -8,8 +8,7 @@ the nominal model (:class:`~telemanip.model.batch_dynamics.BatchDynamics`), shar
 all trials. With N = 1 each function is the single-trial law; a test checks every
 batched trial against its single run with the classes of :mod:`telemanip.controllers`.
 
-Laws without a batched form yet: ``fuzzy_smc_ctc`` (the lookup surface and the s_dot
-filter) and ``slotine_li`` (pinocchio has no batched regressor).
+The law without a batched form yet: ``slotine_li`` (pinocchio has no batched regressor).
 """
 
 from abc import ABC, abstractmethod
@@ -165,6 +164,34 @@ def afsmc_ctc_torque(
     np.minimum(theta, bound, out=theta)
     np.maximum(theta, -bound, out=theta)
     return tau, sv, f_hat
+
+
+def fuzzy_smc_ctc_torque(
+    rnea: InverseDynamics,
+    q: np.ndarray,
+    qd: np.ndarray,
+    sv: BatchSurface,
+    gains: dict[str, np.ndarray],
+    s_dot: np.ndarray,
+    surface: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mamdani fuzzy sliding computed torque, tau = M_hat qdd_r + N_hat + K_D s + K u(s / phi, s_dot / phi_dot).
+
+    Args:
+        rnea: the nominal model's batched inverse dynamics.
+        q: (6, N) measured joint angles [rad].
+        qd: (6, N) measured joint velocities [rad/s].
+        sv: this step's sliding variables (:func:`sliding_surface`).
+        gains: (6, N) arrays ``K_D``, ``K``, ``phi``, ``phi_dot``.
+        s_dot: (6, N) filtered rate of s [rad/s^2].
+        surface: the tabulated rule base u(x, y), elementwise on arrays of one shape.
+
+    Returns:
+        The torque and the fuzzy output u.
+    """
+    u = surface(sv.s / np.maximum(gains["phi"], 1e-12), s_dot / gains["phi_dot"])
+    tau = rnea(q, qd, sv.qdd_r)
+    return tau + gains["K_D"] * sv.s + gains["K"] * u, u
 
 
 def pd_gravity_torque(
@@ -333,6 +360,59 @@ class BatchPDGravity(BatchLaw):
         return pd_gravity_torque(self.dynamics.gravity, measurement.q, measurement.qd, reference, g["Kp"], g["Kd"])
 
 
+class BatchFuzzySlidingComputedTorque(BatchLaw):
+    """:func:`fuzzy_smc_ctc_torque` with per-trial gains and s_dot filters, the rule base shared."""
+
+    name = "fuzzy_smc_ctc"
+
+    def __init__(
+        self,
+        dynamics: BatchDynamics,
+        gains: dict[str, np.ndarray],
+        dt: float,
+        surface: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    ) -> None:
+        """Args as :class:`BatchLaw`, and ``surface``: the tabulated rule base of the single law."""
+        self.surface = surface
+        super().__init__(dynamics, gains, dt)
+
+    @classmethod
+    def structure_of(cls, controllers: Sequence[Controller]) -> dict:
+        """The single laws' lookup surface (one table shared by every instance)."""
+        return {"surface": controllers[0]._surface}
+
+    def reset(self) -> None:
+        """Forget the s_dot filters' state."""
+        self._s_prev: np.ndarray | None = None
+        self._t_prev = -np.inf
+        self._s_dot = np.zeros((6, self.size))
+        self._last_s = np.zeros((6, self.size))
+        self._u = np.zeros((6, self.size))
+        self._alpha = 1.0 - np.exp(-self.gains["derivative_cutoff"] * self.dt)
+
+    def __call__(self, measurement: BatchMeasurement, reference: BatchJointReference) -> np.ndarray:
+        sv = sliding_surface(measurement.q, measurement.qd, reference, self.gains["lambda"])
+        self._update_rate(sv.s, measurement.t)
+        tau, self._u = fuzzy_smc_ctc_torque(
+            self.dynamics.rnea, measurement.q, measurement.qd, sv, self.gains, self._s_dot, self.surface
+        )
+        self._last_s = sv.s
+        return tau
+
+    def _update_rate(self, s: np.ndarray, t: float) -> None:
+        """Filtered backward difference of s; restarts from 0 after a gap in time (all trials share the clock)."""
+        if self._s_prev is None or abs(t - self._t_prev - self.dt) > 0.5 * self.dt:
+            self._s_dot = np.zeros((6, self.size))
+        else:
+            self._s_dot = self._s_dot + self._alpha * ((s - self._s_prev) / self.dt - self._s_dot)
+        self._s_prev = s
+        self._t_prev = t
+
+    @property
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"s": self._last_s.copy(), "s_dot": self._s_dot.copy(), "fuzzy_output": self._u.copy()}
+
+
 #: The laws with a batched form, by registered name.
 BATCH_LAWS: dict[str, type[BatchLaw]] = {
     cls.name: cls
@@ -340,6 +420,7 @@ BATCH_LAWS: dict[str, type[BatchLaw]] = {
         BatchPDComputedTorque,
         BatchSlidingModeComputedTorque,
         BatchAdaptiveFuzzySlidingComputedTorque,
+        BatchFuzzySlidingComputedTorque,
         BatchPDGravity,
     )
 }
