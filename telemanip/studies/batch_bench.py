@@ -25,6 +25,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -60,16 +61,20 @@ def _timed(run_steps: Callable[[int], None], steps: int, repeats: int, per: int)
     }
 
 
-def time_batched(law: str, size: int, steps: int, repeats: int, references: dict) -> dict:
+def time_batched(
+    law: str, size: int, steps: int, repeats: int, references: dict, template: ExperimentConfig | None = None
+) -> dict:
     """Microseconds per trial-step of a batch of ``size`` default runs of ``law``, and of its rnea + aba alone.
 
     Returns:
         :func:`_timed`'s figures with ``us_per_trial_step`` (the wall-clock median), and
         ``pinocchio_cpu_us``: the CPU time per trial of the law's batched rnea plus the
-        plant's batched aba on the same arrays, the floor no numpy work can go below.
+        plant's batched aba calls (one per sub-step) on the same arrays, the floor no numpy
+        work can go below.
     """
     duration = (repeats + 2) * steps * 1e-3 + 0.5
-    simulation = build_batch_simulation([ExperimentConfig(controller=law, duration=duration)] * size, references)
+    config = replace(template or ExperimentConfig(), controller=law, duration=duration)
+    simulation = build_batch_simulation([config] * size, references)
     simulation.reference.prepare(int(round(duration / simulation.dt)) + 1)
     step = simulation.step
 
@@ -81,20 +86,25 @@ def time_batched(law: str, size: int, steps: int, repeats: int, references: dict
     timing["us_per_trial_step"] = timing["median_us"]
     plant, law_dynamics = simulation.plant, simulation.law.dynamics
     q, v, a = plant.q, plant.v, np.zeros((6, size), order="F")
+    aba_calls = config.substeps * (1 if config.integrator == "semi_implicit_euler" else 4)
 
     def pinocchio_only(n: int) -> None:
         for _ in range(n):
             law_dynamics.rnea(q, v, a)
-            plant.dynamics.aba(q, v, a)
+            for _ in range(aba_calls):
+                plant.dynamics.aba(q, v, a)
 
     timing["pinocchio_cpu_us"] = _timed(pinocchio_only, steps, repeats, size)["cpu_median_us"]
     return timing
 
 
-def time_single(law: str, steps: int, repeats: int, reference) -> dict:
-    """``telemanip bench``'s single step (:func:`time_law`, wall clock) and the same loop's CPU time."""
-    bench = time_law(law, steps, repeats, reference)
-    config = ExperimentConfig(controller=law, duration=(repeats + 2) * steps * 1e-3 + 1.0)
+def time_single(law: str, steps: int, repeats: int, reference, template: ExperimentConfig | None = None) -> dict:
+    """The single step: wall-clock and CPU time of ``Simulation.step`` on ``template`` (the default run).
+
+    On the default run ``us_per_step`` is ``telemanip bench``'s own figure (:func:`time_law`).
+    """
+    template = template or ExperimentConfig()
+    config = replace(template, controller=law, duration=(repeats + 2) * steps * 1e-3 + 1.0)
     simulation = build_simulation(config, reference)
     simulation.reference.prepare(int(config.duration / config.dt) + 2)
 
@@ -103,14 +113,12 @@ def time_single(law: str, steps: int, repeats: int, reference) -> dict:
         for _ in range(n):
             step()
 
-    cpu = _timed(run_steps, steps, repeats, 1)
-    return {
-        "us_per_step": bench.median_us,
-        "min_us": bench.min_us,
-        "max_us": bench.max_us,
-        "cpu_median_us": cpu["cpu_median_us"],
-        "cpu_min_us": cpu["cpu_min_us"],
-    }
+    timing = _timed(run_steps, steps, repeats, 1)
+    if template == ExperimentConfig():
+        bench = time_law(law, steps, repeats, reference)
+        timing.update(median_us=bench.median_us, min_us=bench.min_us, max_us=bench.max_us)
+    timing["us_per_step"] = timing["median_us"]
+    return timing
 
 
 def profile_batched(law: str, size: int, steps: int = 1000, top: int = 16) -> str:
@@ -134,26 +142,36 @@ def run_batch_bench(
     single_steps: int = 2000,
     repeats: int = 5,
     progress: Callable[[str], None] | None = None,
+    template: ExperimentConfig | None = None,
 ) -> dict:
     """The single step and the batched trial-step of every law and size, in one run.
+
+    Args:
+        laws: the laws to time.
+        sizes: the batch sizes N.
+        single_steps: steps per repeat of the single loop.
+        repeats: timed repeats (medians are reported).
+        progress: called with a line per figure.
+        template: the run every trial is (the default experiment if None).
 
     Returns:
         ``{"single": {law: {"us_per_step": ...}}, "batched": {law: {N: {"us_per_trial_step": ...}}}}``.
     """
     say = progress or (lambda line: None)
     references: dict = {}
-    reference = build_simulation(ExperimentConfig()).reference
+    template = template or ExperimentConfig()
+    reference = build_simulation(template).reference
     reference.prepare((repeats + 2) * single_steps + 1000)
-    references[reference_key(ExperimentConfig())] = reference
+    references[reference_key(template)] = reference
     result: dict = {"single": {}, "batched": {}}
     for law in laws:
-        single = time_single(law, single_steps, repeats, reference)
+        single = time_single(law, single_steps, repeats, reference, template)
         result["single"][law] = single
         say(f"{law:12} single            {single['us_per_step']:8.2f} us/step (CPU {single['cpu_median_us']:.2f})")
         result["batched"][law] = {}
         for size in sizes:
             steps = max(200, 40000 // size)  # about the same work per size
-            timing = time_batched(law, size, steps, repeats, references)
+            timing = time_batched(law, size, steps, repeats, references, template)
             result["batched"][law][size] = timing
             say(
                 f"{law:12} batched N = {size:<5d} {timing['us_per_trial_step']:8.2f} us/trial-step "
@@ -197,6 +215,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the median is reported (5)")
     parser.add_argument("--one-core", action="store_true", help="pin the process to one CPU")
     parser.add_argument("--profile", action="store_true", help="print cProfile of each law at N = 64 instead")
+    parser.add_argument("--substeps", type=int, default=1, help="plant sub-steps per control period (1)")
+    parser.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise on")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
     try:
@@ -215,7 +235,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"--- {law}, N = 64 ---")
             print(profile_batched(law, 64))
         return 0
-    result = run_batch_bench(laws, sizes, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr))
+    template = ExperimentConfig(substeps=args.substeps, sensor_noise=args.sensor_noise)
+    result = run_batch_bench(
+        laws, sizes, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), template=template
+    )
     print(format_batch_bench(result))
     if args.json:
         text = json.dumps(result, indent=2)
