@@ -141,6 +141,7 @@ def run_batch_bench(
     sizes: Sequence[int] = SIZES,
     single_steps: int = 2000,
     repeats: int = 5,
+    trial_steps: int = 40000,
     progress: Callable[[str], None] | None = None,
     template: ExperimentConfig | None = None,
 ) -> dict:
@@ -150,6 +151,7 @@ def run_batch_bench(
         laws: the laws to time.
         sizes: the batch sizes N.
         single_steps: steps per repeat of the single loop.
+        trial_steps: trial-steps per repeat of a batch (steps = trial_steps / N, at least 200).
         repeats: timed repeats (medians are reported).
         progress: called with a line per figure.
         template: the run every trial is (the default experiment if None).
@@ -170,7 +172,7 @@ def run_batch_bench(
         say(f"{law:12} single            {single['us_per_step']:8.2f} us/step (CPU {single['cpu_median_us']:.2f})")
         result["batched"][law] = {}
         for size in sizes:
-            steps = max(200, 40000 // size)  # about the same work per size
+            steps = max(min(200, trial_steps), trial_steps // size)  # about the same work per size
             timing = time_batched(law, size, steps, repeats, references, template)
             result["batched"][law][size] = timing
             say(
