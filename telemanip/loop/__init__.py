@@ -5,7 +5,16 @@ here, through the signal types of :mod:`telemanip.model.signals`. The browser ap
 the studies and the tests all run this same loop.
 """
 
+from telemanip.loop.batch_simulation import BatchServo, BatchSimulation, IdealServo
 from telemanip.loop.simulation import Simulation, Snapshot, TorqueHook
 from telemanip.loop.trace import Trace
 
-__all__ = ["Simulation", "Snapshot", "TorqueHook", "Trace"]
+__all__ = [
+    "BatchServo",
+    "BatchSimulation",
+    "IdealServo",
+    "Simulation",
+    "Snapshot",
+    "TorqueHook",
+    "Trace",
+]

@@ -7,6 +7,8 @@ through, and the signal types that cross every layer above (:class:`JointReferen
 :class:`Measurement`).
 """
 
+from telemanip.model.batch_dynamics import BatchDynamics, column_major
+from telemanip.model.batch_signals import BatchJointReference, BatchMeasurement
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
@@ -25,6 +27,9 @@ __all__ = [
     "ASSET_DIR",
     "HOME_SEED",
     "URDF_PATH",
+    "BatchDynamics",
+    "BatchJointReference",
+    "BatchMeasurement",
     "DriveData",
     "Endoscope",
     "JointReference",
@@ -37,6 +42,7 @@ __all__ = [
     "TrocarLimits",
     "TrocarSolution",
     "VisualPart",
+    "column_major",
     "default_trocar",
     "puma560",
 ]

@@ -6,10 +6,16 @@ metrics and the ring buffers behind the live plots. Built on :mod:`telemanip.mod
 knows nothing of the control laws.
 """
 
+from telemanip.sim.batch_disturbance import BatchDisturbance
+from telemanip.sim.batch_kinematics import BatchTipKinematics
+from telemanip.sim.batch_metrics import BatchMetricsAccumulator
+from telemanip.sim.batch_plant import BatchPlant
+from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, Disturbance, parse_amplitude
 from telemanip.sim.disturbance import KINDS as DISTURBANCE_KINDS
 from telemanip.sim.history import History
 from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
+from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import ReferenceSource, StreamingTrajectoryReference, TrajectoryReference
 from telemanip.sim.trajectory import CircleTrajectory, MinimumJerkTrajectory, PathTrajectory, TipTrajectory
@@ -18,11 +24,17 @@ __all__ = [
     "DEFAULT_AMPLITUDE",
     "DISTURBANCE_KINDS",
     "INTEGRATORS",
+    "BatchDisturbance",
+    "BatchMetricsAccumulator",
+    "BatchPlant",
+    "BatchReference",
+    "BatchTipKinematics",
     "CircleTrajectory",
     "Disturbance",
     "History",
     "MetricsAccumulator",
     "MinimumJerkTrajectory",
+    "NormalStreams",
     "PathTrajectory",
     "Plant",
     "PlantConfig",

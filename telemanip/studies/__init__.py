@@ -5,6 +5,14 @@
 (the CLI's commands of the same names). Uses the loop; no viser import.
 """
 
+from telemanip.studies.batch_bench import format_batch_bench, run_batch_bench
+from telemanip.studies.batch_experiment import (
+    batch_key,
+    build_batch_simulation,
+    group_into_batches,
+    run_all,
+    run_batch,
+)
 from telemanip.studies.bench import StepTiming, format_bench, profile_law, run_bench
 from telemanip.studies.compare import ComparisonResult, format_comparison, run_comparison, write_csv
 from telemanip.studies.experiment import SCENARIOS, ExperimentConfig, build_simulation, make_trajectory
@@ -16,12 +24,19 @@ __all__ = [
     "ExperimentConfig",
     "StepTiming",
     "Trial",
+    "batch_key",
+    "build_batch_simulation",
     "build_simulation",
+    "format_batch_bench",
     "format_bench",
     "format_comparison",
+    "group_into_batches",
     "make_grid",
     "make_trajectory",
     "profile_law",
+    "run_all",
+    "run_batch",
+    "run_batch_bench",
     "run_bench",
     "run_comparison",
     "run_sweep",
