@@ -9,7 +9,8 @@ re-checks, no friction object), and the tip/RCM metric deferred to chunks of 256
 steps through the batched metrics (a batch of one: five buffer copies a step, the
 vectorised kinematics once a chunk) instead of one pinocchio forward kinematics and a
 dozen numpy calls per step. It checks that both give the same metrics (to
-1e-9) and prints microseconds per step of each, median of the repeats.
+1e-9) and prints the CPU microseconds per step of each (process time, which leaves out
+the waits for a core on a shared machine), median of the repeats.
 
     python tools/lean_step_probe.py [--seconds 2] [--repeats 5]
 """
@@ -29,7 +30,7 @@ from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
 def lean_run(simulation, steps: int) -> tuple[list, float]:
-    """The flat loop on the parts of ``simulation`` (not stepped itself); metrics and wall time [s]."""
+    """The flat loop on the parts of ``simulation`` (not stepped itself); metrics and CPU time [s]."""
     plant, controller, reference = simulation.plant, simulation.controller, simulation.reference
     robot, drive = plant.robot, plant.robot.drive
     model, data = robot.model, robot.model.createData()
@@ -48,7 +49,7 @@ def lean_run(simulation, steps: int) -> tuple[list, float]:
     metrics = BatchMetricsAccumulator(BatchTipKinematics(controller.model, simulation.kinematics.trocar), 1)
     rows = [BatchJointReference(t[0:6, None], None, None, tip[:, None]) for t, tip in zip(table, tips, strict=True)]
     q, v = reference.initial_q.copy(), np.zeros(6)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     for k in range(steps):
         row = table[k]
         command = pin.rnea(nominal, nominal_data, q, v, row[12:18] + kv * (row[6:12] - v) + kp * (row[0:6] - q))
@@ -65,8 +66,8 @@ def lean_run(simulation, steps: int) -> tuple[list, float]:
             raise RuntimeError(f"runaway at step {k}")
         r = rows[k + 1]
         metrics.update(q[:, None], r, tau[:, None], saturated)
-    wall = time.perf_counter() - start
-    return metrics.summary(steps * dt, wall), wall
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    return metrics.summary(steps * dt, wall), cpu
 
 
 def main() -> None:
@@ -81,18 +82,19 @@ def main() -> None:
     simulation_us, lean_us = [], []
     for _ in range(args.repeats):
         simulation = build_simulation(config, reference)
+        start_cpu = time.process_time()
         single = simulation.run(args.seconds)
-        simulation_us.append(single.wall_time_s / steps * 1e6)
-        lean, wall = lean_run(build_simulation(config, reference), steps)
-        lean_us.append(wall / steps * 1e6)
+        simulation_us.append((time.process_time() - start_cpu) / steps * 1e6)
+        lean, cpu = lean_run(build_simulation(config, reference), steps)
+        lean_us.append(cpu / steps * 1e6)
         for name, value in single.to_dict().items():
             if name not in ("wall_time_s", "real_time_factor"):
                 np.testing.assert_allclose(getattr(lean[0], name), value, rtol=1e-9, err_msg=name)
     print(
         f"pd_ctc, default experiment, {args.seconds:g} s, {args.repeats} repeats; the two runs' metrics agree to 1e-9"
     )
-    print(f"Simulation.step   {statistics.median(simulation_us):6.2f} us/step (min {min(simulation_us):.2f})")
-    print(f"flat loop         {statistics.median(lean_us):6.2f} us/step (min {min(lean_us):.2f})")
+    print(f"Simulation.step   {statistics.median(simulation_us):6.2f} us/step CPU (min {min(simulation_us):.2f})")
+    print(f"flat loop         {statistics.median(lean_us):6.2f} us/step CPU (min {min(lean_us):.2f})")
 
 
 if __name__ == "__main__":
