@@ -99,3 +99,60 @@ def test_a_non_finite_law_torque_names_the_trial_and_steps_nothing(kinematics, c
     with pytest.raises(PlantDivergenceError, match="pd_gravity commanded nan N m at joint 3 of trial 1"):
         simulation.step()
     assert plant.steps == 0
+
+
+class OneStepDelay:
+    """A single-run supervisor hook: the plant gets the previous step's command (zero at first)."""
+
+    def __init__(self):
+        self.previous = np.zeros(6)
+
+    def __call__(self, measurement, reference, tau):
+        out, self.previous = self.previous, tau
+        return out
+
+
+class BatchOneStepDelay:
+    """The same delay as a batch servo stage, with the plant's sensors passed through."""
+
+    def __init__(self, size):
+        self.size = size
+        self.reset()
+
+    def reset(self):
+        self.previous = np.zeros((6, self.size), order="F")
+
+    def measure(self, plant):
+        return plant.measure()
+
+    def command(self, tau):
+        out, self.previous = self.previous, tau
+        return out
+
+
+def test_a_servo_stage_plugs_in_between_the_laws_and_the_plant(kinematics, circles):
+    """A one-step command delay as a batch servo stage equals the same delay as a single-run hook."""
+    nominal = nominal_robot()
+    true_robot = nominal.perturbed(0.2, seed=5)
+    cases = trials("smc_ctc")[:3]
+    singles = []
+    for circle, config, controller in cases:
+        plant = Plant(true_robot, config, circles[circle].initial_q)
+        simulation = Simulation(plant, controller, circles[circle], kinematics, hooks=[OneStepDelay()])
+        singles.append(simulation.run(1.0))
+    batch_cases = trials("smc_ctc")[:3]
+    reference = BatchReference([circles[circle] for circle, _, _ in batch_cases])
+    plant = BatchPlant(true_robot, [config for _, config, _ in batch_cases], reference.initial_q)
+    law = batch_law([controller for _, _, controller in batch_cases], BatchDynamics(nominal))
+    servo = BatchOneStepDelay(3)
+    simulation = BatchSimulation(plant, law, reference, BatchTipKinematics(nominal, kinematics.trocar), servo)
+    batched = simulation.run(1.0)
+    undelayed = BatchSimulation(
+        BatchPlant(true_robot, [config for _, config, _ in batch_cases], reference.initial_q),
+        batch_law([controller for _, _, controller in trials("smc_ctc")[:3]], BatchDynamics(nominal)),
+        reference,
+        BatchTipKinematics(nominal, kinematics.trocar),
+    ).run(1.0)
+    for n, (single, trial) in enumerate(zip(singles, batched, strict=True)):
+        assert_same_metrics(trial, single, label=f"delayed trial {n}")
+        assert trial.tip_error_max_mm != undelayed[n].tip_error_max_mm  # the delay really acts
