@@ -1,0 +1,256 @@
+"""Microseconds per trial-step of the batched loop, beside the single step, measured in one run.
+
+A trial-step is one 1 ms control period of one trial: measurement, reference, law,
+plant (``abaInParallel`` with friction, stops, saturation, disturbance) and the
+metrics' share (tip and RCM by the vectorised kinematics, once per chunk). Every
+trial of the batch runs the default experiment (the paper's circle, 20 % uncertainty,
+friction, sine disturbance, ideal sensors) on the same true robot, with its own state.
+The single figure is ``telemanip bench``'s step (:func:`telemanip.studies.bench.time_law`).
+Each figure is given as wall-clock time (what ``telemanip bench`` reports) and as this
+process's CPU time, which leaves out the waits for a core on a shared machine; the
+"floor" row is the CPU time of the batched rnea and aba alone on the same arrays.
+
+    python -m telemanip.studies.batch_bench [--laws pd_ctc,afsmc_ctc] [--sizes 1,16,64,256] [--profile]
+
+pinocchio gets one thread; ``--one-core`` also pins the process to one CPU.
+"""
+
+import argparse
+import cProfile
+import io
+import json
+import os
+import pstats
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from telemanip.studies.batch_experiment import build_batch_simulation, reference_key
+from telemanip.studies.bench import time_law
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+SIZES = (1, 16, 64, 256)
+LAWS = ("pd_ctc", "afsmc_ctc")
+
+
+def _timed(run_steps: Callable[[int], None], steps: int, repeats: int, per: int) -> dict:
+    """Median, min and max wall-clock and CPU microseconds per ``per`` x step over the repeats.
+
+    The CPU time (``time.process_time``) leaves out the time this process waited for a core,
+    which on a machine shared with other jobs is most of the spread of the wall time.
+    """
+    run_steps(min(100, steps))  # warm up
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
+        run_steps(steps)
+        wall.append((time.perf_counter() - start_wall) / (steps * per) * 1e6)
+        cpu.append((time.process_time() - start_cpu) / (steps * per) * 1e6)
+    return {
+        "median_us": statistics.median(wall),
+        "min_us": min(wall),
+        "max_us": max(wall),
+        "cpu_median_us": statistics.median(cpu),
+        "cpu_min_us": min(cpu),
+        "steps": steps,
+        "repeats": repeats,
+    }
+
+
+def time_batched(
+    law: str, size: int, steps: int, repeats: int, references: dict, template: ExperimentConfig | None = None
+) -> dict:
+    """Microseconds per trial-step of a batch of ``size`` default runs of ``law``, and of its rnea + aba alone.
+
+    Returns:
+        :func:`_timed`'s figures with ``us_per_trial_step`` (the wall-clock median), and
+        ``pinocchio_cpu_us``: the CPU time per trial of the law's batched rnea plus the
+        plant's batched aba calls (one per sub-step) on the same arrays, the floor no numpy
+        work can go below.
+    """
+    duration = (repeats + 2) * steps * 1e-3 + 0.5
+    config = replace(template or ExperimentConfig(), controller=law, duration=duration)
+    simulation = build_batch_simulation([config] * size, references)
+    simulation.reference.prepare(int(round(duration / simulation.dt)) + 1)
+    step = simulation.step
+
+    def run_steps(n: int) -> None:
+        for _ in range(n):
+            step()
+
+    timing = _timed(run_steps, steps, repeats, size)
+    timing["us_per_trial_step"] = timing["median_us"]
+    plant, law_dynamics = simulation.plant, simulation.law.dynamics
+    q, v, a = plant.q, plant.v, np.zeros((6, size), order="F")
+    aba_calls = config.substeps * (1 if config.integrator == "semi_implicit_euler" else 4)
+
+    def pinocchio_only(n: int) -> None:
+        for _ in range(n):
+            law_dynamics.rnea(q, v, a)
+            for _ in range(aba_calls):
+                plant.dynamics.aba(q, v, a)
+
+    timing["pinocchio_cpu_us"] = _timed(pinocchio_only, steps, repeats, size)["cpu_median_us"]
+    return timing
+
+
+def time_single(law: str, steps: int, repeats: int, reference, template: ExperimentConfig | None = None) -> dict:
+    """The single step: wall-clock and CPU time of ``Simulation.step`` on ``template`` (the default run).
+
+    On the default run ``us_per_step`` is ``telemanip bench``'s own figure (:func:`time_law`).
+    """
+    template = template or ExperimentConfig()
+    config = replace(template, controller=law, duration=(repeats + 2) * steps * 1e-3 + 1.0)
+    simulation = build_simulation(config, reference)
+    simulation.reference.prepare(int(config.duration / config.dt) + 2)
+
+    def run_steps(n: int) -> None:
+        step = simulation.step
+        for _ in range(n):
+            step()
+
+    timing = _timed(run_steps, steps, repeats, 1)
+    if template == ExperimentConfig():
+        bench = time_law(law, steps, repeats, reference)
+        timing.update(median_us=bench.median_us, min_us=bench.min_us, max_us=bench.max_us)
+    timing["us_per_step"] = timing["median_us"]
+    return timing
+
+
+def profile_batched(law: str, size: int, steps: int = 1000, top: int = 16) -> str:
+    """Where a batched step spends its time: cProfile's table, sorted by own time."""
+    duration = steps * 1e-3 + 0.5
+    simulation = build_batch_simulation([ExperimentConfig(controller=law, duration=duration)] * size)
+    simulation.reference.prepare(steps + 2)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for _ in range(steps):
+        simulation.step()
+    profiler.disable()
+    out = io.StringIO()
+    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(top)
+    return out.getvalue()
+
+
+def run_batch_bench(
+    laws: Sequence[str] = LAWS,
+    sizes: Sequence[int] = SIZES,
+    single_steps: int = 2000,
+    repeats: int = 5,
+    trial_steps: int = 40000,
+    progress: Callable[[str], None] | None = None,
+    template: ExperimentConfig | None = None,
+) -> dict:
+    """The single step and the batched trial-step of every law and size, in one run.
+
+    Args:
+        laws: the laws to time.
+        sizes: the batch sizes N.
+        single_steps: steps per repeat of the single loop.
+        trial_steps: trial-steps per repeat of a batch (steps = trial_steps / N, at least 200).
+        repeats: timed repeats (medians are reported).
+        progress: called with a line per figure.
+        template: the run every trial is (the default experiment if None).
+
+    Returns:
+        ``{"single": {law: {"us_per_step": ...}}, "batched": {law: {N: {"us_per_trial_step": ...}}}}``.
+    """
+    say = progress or (lambda line: None)
+    references: dict = {}
+    template = template or ExperimentConfig()
+    reference = build_simulation(template).reference
+    reference.prepare((repeats + 2) * single_steps + 1000)
+    references[reference_key(template)] = reference
+    result: dict = {"single": {}, "batched": {}}
+    for law in laws:
+        single = time_single(law, single_steps, repeats, reference, template)
+        result["single"][law] = single
+        say(f"{law:12} single            {single['us_per_step']:8.2f} us/step (CPU {single['cpu_median_us']:.2f})")
+        result["batched"][law] = {}
+        for size in sizes:
+            steps = max(min(200, trial_steps), trial_steps // size)  # about the same work per size
+            timing = time_batched(law, size, steps, repeats, references, template)
+            result["batched"][law][size] = timing
+            say(
+                f"{law:12} batched N = {size:<5d} {timing['us_per_trial_step']:8.2f} us/trial-step "
+                f"(CPU {timing['cpu_median_us']:.2f}, of which rnea + aba {timing['pinocchio_cpu_us']:.2f})"
+            )
+    return result
+
+
+def format_batch_bench(result: dict) -> str:
+    """The table: per law, the single step and the batched trial-step per N (wall clock, then CPU time)."""
+    sizes = sorted({size for law in result["batched"].values() for size in law})
+    header = (
+        f"{'law':12}{'clock':>6}{'single':>11}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'speed-up':>10}"
+    )
+    units = f"{'':18}{'[us/step]':>11}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}"
+    lines = [header, units]
+    for law, single in result["single"].items():
+        batched = result["batched"][law]
+        for clock, single_key, batch_key in (
+            ("wall", "us_per_step", "us_per_trial_step"),
+            ("CPU", "cpu_median_us", "cpu_median_us"),
+        ):
+            best = min(batched[n][batch_key] for n in sizes)
+            lines.append(
+                f"{law:12}{clock:>6}{single[single_key]:11.2f}"
+                + "".join(f"{batched[n][batch_key]:10.2f}" for n in sizes)
+                + f"{single[single_key] / best:10.1f}"
+            )
+        lines.append(
+            f"{law:12}{'floor':>6}{'':11}"
+            + "".join(f"{batched[n]['pinocchio_cpu_us']:10.2f}" for n in sizes)
+            + "   (CPU of the batched rnea + aba alone)"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m telemanip.studies.batch_bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--laws", default=",".join(LAWS), help="comma-separated laws (pd_ctc,afsmc_ctc)")
+    parser.add_argument("--sizes", default=",".join(map(str, SIZES)), help="comma-separated batch sizes (1,16,64,256)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the median is reported (5)")
+    parser.add_argument("--one-core", action="store_true", help="pin the process to one CPU")
+    parser.add_argument("--profile", action="store_true", help="print cProfile of each law at N = 64 instead")
+    parser.add_argument("--substeps", type=int, default=1, help="plant sub-steps per control period (1)")
+    parser.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise on")
+    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON ('-' for stdout)")
+    args = parser.parse_args(argv)
+    try:
+        sizes = [int(s) for s in args.sizes.split(",")]
+    except ValueError:
+        print(f"telemanip: --sizes {args.sizes!r} must be comma-separated integers", file=sys.stderr)
+        return 2
+    if any(s < 1 for s in sizes) or args.repeats < 1:
+        print(f"telemanip: batch sizes {sizes} and --repeats {args.repeats} must be >= 1", file=sys.stderr)
+        return 2
+    laws = args.laws.split(",")
+    if args.one_core and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    if args.profile:
+        for law in laws:
+            print(f"--- {law}, N = 64 ---")
+            print(profile_batched(law, 64))
+        return 0
+    template = ExperimentConfig(substeps=args.substeps, sensor_noise=args.sensor_noise)
+    result = run_batch_bench(
+        laws, sizes, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), template=template
+    )
+    print(format_batch_bench(result))
+    if args.json:
+        text = json.dumps(result, indent=2)
+        if args.json == "-":
+            print(text)
+        else:
+            with open(args.json, "w") as stream:
+                stream.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
