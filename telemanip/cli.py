@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="set a gain of the law: one number or six comma-separated ones (repeatable; see `telemanip gains`)",
     )
+    run.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay of a path replay [ms]")
+    run.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
+    run.add_argument("--loss", type=_float, default=0.0, help="fraction of 1 kHz master packets lost (0-1)")
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
 
@@ -149,6 +152,9 @@ def _config_from(args: argparse.Namespace) -> ExperimentConfig:
         substeps=args.substeps,
         integrator=args.integrator,
         gains=parse_gains(args.gain),
+        latency_ms=args.latency_ms,
+        jitter_ms=args.jitter_ms,
+        loss=args.loss,
     )
 
 

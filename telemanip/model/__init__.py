@@ -7,6 +7,8 @@ through, and the signal types that cross every layer above (:class:`JointReferen
 :class:`Measurement`).
 """
 
+from telemanip.model.anatomy import Anatomy, Tissue, build_anatomy
+from telemanip.model.distance_grid import GRID_ERROR, DistanceGrid, default_grid
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
@@ -23,8 +25,11 @@ from telemanip.model.visual_model import RobotVisuals, VisualPart
 
 __all__ = [
     "ASSET_DIR",
+    "GRID_ERROR",
     "HOME_SEED",
     "URDF_PATH",
+    "Anatomy",
+    "DistanceGrid",
     "DriveData",
     "Endoscope",
     "JointReference",
@@ -36,7 +41,10 @@ __all__ = [
     "TrocarKinematics",
     "TrocarLimits",
     "TrocarSolution",
+    "Tissue",
     "VisualPart",
+    "build_anatomy",
+    "default_grid",
     "default_trocar",
     "puma560",
 ]

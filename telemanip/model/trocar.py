@@ -381,6 +381,75 @@ class TrocarKinematics:
             )
         return solution.q
 
+    # ---- roll about the shaft --------------------------------------------------------
+
+    def roll_about_shaft(self, q: np.ndarray, angle: float) -> tuple[np.ndarray, str | None]:
+        """Joints that turn the scope by ``angle`` about its own shaft, tip and shaft line fixed.
+
+        Roll is the one degree of freedom the trocar and the tip position leave free. Newton
+        steps on the six equations [tip = tip(q); the trocar point on the shaft (two rows);
+        the tool's x axis turned by ``angle`` about the shaft], from ``q``.
+
+        Args:
+            q: joints on the constraint [rad].
+            angle: roll to add, about the tip frame's z axis (right-handed), |angle| < pi [rad].
+
+        Returns:
+            (joints [rad], None) or (``q`` unchanged, the name of the limit that refused:
+            ``"joint_limit"``, ``"singular"`` or ``"workspace"``).
+        """
+        q = np.asarray(q, float)
+        tip0, R0, _ = self._kinematics(q)
+        c, s = math.cos(angle), math.sin(angle)
+        x_goal = c * R0[:, 0] + s * R0[:, 1]
+        q_new = q.copy()
+        for _ in range(self.max_iterations):
+            tip, R, J = self._kinematics(q_new)
+            residual = np.empty(6)
+            residual[:5] = self._residual(tip, R, tip0)
+            residual[5] = math.atan2(float(np.cross(R[:, 0], x_goal) @ R[:, 2]), float(R[:, 0] @ x_goal))
+            if abs(residual[:5]).max() < self.tolerance and abs(residual[5]) < 1e-12:
+                break
+            A = np.empty((6, 6))
+            A[:5] = self._constraint_jacobian(tip, R, J)
+            A[5] = R[:, 2] @ J[3:]
+            rhs = np.concatenate([-residual[:5], [residual[5]]])
+            try:
+                step = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                return q.copy(), "workspace"
+            largest = np.abs(step).max()
+            if largest > self.max_step:
+                step *= self.max_step / largest
+            q_new += step
+        else:
+            return q.copy(), "workspace"
+        failure = self._feasible(q_new)
+        return (q.copy(), failure) if failure else (q_new, None)
+
+    def spin_direction(self, q: np.ndarray) -> np.ndarray:
+        """Joint direction [rad per rad of roll] that spins the scope about its shaft, tip and RCM fixed.
+
+        The null vector ``n`` of the 5x6 constraint Jacobian scaled so that the tool's angular
+        velocity about its own z axis is 1: ``qd = n * roll_rate`` rolls without moving the tip.
+        """
+        tip, R, J = self._kinematics(np.asarray(q, float))
+        A = np.empty((6, 6))
+        A[:5] = self._constraint_jacobian(tip, R, J)
+        A[5] = R[:, 2] @ J[3:]
+        return np.linalg.solve(A, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))
+
+    def roll_angle(self, q: np.ndarray) -> float:
+        """Roll of the tool about its shaft [rad]: its x axis against the trocar x axis projected across the shaft.
+
+        Defined while the shaft is not along the trocar's x axis (the cone limits keep it far from that).
+        """
+        _, R, _ = self._kinematics(np.asarray(q, float))
+        z = R[:, 2]
+        reference = self._trocar_rotation[:, 0] - (self._trocar_rotation[:, 0] @ z) * z
+        reference /= np.linalg.norm(reference)
+        return math.atan2(float(np.cross(reference, R[:, 0]) @ z), float(reference @ R[:, 0]))
+
     # ---- rate level -----------------------------------------------------------------
 
     def joint_rates(self, q: np.ndarray, tip_velocity: np.ndarray) -> np.ndarray:

@@ -9,6 +9,14 @@ knows nothing of the control laws.
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, Disturbance, parse_amplitude
 from telemanip.sim.disturbance import KINDS as DISTURBANCE_KINDS
 from telemanip.sim.history import History
+from telemanip.sim.latency import (
+    MAX_LATENCY_S,
+    DelayedTrajectory,
+    DelayLine,
+    LinkSettings,
+    PacketSchedule,
+    TelesurgeryLink,
+)
 from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import ReferenceSource, StreamingTrajectoryReference, TrajectoryReference
@@ -18,11 +26,16 @@ __all__ = [
     "DEFAULT_AMPLITUDE",
     "DISTURBANCE_KINDS",
     "INTEGRATORS",
+    "MAX_LATENCY_S",
     "CircleTrajectory",
+    "DelayLine",
+    "DelayedTrajectory",
     "Disturbance",
     "History",
     "MetricsAccumulator",
+    "LinkSettings",
     "MinimumJerkTrajectory",
+    "PacketSchedule",
     "PathTrajectory",
     "Plant",
     "PlantConfig",
@@ -30,6 +43,7 @@ __all__ = [
     "RunMetrics",
     "SensorModel",
     "StreamingTrajectoryReference",
+    "TelesurgeryLink",
     "TipTrajectory",
     "TrajectoryReference",
     "parse_amplitude",

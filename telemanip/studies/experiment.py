@@ -10,6 +10,7 @@ from telemanip.loop.simulation import Simulation
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
+from telemanip.sim.latency import DelayedTrajectory, LinkSettings
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import TrajectoryReference
 from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory, TipTrajectory
@@ -41,6 +42,9 @@ class ExperimentConfig:
         substeps: plant sub-steps per control period.
         integrator: plant integrator.
         gains: controller gains by name (defaults if empty).
+        latency_ms: master-to-robot delay of the path scenario [ms] (0-500).
+        jitter_ms: standard deviation of that delay [ms].
+        loss: fraction of master packets lost (1 kHz packets).
     """
 
     controller: str = "pd_ctc"
@@ -62,6 +66,15 @@ class ExperimentConfig:
     substeps: int = 1
     integrator: str = "semi_implicit_euler"
     gains: dict = field(default_factory=dict)
+    latency_ms: float = 0.0
+    jitter_ms: float = 0.0
+    loss: float = 0.0
+
+    def link(self) -> LinkSettings:
+        """The master-to-robot link of the path scenario (validates the three values)."""
+        return LinkSettings(
+            latency=1e-3 * self.latency_ms, jitter=1e-3 * self.jitter_ms, loss=self.loss, seed=self.seed
+        )
 
     def validate(self) -> None:
         """Raise ConfigurationError naming the first bad value."""
@@ -78,6 +91,10 @@ class ExperimentConfig:
         if self.disturbance not in KINDS:
             raise ConfigurationError(f"unknown disturbance {self.disturbance!r}; known: {', '.join(KINDS)}")
         parse_amplitude(self.disturbance_amplitude)
+        if (self.latency_ms, self.jitter_ms, self.loss) != (0.0, 0.0, 0.0):
+            if self.scenario != "path":
+                raise ConfigurationError("--latency-ms, --jitter-ms and --loss apply to --scenario path")
+            self.link()
         if self.integrator not in INTEGRATORS:
             raise ConfigurationError(f"unknown integrator {self.integrator!r}; known: {', '.join(INTEGRATORS)}")
 
@@ -92,7 +109,9 @@ def make_trajectory(config: ExperimentConfig) -> TipTrajectory:
     """The tip trajectory of the configured scenario."""
     if config.scenario == "circle":
         return CircleTrajectory(radius=config.radius, period=config.period, depth=config.depth)
-    return PathTrajectory.from_csv(config.path)
+    path = PathTrajectory.from_csv(config.path)
+    link = config.link()
+    return path if link.ideal else DelayedTrajectory(path, link)
 
 
 def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | None = None) -> Simulation:

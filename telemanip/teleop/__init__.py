@@ -7,6 +7,7 @@ it away from the viewer's GIL. Uses the loop; no viser import.
 """
 
 from telemanip.teleop.engine_process import RemoteSession
+from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixture
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
@@ -22,10 +23,12 @@ from telemanip.teleop.session import (
 from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
+    "DEFAULT_MARGIN",
     "HISTORY_RATE_HZ",
     "HISTORY_SECONDS",
     "SCENARIOS",
     "SEVERITIES",
+    "FixtureResult",
     "LoopStats",
     "MasterLimits",
     "MasterMapping",
@@ -39,4 +42,5 @@ __all__ = [
     "TeleopReference",
     "TeleopSession",
     "TipFilter",
+    "VirtualFixture",
 ]

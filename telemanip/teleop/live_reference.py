@@ -9,16 +9,37 @@ never asks to keep pushing past a limit.
 ``hold`` freezes the reference at given joints with zero velocity: the arm holds.
 ``resume`` restarts the filter at the held tip, at rest, so nothing jumps.
 
+Optional stages, each off until set (:mod:`telemanip.teleop.patient` switches them on):
+
+* ``link``: a master-to-robot :class:`DelayLine`; the robot works on the newest master
+  packet that has arrived (target and roll travel together).
+* ``fixture``: a :class:`VirtualFixture`; the arrived target and the filtered tip command
+  are pushed out of the tissue before the IK, the command's velocity into the tissue is
+  removed, and ``on_event`` is told when the fixture starts acting.
+* roll: :meth:`add_roll` turns the scope about its shaft (relative, from the master's
+  handle rotation). The roll command has its own critically damped filter and speed
+  limit; the roll is applied after the tip solve by :meth:`TrocarKinematics.roll_about_shaft`
+  (tip and RCM unchanged), and its rate enters qd along the spin direction. The
+  acceleration reference omits the term (d n / dt) * roll rate, second order in the
+  joint and roll rates.
+
 Thread safety: :meth:`set_target` may be called from any thread (it swaps one array);
 everything else belongs to the control loop's thread.
 """
+
+from collections.abc import Callable
 
 import numpy as np
 
 from telemanip.model.signals import JointReference
 from telemanip.model.trocar import TrocarKinematics
+from telemanip.sim.latency import DelayLine
 from telemanip.sim.reference import ReferenceSource
+from telemanip.teleop.fixture import VirtualFixture
 from telemanip.teleop.tip_filter import UNFILTERED_CUTOFF_HZ, TipFilter
+
+#: Roll speed limit of the scope [rad/s] (about 60 deg/s).
+MAX_ROLL_SPEED = 1.0
 
 
 class TeleopReference(ReferenceSource):
@@ -54,6 +75,14 @@ class TeleopReference(ReferenceSource):
         self._next: JointReference | None = None
         self.held = False
         self.limits_acted: tuple[str, ...] = ()
+        self.link: DelayLine | None = None
+        self.fixture: VirtualFixture | None = None
+        self.fixture_acting = False
+        self.fixture_hits = 0  # times the fixture started acting
+        self.on_event: Callable[[str, str], None] | None = None
+        self._roll_command = 0.0  # cumulative roll asked by the master [rad]
+        self._roll_applied = 0.0  # cumulative roll applied to the reference [rad]
+        self.roll_filter = TipFilter(np.zeros(3), cutoff_hz, MAX_ROLL_SPEED)  # x component only
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -70,6 +99,16 @@ class TeleopReference(ReferenceSource):
         if tip.shape == (3,) and np.all(np.isfinite(tip)):
             self._target = tip
 
+    def add_roll(self, angle: float) -> None:
+        """Turn the scope by ``angle`` [rad] about its shaft (relative; from any thread)."""
+        if np.isfinite(angle):
+            self._roll_command += float(angle)
+
+    @property
+    def roll(self) -> float:
+        """Roll applied so far, relative to the start [rad]."""
+        return self._roll_applied
+
     def set_tremor_filter(self, enabled: bool, cutoff_hz: float | None = None) -> None:
         """Turn the tremor filter on or off, or change its cutoff [Hz]."""
         if cutoff_hz is not None:
@@ -77,6 +116,7 @@ class TeleopReference(ReferenceSource):
             self._tremor_cutoff = float(cutoff_hz)
         self.tremor_filter = bool(enabled)
         self.filter.set_cutoff(self._tremor_cutoff if self.tremor_filter else UNFILTERED_CUTOFF_HZ)
+        self.roll_filter.set_cutoff(self.filter.cutoff_hz)
 
     def restart(self, step: int, q: np.ndarray) -> None:
         """Start over at control step ``step`` from joints ``q``, at rest (after a reset or a hold)."""
@@ -86,6 +126,10 @@ class TeleopReference(ReferenceSource):
         self._step = step
         self._current = JointReference(np.array(q, float), np.zeros(6), np.zeros(6), tip)
         self._next = None
+        self._roll_command = self._roll_applied
+        self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
+        if self.link is not None:
+            self.link.reset((tip.copy(), self._roll_applied))
 
     def hold(self, step: int, q: np.ndarray) -> None:
         """Hold the arm at joints ``q`` from control step ``step`` on."""
@@ -116,14 +160,66 @@ class TeleopReference(ReferenceSource):
         previous = self._next if self._next is not None else self._current
         if self.held:
             return previous
-        sample = self.filter.step(self._target, self.dt)
-        if not sample.velocity.any() and np.array_equal(sample.position, previous.tip):
+        target, roll_command = self._target, self._roll_command
+        if self.link is not None:
+            t = (self._step + 1) * self.dt  # the time of the sample being made
+            self.link.send(t, (target, roll_command))
+            target, roll_command = self.link.receive(t)
+        fixture = self.fixture
+        if fixture is not None:
+            goal = fixture.project(target)
+            target = goal.point
+        sample = self.filter.step(target, self.dt)
+        roll = self.roll_filter.step(np.array([roll_command, 0.0, 0.0]), self.dt)
+        rolling = roll.velocity[0] != 0.0 or roll.position[0] != self._roll_applied
+        if fixture is not None:
+            sample = self._fixture_on_command(fixture, sample, goal.acted)
+        if not rolling and not sample.velocity.any() and np.array_equal(sample.position, previous.tip):
             return previous  # at rest on the target: nothing to solve
         solution = self.kinematics.solve_report(sample.position, previous.q)
-        self.limits_acted = solution.limits_acted
-        if solution.limits_acted:
+        acted = solution.limits_acted
+        q = solution.q
+        if acted:
             self.filter.reset(solution.target)  # the filter waits at the limit instead of winding up
             qd, qdd = np.zeros(6), np.zeros(6)
         else:
-            qd, qdd = self.kinematics.joint_reference(solution.q, sample.velocity, sample.acceleration)
-        return JointReference(solution.q, qd, qdd, solution.target.copy())
+            qd, qdd = self.kinematics.joint_reference(q, sample.velocity, sample.acceleration)
+        if rolling:
+            q_rolled, refused = self.kinematics.roll_about_shaft(q, roll.position[0] - self._roll_applied)
+            if refused is None:
+                q = q_rolled
+                self._roll_applied = float(roll.position[0])
+                if not acted:
+                    spin = self.kinematics.spin_direction(q)
+                    qd = qd + spin * roll.velocity[0]
+                    qdd = qdd + spin * roll.acceleration[0]
+            else:
+                acted = acted + ("roll_" + refused,)
+                self._roll_command = self._roll_applied  # the roll waits at the limit, no wind-up
+                self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
+        if self.fixture_acting:
+            acted = acted + ("fixture",)
+        self.limits_acted = acted
+        return JointReference(q, qd, qdd, solution.target.copy())
+
+    def _fixture_on_command(self, fixture: VirtualFixture, sample, goal_moved: bool):
+        """Push the filtered command out of the tissue; keep only velocity along or away from the surface."""
+        result = fixture.project(sample.position)
+        acting = result.acted or goal_moved
+        if acting != self.fixture_acting:
+            self.fixture_acting = acting
+            if acting:
+                self.fixture_hits += 1
+                if self.on_event is not None:
+                    point = np.round(1e3 * sample.position, 1).tolist()
+                    self.on_event(
+                        "fixture",
+                        f"virtual fixture holds the tip {1e3 * fixture.margin:g} mm from tissue (target {point} mm)",
+                    )
+        if not result.acted:
+            return sample
+        n = result.normal
+        velocity = sample.velocity - min(0.0, float(sample.velocity @ n)) * n
+        acceleration = sample.acceleration - float(sample.acceleration @ n) * n
+        self.filter.position, self.filter.velocity = result.point.copy(), velocity.copy()
+        return type(sample)(result.point, velocity, acceleration)

@@ -1,0 +1,285 @@
+"""A signed-distance grid of the anatomy, for distance queries inside the 1 kHz loop.
+
+The signed distance of a point is its distance to the nearest tissue surface [m],
+positive in the gas-filled space of the cavity and negative inside tissue (an organ or
+beyond the abdominal wall). It is sampled once on a regular grid over the tip's
+workspace and then interpolated trilinearly, together with its gradient (central
+differences of the samples, interpolated the same way, so the direction out of the
+tissue is continuous).
+
+How the samples are computed: the exact distance to the triangles that bound the free
+space (triangles hidden inside another tissue are left out, so the distance is right on
+both sides of the boundary where organs interpenetrate), the nearest triangle found
+among the ``candidates`` nearest triangle centroids of a k-d tree (exact near the
+surface for meshes of even triangle size), and the sign from the tissues' exact inside
+tests.
+"""
+
+import hashlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from telemanip.errors import ConfigurationError
+from telemanip.model.anatomy import Anatomy, build_anatomy
+from telemanip.model.robot import ASSET_DIR
+
+#: The cached grid of the default anatomy (seed 0); ``python -m telemanip.model.distance_grid`` rebuilds it.
+CACHE_PATH = ASSET_DIR.parent / "anatomy" / "distance_grid_seed0.npz"
+
+#: Bound on how much the grid over-states the distance to tissue in the free space, within 12 mm
+#: of a surface [m]. Measured: 0.12 mm at most over 4000 random free points against trimesh's
+#: exact distance (2 mm spacing); the bound leaves a factor of two for points not sampled.
+#: Under-statements (up to 0.86 mm, in the creases between organs) err on the safe side.
+GRID_ERROR = 0.00025
+
+#: The default grid: the master's workspace (insertion 45-160 mm within 25 deg of the trocar
+#: axis) plus a margin, in the trocar frame [m], and its spacing [m].
+WORKSPACE_LOW = np.array([-0.080, -0.080, 0.030])
+WORKSPACE_HIGH = np.array([0.080, 0.080, 0.176])
+GRID_SPACING = 0.002
+
+#: Distance from tissue within which the samples are exact rather than a coarse estimate [m].
+NARROW_BAND = 0.020
+
+
+def closest_points_on_triangles(points: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Closest point of triangle (a, b, c) to each point, all arrays (n, 3) [m].
+
+    The Voronoi-region case analysis of Ericson, *Real-Time Collision Detection* (2005),
+    §5.1.5, vectorised: vertex regions, edge regions, then the face.
+    """
+    ab, ac, ap = b - a, c - a, points - a
+    d1 = np.einsum("ij,ij->i", ab, ap)
+    d2 = np.einsum("ij,ij->i", ac, ap)
+    bp = points - b
+    d3 = np.einsum("ij,ij->i", ab, bp)
+    d4 = np.einsum("ij,ij->i", ac, bp)
+    cp = points - c
+    d5 = np.einsum("ij,ij->i", ab, cp)
+    d6 = np.einsum("ij,ij->i", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denominator = va + vb + vc
+        v_face = vb / denominator
+        w_face = vc / denominator
+        result = a + v_face[:, None] * ab + w_face[:, None] * ac
+        # edge bc
+        w_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        mask = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+        result[mask] = (b + w_bc[:, None] * (c - b))[mask]
+        # edge ac
+        w_ac = d2 / (d2 - d6)
+        mask = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+        result[mask] = (a + w_ac[:, None] * ac)[mask]
+        # edge ab
+        v_ab = d1 / (d1 - d3)
+        mask = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+        result[mask] = (a + v_ab[:, None] * ab)[mask]
+    # vertex regions last: they override the edge tests at the corners
+    mask = (d6 >= 0) & (d5 <= d6)
+    result[mask] = c[mask]
+    mask = (d3 >= 0) & (d4 <= d3)
+    result[mask] = b[mask]
+    mask = (d1 <= 0) & (d2 <= 0)
+    result[mask] = a[mask]
+    return result
+
+
+def unsigned_distance(anatomy: Anatomy, points: np.ndarray, candidates: int = 12) -> np.ndarray:
+    """Distance of each point to the boundary of the free space [m] (:meth:`Anatomy.boundary_triangles`).
+
+    Args:
+        anatomy: the tissues.
+        points: (n, 3) points, trocar frame [m].
+        candidates: nearest triangle centroids examined per point.
+    """
+    triangles = anatomy.boundary_triangles()
+    tree = cKDTree(triangles.mean(axis=1))
+    points = np.asarray(points, float).reshape(-1, 3)
+    best = np.empty(len(points))
+    for start in range(0, len(points), 20000):
+        chunk = points[start : start + 20000]
+        _, index = tree.query(chunk, k=candidates)
+        tri = triangles[index.ravel()]
+        repeated = np.repeat(chunk, candidates, axis=0)
+        closest = closest_points_on_triangles(repeated, tri[:, 0], tri[:, 1], tri[:, 2])
+        distance = np.linalg.norm(repeated - closest, axis=1).reshape(len(chunk), candidates)
+        best[start : start + 20000] = distance.min(axis=1)
+    return best
+
+
+@dataclass(frozen=True, eq=False)
+class DistanceGrid:
+    """Signed distance to tissue sampled on a regular grid (positive in the free space) [m].
+
+    Attributes:
+        origin: (3,) position of sample (0, 0, 0), trocar frame [m].
+        spacing: distance between samples [m].
+        values: (nx, ny, nz) signed distances [m].
+        gradient: (nx, ny, nz, 3) central-difference gradient of ``values`` (unitless, |g| ~ 1);
+            None on a grid used for values only.
+        build_seconds: wall time the samples took [s].
+    """
+
+    origin: np.ndarray
+    spacing: float
+    values: np.ndarray
+    gradient: np.ndarray | None
+    build_seconds: float = 0.0
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Samples along x, y and z."""
+        return self.values.shape
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(3,) position of the last sample [m]."""
+        return self.origin + self.spacing * (np.array(self.shape) - 1)
+
+    def node_positions(self) -> np.ndarray:
+        """(nx * ny * nz, 3) sample positions, C order [m]."""
+        return self._nodes(self.origin, self.spacing, self.shape)
+
+    @classmethod
+    def build(
+        cls,
+        anatomy: Anatomy,
+        low: np.ndarray = WORKSPACE_LOW,
+        high: np.ndarray = WORKSPACE_HIGH,
+        spacing: float = GRID_SPACING,
+    ) -> "DistanceGrid":
+        """Sample the anatomy's signed distance between ``low`` and ``high`` (trocar frame) [m]."""
+        low, high = np.asarray(low, float), np.asarray(high, float)
+        if not (np.isfinite(spacing) and spacing > 0.0) or np.any(high <= low + 2 * spacing):
+            raise ConfigurationError(f"grid from {low} to {high} m with spacing {spacing!r} m has no interior")
+        start = time.perf_counter()
+        shape = tuple(int(np.floor((high[k] - low[k]) / spacing + 1e-9)) + 1 for k in range(3))
+        nodes = cls._nodes(low, spacing, shape)
+        sign = np.where(anatomy.in_tissue(nodes), -1.0, 1.0)
+        # narrow band: exact distances on a grid 4x coarser, then exact fine samples only where
+        # the coarse estimate is within NARROW_BAND of a surface; elsewhere the coarse estimate
+        # stands (it only has to say "far": the fixture acts a few millimetres from tissue)
+        coarse_spacing = 4.0 * spacing
+        coarse_shape = tuple(int(np.ceil((high[k] - low[k]) / coarse_spacing)) + 1 for k in range(3))
+        coarse_nodes = cls._nodes(low, coarse_spacing, coarse_shape)
+        coarse = cls(low.copy(), coarse_spacing, unsigned_distance(anatomy, coarse_nodes).reshape(coarse_shape), None)
+        distance = coarse.sample_many(nodes)
+        band = distance < NARROW_BAND
+        distance[band] = unsigned_distance(anatomy, nodes[band])
+        values = (sign * distance).reshape(shape)
+        gradient = np.stack(np.gradient(values, spacing), axis=-1)
+        return cls(low.copy(), float(spacing), values, gradient, time.perf_counter() - start)
+
+    @staticmethod
+    def _nodes(low: np.ndarray, spacing: float, shape: tuple[int, int, int]) -> np.ndarray:
+        axes = [low[k] + spacing * np.arange(shape[k]) for k in range(3)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+    def contains(self, p: np.ndarray) -> bool:
+        """The point lies inside the sampled box."""
+        return bool(np.all(p >= self.origin) and np.all(p <= self.upper))
+
+    def sample(self, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """Trilinear signed distance [m] and gradient at one point (clamped to the box).
+
+        Written for one point at a time, as the control loop asks (a few microseconds):
+        the eight corners of the cell hold distance and gradient side by side, and are
+        blended axis by axis.
+        """
+        s = (np.asarray(p, float) - self.origin) / self.spacing
+        nx, ny, nz = self.values.shape
+        i = min(max(int(s[0]), 0), nx - 2)
+        j = min(max(int(s[1]), 0), ny - 2)
+        k = min(max(int(s[2]), 0), nz - 2)
+        fx = min(max(s[0] - i, 0.0), 1.0)
+        fy = min(max(s[1] - j, 0.0), 1.0)
+        fz = min(max(s[2] - k, 0.0), 1.0)
+        cell = self._packed[i : i + 2, j : j + 2, k : k + 2]
+        plane = cell[0] + fx * (cell[1] - cell[0])
+        line = plane[0] + fy * (plane[1] - plane[0])
+        blended = line[0] + fz * (line[1] - line[0])
+        return float(blended[0]), blended[1:]
+
+    @property
+    def _packed(self) -> np.ndarray:
+        """(nx, ny, nz, 4): distance and gradient per sample, built on first use."""
+        packed = self.__dict__.get("_packed_cache")
+        if packed is None:
+            packed = np.concatenate([self.values[..., None], self.gradient], axis=-1)
+            object.__setattr__(self, "_packed_cache", packed)
+        return packed
+
+    def sample_many(self, points: np.ndarray) -> np.ndarray:
+        """(n,) trilinear signed distances [m] for (n, 3) points (clamped to the box)."""
+        s = (np.asarray(points, float).reshape(-1, 3) - self.origin) / self.spacing
+        upper = np.array(self.values.shape) - 2
+        base = np.clip(np.floor(s).astype(int), 0, upper)
+        f = np.clip(s - base, 0.0, 1.0)
+        result = np.zeros(len(s))
+        for corner in range(8):
+            offset = np.array([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1])
+            weight = np.prod(np.where(offset, f, 1.0 - f), axis=1)
+            index = base + offset
+            result += weight * self.values[index[:, 0], index[:, 1], index[:, 2]]
+        return result
+
+
+def anatomy_key(
+    anatomy: Anatomy, low: np.ndarray = WORKSPACE_LOW, high: np.ndarray = WORKSPACE_HIGH, spacing: float = GRID_SPACING
+) -> str:
+    """A hash of the tissue meshes and the grid's box: a cached grid is used only for the same key."""
+    digest = hashlib.sha256()
+    for tissue in anatomy.tissues:
+        digest.update(tissue.name.encode())
+        digest.update(np.ascontiguousarray(tissue.mesh.vertices, np.float64).tobytes())
+        digest.update(np.ascontiguousarray(tissue.mesh.faces, np.int64).tobytes())
+    digest.update(np.concatenate([low, high, [spacing]]).astype(np.float64).tobytes())
+    return digest.hexdigest()
+
+
+def save_grid(grid: DistanceGrid, key: str, path: Path = CACHE_PATH) -> None:
+    """Write the grid's samples (float32) and key; the gradient is recomputed on load."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        path,
+        key=np.array(key),
+        origin=grid.origin,
+        spacing=np.array(grid.spacing),
+        values=grid.values.astype(np.float32),
+    )
+
+
+def load_grid(anatomy: Anatomy, path: Path = CACHE_PATH) -> DistanceGrid:
+    """The grid of ``anatomy``: from the cache when its key matches, else built now (about 7 s)."""
+    key = anatomy_key(anatomy)
+    if path.exists():
+        start = time.perf_counter()
+        with np.load(path) as stored:
+            if str(stored["key"]) == key:
+                values = stored["values"].astype(np.float64)
+                spacing = float(stored["spacing"])
+                gradient = np.stack(np.gradient(values, spacing), axis=-1)
+                return DistanceGrid(stored["origin"].copy(), spacing, values, gradient, time.perf_counter() - start)
+    return DistanceGrid.build(anatomy)
+
+
+def default_grid() -> DistanceGrid:
+    """The grid of the default anatomy (seed 0), from the cache under assets/."""
+    return load_grid(build_anatomy(0))
+
+
+if __name__ == "__main__":
+    anatomy = build_anatomy(0)
+    grid = DistanceGrid.build(anatomy)
+    save_grid(grid, anatomy_key(anatomy))
+    print(
+        f"wrote {CACHE_PATH}: {grid.shape} samples, {grid.spacing * 1e3:g} mm apart, "
+        f"built in {grid.build_seconds:.1f} s"
+    )

@@ -1,0 +1,109 @@
+"""The live reference with the patient's stages: master-to-robot latency, scope roll, virtual fixture."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from telemanip.model.anatomy import build_anatomy
+from telemanip.model.distance_grid import GRID_ERROR, default_grid
+from telemanip.sim.latency import DelayLine, LinkSettings
+from telemanip.teleop.fixture import VirtualFixture
+from telemanip.teleop.live_reference import TeleopReference
+
+DT = 1e-3
+
+
+def run(reference, steps, events=None):
+    out = []
+    for k in range(1, steps + 1):
+        if events and k in events:
+            events[k](reference)
+        out.append(reference.at(k))
+    return out
+
+
+@pytest.mark.parametrize("latency_ms", [0, 37, 150])
+def test_latency_delays_a_master_step_by_exactly_that_in_the_reference(kinematics, latency_ms):
+    """A step of the master target at step 20 shows in the arm's reference exactly L ms later."""
+    plain = TeleopReference(kinematics, DT)
+    delayed = TeleopReference(kinematics, DT)
+    delayed.link = DelayLine(LinkSettings(latency=latency_ms * 1e-3), initial=(delayed.target, 0.0))
+    goal = plain.target + np.array([0.004, -0.003, 0.002])
+    step = {20: lambda r: r.set_target(goal)}
+    a = run(plain, 600, dict(step))
+    b = run(delayed, 600 + latency_ms, dict(step))
+    shift = latency_ms
+    for k in range(600):
+        assert np.array_equal(b[k + shift].q, a[k].q)
+        assert np.array_equal(b[k + shift].qd, a[k].qd)
+    for k in range(shift + 19):
+        assert np.array_equal(b[k].q, b[0].q)  # nothing moves before the delayed step arrives
+
+
+def test_roll_moves_only_the_roll(kinematics):
+    q = kinematics.home()
+    tip, rcm = kinematics.tip_and_rcm(q)
+    for angle in (0.4, -0.9, 1.5):
+        q_rolled, refused = kinematics.roll_about_shaft(q, angle)
+        assert refused is None
+        tip_rolled, rcm_rolled = kinematics.tip_and_rcm(q_rolled)
+        assert np.abs(tip_rolled - tip).max() < 1e-9
+        assert rcm_rolled < 1e-9 and rcm < 1e-9
+        turned = kinematics.roll_angle(q_rolled) - kinematics.roll_angle(q)
+        assert np.angle(np.exp(1j * (turned - angle))) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_spin_direction_rolls_at_unit_rate_without_moving_the_tip(kinematics):
+    q = kinematics.home()
+    n = kinematics.spin_direction(q)
+    h = 1e-6
+    tip_plus, _ = kinematics.tip_and_rcm(q + h * n)
+    tip_minus, _ = kinematics.tip_and_rcm(q - h * n)
+    rate = (kinematics.roll_angle(q + h * n) - kinematics.roll_angle(q - h * n)) / (2 * h)
+    assert rate == pytest.approx(1.0, abs=1e-6)
+    assert np.abs(tip_plus - tip_minus).max() / (2 * h) < 1e-6
+
+
+def test_roll_refused_at_a_joint_limit_names_it(kinematics):
+    q = kinematics.home()
+    for _ in range(40):  # keep rolling one way: joint 6 (+-266 deg) runs out first
+        q_new, refused = kinematics.roll_about_shaft(q, 0.5)
+        if refused is not None:
+            break
+        q = q_new
+    assert refused == "joint_limit" and np.array_equal(q_new, q)
+    assert np.all(q <= kinematics.robot.joint_upper) and np.all(q >= kinematics.robot.joint_lower)
+
+
+def test_live_roll_turns_the_scope_and_keeps_the_tip(kinematics):
+    reference = TeleopReference(kinematics, DT)
+    start = reference.at(0)
+    roll0 = kinematics.roll_angle(start.q)
+    samples = run(reference, 3000, {10: lambda r: r.add_roll(0.5)})
+    end = samples[-1]
+    assert reference.roll == pytest.approx(0.5, abs=1e-6)
+    assert kinematics.roll_angle(end.q) - roll0 == pytest.approx(0.5, abs=1e-6)
+    for sample in samples[::50]:
+        tip, rcm = kinematics.tip_and_rcm(sample.q)
+        assert np.abs(tip - start.tip).max() < 1e-9 and rcm < 1e-9
+    # the velocity reference is the rate of the position reference: the filter steps its position
+    # by dt times its new velocity (semi-implicit Euler), so the backward difference matches it
+    for k in range(200, 800, 100):
+        fd = (samples[k].q - samples[k - 1].q) / DT
+        assert np.abs(fd - samples[k].qd).max() < 1e-5 * np.abs(samples[k].qd).max()
+
+
+def test_live_fixture_keeps_the_reference_tip_off_the_tissue(kinematics):
+    anatomy = build_anatomy(0)
+    reference = TeleopReference(kinematics, DT)
+    reference.fixture = VirtualFixture(default_grid())
+    events = []
+    reference.on_event = lambda kind, message: events.append(kind)
+    # the handle sends the tip 60 mm straight down, into the bowel
+    samples = run(reference, 4000, {5: lambda r: r.set_target(r.target + np.array([0.0, 0.0, 0.06]))})
+    tips = np.array([s.tip for s in samples[::20]])
+    _, distance, _ = trimesh.proximity.closest_point(anatomy.combined_mesh(), tips)
+    assert not anatomy.in_tissue(tips).any()
+    assert distance.min() >= 0.005 - GRID_ERROR
+    assert events == ["fixture"] and reference.fixture_hits == 1
+    assert "fixture" in reference.limits_acted
