@@ -81,7 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
     run.add_argument("--loss", type=_float, default=0.0, help="fraction of 1 kHz master packets lost (0-1)")
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
+    run.add_argument("--log", default=None, metavar="FILE.mcap", help="write an MCAP session log (Foxglove opens it)")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
+
+    replay = commands.add_parser("replay", help="re-run a session log's master input headless and compare")
+    replay.add_argument("log", metavar="FILE.mcap", help="a session log written by `telemanip run --log`")
 
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
@@ -193,6 +197,46 @@ def _write_json_atomically(path: Path, payload: dict) -> None:
         raise
 
 
+def _session_recorder(simulation, config: ExperimentConfig, log: str):
+    """A recorder of the run for ``--log``, with the master path attached for an exact replay."""
+    from telemanip.loop.session_log import SessionRecorder
+    from telemanip.studies.replay import MASTER_PATH_ATTACHMENT
+
+    if not log.endswith(".mcap"):
+        raise _UsageError(f"--log {log!r} must name a .mcap file")
+    if not Path(log).resolve().parent.is_dir():
+        raise _UsageError(f"--log {log!r}: folder {str(Path(log).resolve().parent)!r} does not exist")
+    trajectory = getattr(simulation.reference, "trajectory", None)
+    sent = getattr(trajectory, "trajectory", trajectory)  # before the link's delay, if any
+    recorder = SessionRecorder(
+        simulation, master=(lambda t: sent.sample(t)[0]) if sent is not None else None, configuration=config.to_dict()
+    ).attach()
+    if config.scenario == "path":
+        recorder.attachments[MASTER_PATH_ATTACHMENT] = Path(config.path).read_bytes()
+    recorder.event(0.0, "info", "start", f"{config.controller} on the {config.scenario} scenario")
+    return recorder
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """Bytes to a temporary file beside ``path``, then renamed: a failed run leaves nothing behind."""
+    handle, temporary = tempfile.mkstemp(dir=path.resolve().parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def replay_command(args: argparse.Namespace) -> int:
+    """``telemanip replay``: re-run a log's master input and print the comparison."""
+    from telemanip.studies.replay import replay
+
+    print(replay(args.log).format())
+    return 0
+
+
 def _finite(value: object) -> object:
     """JSON has no inf/NaN: map them to None."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -213,8 +257,12 @@ def run_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
+    recorder = _session_recorder(simulation, config, args.log) if args.log else None
     metrics = simulation.run(config.duration, progress=progress)
     payload = _finite({**metrics.to_dict(), "configuration": config.to_dict()})
+    if recorder is not None:
+        recorder.event(simulation.t, "info", "end", f"max tip error {metrics.tip_error_max_mm:.4f} mm")
+        _write_atomically(Path(args.log), recorder.to_bytes())
     if not args.quiet and args.json_out != "-":
         print(format_table(metrics, config))
     if args.json_out == "-":
@@ -350,6 +398,8 @@ def main(argv: list[str] | None = None) -> int:
             return bench_command(args)
         if args.command == "gains":
             return gains_command(args)
+        if args.command == "replay":
+            return replay_command(args)
         if args.command == "compare":
             return compare_command(args)
     except _UsageError as error:

@@ -5,7 +5,8 @@ here, through the signal types of :mod:`telemanip.model.signals`. The browser ap
 the studies and the tests all run this same loop.
 """
 
+from telemanip.loop.session_log import SessionLog, SessionRecorder, read_session_log
 from telemanip.loop.simulation import Simulation, Snapshot, TorqueHook
 from telemanip.loop.trace import Trace
 
-__all__ = ["Simulation", "Snapshot", "TorqueHook", "Trace"]
+__all__ = ["SessionLog", "SessionRecorder", "Simulation", "Snapshot", "TorqueHook", "Trace", "read_session_log"]

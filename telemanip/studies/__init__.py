@@ -8,9 +8,12 @@
 from telemanip.studies.bench import StepTiming, format_bench, profile_law, run_bench
 from telemanip.studies.compare import ComparisonResult, format_comparison, run_comparison, write_csv
 from telemanip.studies.experiment import SCENARIOS, ExperimentConfig, build_simulation, make_trajectory
+from telemanip.studies.replay import ReplayComparison, replay
 from telemanip.studies.sweep import Trial, make_grid, run_sweep, summarise
 
 __all__ = [
+    "ReplayComparison",
+    "replay",
     "SCENARIOS",
     "ComparisonResult",
     "ExperimentConfig",

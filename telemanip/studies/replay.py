@@ -1,0 +1,123 @@
+"""Run a recorded session log's master input again, headless, and compare with what was logged.
+
+The log's metadata holds the run's :class:`ExperimentConfig`; the master input is the
+attached master path (``master_path.csv``, written by ``telemanip run --log``) or, for
+a log without it (a live session), the ``/master`` topic, splined as a path. The
+replay records itself the same way and compares joint angles and tip positions at the
+logged instants. A headless run is deterministic, so its replay matches it exactly;
+a live session's replay differs by what the live path did that a path replay does not
+(the tremor filter, the fixture, the operator's pauses).
+"""
+
+import csv
+import io
+import math
+import tempfile
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError
+from telemanip.loop.session_log import SessionLog, SessionRecorder, read_session_log
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+#: Name of the attachment that carries the master path of a headless run.
+MASTER_PATH_ATTACHMENT = "master_path.csv"
+
+
+@dataclass(frozen=True)
+class ReplayComparison:
+    """How a replay differs from its log.
+
+    Attributes:
+        samples: logged instants compared.
+        joint_difference_max_rad: largest |q_replay - q_logged| over joints and instants [rad].
+        tip_difference_max_mm: largest distance between replayed and logged tips [mm].
+        logged_tip_error_max_mm: largest tip error in the log [mm].
+        replay_tip_error_max_mm: largest tip error of the replay [mm].
+        source: ``"attachment"`` (the exact master path) or ``"master topic"``.
+    """
+
+    samples: int
+    joint_difference_max_rad: float
+    tip_difference_max_mm: float
+    logged_tip_error_max_mm: float
+    replay_tip_error_max_mm: float
+    source: str
+
+    def format(self) -> str:
+        """A readable summary, units on every number."""
+        return (
+            f"replayed {self.samples} logged samples from the {self.source}: "
+            f"largest joint difference {self.joint_difference_max_rad:.3e} rad, "
+            f"largest tip difference {self.tip_difference_max_mm:.4f} mm; "
+            f"max tip error logged {self.logged_tip_error_max_mm:.4f} mm, "
+            f"replayed {self.replay_tip_error_max_mm:.4f} mm"
+        )
+
+
+def master_path_csv(log: SessionLog) -> str:
+    """The ``/master`` topic as a ``t,x,y,z`` CSV (times from the first sample) [s, m]."""
+    times = log.times("/master")
+    if len(times) < 2:
+        raise ConfigurationError("the session log has no master input to replay (fewer than 2 /master messages)")
+    targets = log.column("/master", "target")
+    stream = io.StringIO()
+    writer = csv.writer(stream)
+    writer.writerow(["t", "x", "y", "z"])
+    for t, (x, y, z) in zip(times - times[0], targets, strict=True):
+        writer.writerow([f"{t:.6f}", f"{x:.9f}", f"{y:.9f}", f"{z:.9f}"])
+    return stream.getvalue()
+
+
+def _config(log: SessionLog, path: str) -> ExperimentConfig:
+    known = {f.name for f in fields(ExperimentConfig)}
+    values = {k: v for k, v in log.configuration.items() if k in known}
+    if "disturbance_amplitude" in values:
+        values["disturbance_amplitude"] = tuple(values["disturbance_amplitude"])
+    values.update(scenario="path", path=path)
+    times = log.times("/joint_states")
+    if len(times):
+        values["duration"] = float(times[-1]) + 1e-3
+    return ExperimentConfig(**values)
+
+
+def replay(source: str | bytes) -> ReplayComparison:
+    """Replay a session log's master input and compare (see the module docstring)."""
+    log = read_session_log(source)
+    logged_t = log.times("/joint_states")
+    if len(logged_t) == 0:
+        raise ConfigurationError("the session log has no /joint_states to compare with")
+    if MASTER_PATH_ATTACHMENT in log.attachments:
+        text, origin = log.attachments[MASTER_PATH_ATTACHMENT].decode(), "attachment"
+    else:
+        text, origin = master_path_csv(log), "master topic"
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "master_path.csv"
+        path.write_text(text)
+        config = _config(log, str(path))
+        simulation = build_simulation(config)
+        rate = 1.0 / float(np.median(np.diff(logged_t))) if len(logged_t) > 1 else 100.0
+        recorder = SessionRecorder(simulation, rate_hz=min(rate, 1.0 / config.dt)).attach()
+        simulation.run(config.duration)
+    replay_t = np.array(recorder.rows.t)
+    index = np.searchsorted(replay_t, logged_t - 1e-9)
+    keep = index < len(replay_t)
+    matched = index[keep]
+    if not np.allclose(replay_t[matched], logged_t[keep], atol=1e-9):
+        raise ConfigurationError("the replay's sample times do not meet the log's (a different control period?)")
+    logged_q = log.column("/joint_states", "q")[keep]
+    replay_q = np.array(recorder.rows.q)[matched]
+    logged_tip = log.column("/tip", "tip")[keep]
+    kinematics = simulation.kinematics
+    replay_tip = np.array([kinematics.tip_and_rcm(q)[0] for q in replay_q])
+    replay_error = np.linalg.norm(replay_tip - np.array(recorder.rows.tip_desired)[matched], axis=1)
+    return ReplayComparison(
+        samples=int(keep.sum()),
+        joint_difference_max_rad=float(np.abs(replay_q - logged_q).max()),
+        tip_difference_max_mm=1e3 * float(np.linalg.norm(replay_tip - logged_tip, axis=1).max()),
+        logged_tip_error_max_mm=float(log.column("/tip", "tip_error_mm").max()),
+        replay_tip_error_max_mm=1e3 * float(replay_error.max()) if len(replay_error) else math.nan,
+        source=origin,
+    )
