@@ -87,6 +87,16 @@ def build_parser() -> argparse.ArgumentParser:
     replay = commands.add_parser("replay", help="re-run a session log's master input headless and compare")
     replay.add_argument("log", metavar="FILE.mcap", help="a session log written by `telemanip run --log`")
 
+    task = commands.add_parser("task", help="score a recorded master path on the camera-navigation task")
+    task.add_argument("--path", required=True, help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target)")
+    task.add_argument("--controller", default="afsmc_ctc", help="control law (default afsmc_ctc)")
+    task.add_argument("--optics", type=_float, default=0.0, help="optics angle of the scope [deg] (0)")
+    task.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay [ms]")
+    task.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
+    task.add_argument("--loss", type=_float, default=0.0, help="fraction of master packets lost (0-1)")
+    task.add_argument("--seed", type=_int, default=0, help="seed of the plant and the link (0)")
+    task.add_argument("--json", dest="json_out", default=None, help="write the score to FILE, or -")
+
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
 
@@ -227,6 +237,35 @@ def _write_atomically(path: Path, data: bytes) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def task_command(args: argparse.Namespace) -> int:
+    """``telemanip task``: run a master path through the live pipeline and score the camera-navigation task."""
+    from telemanip.sim.latency import LinkSettings
+    from telemanip.teleop.patient import score_path
+    from telemanip.teleop.session import PlantSettings
+
+    if args.controller not in CONTROLLERS:
+        raise _UsageError(f"unknown controller {args.controller!r}; known: {', '.join(CONTROLLERS)}")
+    link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
+    if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
+        raise _UsageError(f"--json {args.json_out!r}: its folder does not exist")
+    score = score_path(
+        args.path,
+        controller=args.controller,
+        plant=PlantSettings(seed=args.seed),
+        master_link=link,
+        optics_deg=args.optics,
+    )
+    payload = {**score.to_dict(), "configuration": {**vars(args), "command": "task"}}
+    if args.json_out == "-":
+        json.dump(_finite(payload), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(score.format())
+        if args.json_out:
+            _write_json_atomically(Path(args.json_out), _finite(payload))
+    return 0
 
 
 def replay_command(args: argparse.Namespace) -> int:
@@ -400,6 +439,8 @@ def main(argv: list[str] | None = None) -> int:
             return gains_command(args)
         if args.command == "replay":
             return replay_command(args)
+        if args.command == "task":
+            return task_command(args)
         if args.command == "compare":
             return compare_command(args)
     except _UsageError as error:

@@ -11,6 +11,7 @@ from telemanip.model.anatomy import Anatomy, Tissue, build_anatomy
 from telemanip.model.distance_grid import GRID_ERROR, DistanceGrid, default_grid
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
+from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import (
@@ -32,6 +33,7 @@ __all__ = [
     "DistanceGrid",
     "DriveData",
     "Endoscope",
+    "EndoscopeCamera",
     "JointReference",
     "Measurement",
     "Payload",

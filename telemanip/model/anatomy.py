@@ -379,7 +379,7 @@ def build_anatomy(seed: int = 0) -> Anatomy:
 
     The same seed gives the same meshes, vertex for vertex. Placement (trocar frame, mm):
     the cavity spans x -160..180, y -120..120 and z 20..190; liver centred at
-    (95, 35, 90), gallbladder (52, 42, 128), stomach (75, -62, 112), four bowel loops on
+    (78, 28, 98), gallbladder (40, 40, 132), stomach (60, -50, 120), four bowel loops on
     the floor at z 150-172.
 
     Args:
@@ -400,7 +400,7 @@ def build_anatomy(seed: int = 0) -> Anatomy:
 
     liver = _star(
         rng,
-        (95.0, 35.0, 90.0),
+        (78.0, 28.0, 98.0),
         (62.0, 80.0, 30.0),
         _rotation(np.radians(-15.0), np.radians(-12.0)),
         0.05,
@@ -410,7 +410,7 @@ def build_anatomy(seed: int = 0) -> Anatomy:
 
     gallbladder = _star(
         rng,
-        (52.0, 42.0, 128.0),
+        (40.0, 40.0, 132.0),
         (30.0, 13.0, 13.0),
         _rotation(np.radians(30.0), np.radians(25.0)),
         0.04,
@@ -420,7 +420,7 @@ def build_anatomy(seed: int = 0) -> Anatomy:
 
     stomach = _star(
         rng,
-        (75.0, -62.0, 112.0),
+        (60.0, -50.0, 120.0),
         (62.0, 34.0, 30.0),
         _rotation(np.radians(35.0), 0.0, np.radians(10.0)),
         0.05,

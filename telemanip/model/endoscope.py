@@ -41,6 +41,8 @@ class Endoscope:
         head_diameter: diameter of the camera head [m].
         head_mass: mass of the camera head [kg].
         optics_angle_deg: viewing angle of the optics from the shaft axis [deg] (0 or 30).
+        field_of_view_deg: vertical field of view of the camera [deg] (laparoscopes: 70-90 deg
+            diagonal; 70 deg vertical is our assumption for a 10 mm HD scope on a 16:9 sensor).
     """
 
     length: float = 0.40
@@ -50,6 +52,7 @@ class Endoscope:
     head_diameter: float = 0.04
     head_mass: float = 0.25
     optics_angle_deg: float = 0.0
+    field_of_view_deg: float = 70.0
 
     def __post_init__(self) -> None:
         if not 0.30 <= self.length <= 0.45:
@@ -58,6 +61,8 @@ class Endoscope:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise ConfigurationError(f"endoscope {name} {value!r} must be positive and finite")
+        if not (np.isfinite(self.field_of_view_deg) and 10.0 <= self.field_of_view_deg <= 120.0):
+            raise ConfigurationError(f"endoscope field of view {self.field_of_view_deg!r} deg must lie in [10, 120]")
         if self.head_length >= self.length:
             raise ConfigurationError(
                 f"endoscope head_length {self.head_length!r} m must be shorter than length {self.length!r} m"

@@ -10,6 +10,7 @@ from telemanip.teleop.engine_process import RemoteSession
 from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixture
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
+from telemanip.teleop.patient import Patient, attach_patient, default_patient, score_path
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
 from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
 from telemanip.teleop.session import (
@@ -20,6 +21,7 @@ from telemanip.teleop.session import (
     SessionState,
     TeleopSession,
 )
+from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskScore, TaskTarget, place_targets
 from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
@@ -28,10 +30,12 @@ __all__ = [
     "HISTORY_SECONDS",
     "SCENARIOS",
     "SEVERITIES",
+    "CameraNavigationTask",
     "FixtureResult",
     "LoopStats",
     "MasterLimits",
     "MasterMapping",
+    "Patient",
     "PlantSettings",
     "RealTimeRunner",
     "RemoteSession",
@@ -39,8 +43,15 @@ __all__ = [
     "SafetyLimits",
     "SafetySupervisor",
     "SessionState",
+    "TaskCriteria",
+    "TaskScore",
+    "TaskTarget",
     "TeleopReference",
     "TeleopSession",
     "TipFilter",
     "VirtualFixture",
+    "attach_patient",
+    "default_patient",
+    "place_targets",
+    "score_path",
 ]

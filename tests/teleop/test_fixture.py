@@ -57,12 +57,13 @@ def test_free_targets_pass_unchanged(fixture):
 
 
 def test_projection_never_jumps(fixture, near_tissue):
-    """Targets 0.1 mm apart give outputs at most L * 0.1 mm apart.
+    """Targets 0.1 mm apart give outputs at most L * 0.1 mm apart, L = 10.
 
-    L = 4: the projection's derivative is I - n n^T + (margin - d) dn/dp, and the pushes here are
-    at most 20 mm against surface curvature radii of 13 mm and more (bowel), so L is about 1 + 20/13
-    in the smooth parts; the bound leaves room for the seams. A jump to another surface would give
-    a ratio in the hundreds.
+    The projection's derivative is I - n n^T + (margin - d) dn/dp, and |dn/dp| is the curvature
+    of the distance's level sets, 1 / (their radius). The pushes here are at most 20 mm; the
+    tightest level sets they cross (inside the liver's thin free edge, in the creases between
+    bowel loops) have radii of 2.5 mm or more at the 2 mm grid's resolution, so L <= 1 + 20/2.5 = 9.
+    (Measured: 6.3, deep in the liver's edge.) A jump to another surface would give a ratio in the hundreds.
     """
     rng = np.random.default_rng(13)
     step = 1e-4
@@ -70,7 +71,7 @@ def test_projection_never_jumps(fixture, near_tissue):
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     a = np.array([fixture.project(p).point for p in near_tissue])
     b = np.array([fixture.project(p).point for p in near_tissue + step * directions])
-    assert (np.linalg.norm(a - b, axis=1) / step).max() <= 4.0
+    assert (np.linalg.norm(a - b, axis=1) / step).max() <= 10.0
 
 
 def test_sliding_along_a_surface_is_continuous(fixture):

@@ -1,0 +1,237 @@
+"""A camera-navigation task, as in laparoscopic trainers: bring numbered targets to the centre of the view.
+
+Numbered targets sit on the anatomy. In order, the user brings each into the centre of
+the endoscope picture (within ``centre_tolerance`` of the image centre, as a fraction
+of the half height) at a working distance (``distance_range`` from the camera) and
+holds it there for ``hold_time``. Leaving the condition restarts that target's hold.
+
+The score: the time per target (from the start, or from the previous target's
+completion, to this one's), the tip's path length, the largest RCM error, and how often
+the virtual fixture and the limits started acting. The app and ``telemanip task``
+use the same :class:`CameraNavigationTask`; :func:`score_path` runs a recorded master
+path headless through the live teleoperation pipeline (tremor filter, fixture, trocar
+IK, law, plant) and scores it.
+"""
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError
+from telemanip.model.anatomy import Anatomy
+from telemanip.model.distance_grid import DistanceGrid
+from telemanip.model.endoscope_camera import EndoscopeCamera
+
+#: Directions of the default targets from the trocar: (angle from the trocar axis [deg],
+#: azimuth about it [deg], 0 = towards the head). Each target is where that ray meets tissue.
+DEFAULT_TARGET_RAYS = ((0.0, 0.0), (10.0, 60.0), (20.0, 300.0), (16.0, 240.0), (20.0, 120.0))
+
+
+@dataclass(frozen=True)
+class TaskTarget:
+    """A numbered target on a tissue surface.
+
+    Attributes:
+        number: 1, 2, ... (the order to visit).
+        tissue: name of the tissue it sits on.
+        position: trocar frame [m].
+    """
+
+    number: int
+    tissue: str
+    position: np.ndarray
+
+
+@dataclass(frozen=True)
+class TaskCriteria:
+    """When a target counts as centred and held.
+
+    Attributes:
+        centre_tolerance: largest distance from the image centre, fraction of the half height.
+        distance_range: (nearest, farthest) distance from the camera to the target [m].
+        hold_time: how long the condition must hold without a break [s].
+    """
+
+    centre_tolerance: float = 0.10
+    distance_range: tuple[float, float] = (0.040, 0.060)
+    hold_time: float = 1.0
+
+    def __post_init__(self) -> None:
+        low, high = self.distance_range
+        if not (0.0 < self.centre_tolerance <= 1.0 and 0.0 < low < high and self.hold_time > 0.0):
+            raise ConfigurationError(f"task criteria {self!r} need 0 < tolerance <= 1, 0 < near < far, hold > 0")
+
+
+def place_targets(
+    anatomy: Anatomy, grid: DistanceGrid, rays: tuple[tuple[float, float], ...] = DEFAULT_TARGET_RAYS
+) -> list[TaskTarget]:
+    """Targets where rays from the trocar first meet tissue (sphere tracing on the distance grid).
+
+    Args:
+        anatomy: the tissues (to name the one hit).
+        grid: their signed-distance grid.
+        rays: (angle from the axis [deg], azimuth [deg]) per target.
+
+    Raises:
+        ConfigurationError: a ray meets no tissue inside the grid.
+    """
+    targets = []
+    for number, (angle, azimuth) in enumerate(rays, start=1):
+        a, b = np.radians(angle), np.radians(azimuth)
+        u = np.array([np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), np.cos(a)])
+        s = 0.045  # the shallowest insertion: inside the gas space
+        while True:
+            p = s * u
+            if not grid.contains(p):
+                raise ConfigurationError(
+                    f"target ray {number} ({angle} deg, {azimuth} deg) meets no tissue in the grid"
+                )
+            d = grid.sample(p)[0]
+            if d < 2e-5:
+                break
+            s += max(d, 2e-5)
+        inside = anatomy.tissues[int(np.argmax([t.is_tissue(p + 0.001 * u)[0] for t in anatomy.tissues]))]
+        targets.append(TaskTarget(number, inside.name, p))
+    return targets
+
+
+@dataclass(frozen=True)
+class TaskScore:
+    """The result of a camera-navigation run.
+
+    Attributes:
+        targets: number of targets.
+        completed: targets done.
+        target_times_s: time spent on each completed target [s].
+        total_time_s: time from the start to the last completion (or to the last sample) [s].
+        path_length_mm: length of the tip's path [mm].
+        max_rcm_error_mm: largest RCM error [mm].
+        fixture_hits: times the virtual fixture started acting.
+        limit_hits: times a master, trocar or roll limit started acting.
+    """
+
+    targets: int
+    completed: int
+    target_times_s: list[float] = field(default_factory=list)
+    total_time_s: float = 0.0
+    path_length_mm: float = 0.0
+    max_rcm_error_mm: float = 0.0
+    fixture_hits: int = 0
+    limit_hits: int = 0
+
+    @property
+    def finished(self) -> bool:
+        """Every target done."""
+        return self.completed == self.targets
+
+    def to_dict(self) -> dict:
+        """JSON-ready record."""
+        return {**asdict(self), "finished": self.finished}
+
+    def format(self) -> str:
+        """A readable summary with units."""
+        times = ", ".join(f"{i + 1}: {t:.2f} s" for i, t in enumerate(self.target_times_s)) or "none"
+        return (
+            f"targets {self.completed}/{self.targets} ({times}); total {self.total_time_s:.2f} s; "
+            f"path {self.path_length_mm:.1f} mm; max RCM error {self.max_rcm_error_mm:.3f} mm; "
+            f"fixture hits {self.fixture_hits}; limit hits {self.limit_hits}"
+        )
+
+
+class CameraNavigationTask:
+    """Scores a run sample by sample (call :meth:`update` at a steady rate, e.g. 100 Hz).
+
+    Args:
+        targets: the numbered targets, in order.
+        camera: the endoscope's optics.
+        criteria: centring, distance and hold.
+    """
+
+    def __init__(self, targets: list[TaskTarget], camera: EndoscopeCamera, criteria: TaskCriteria | None = None):
+        if not targets:
+            raise ConfigurationError("a camera-navigation task needs at least one target")
+        self.targets = list(targets)
+        self.camera = camera
+        self.criteria = criteria or TaskCriteria()
+        self.current = 0
+        self.target_times: list[float] = []
+        self._start: float | None = None
+        self._last_done = 0.0
+        self._hold_start: float | None = None
+        self._last_tip: np.ndarray | None = None
+        self._last_t = 0.0
+        self.path_length = 0.0
+        self.max_rcm_error = 0.0
+        self.fixture_hits = 0
+        self.limit_hits = 0
+        self._fixture_was = False
+        self._limits_were = False
+
+    @property
+    def finished(self) -> bool:
+        """Every target done."""
+        return self.current >= len(self.targets)
+
+    def is_centred(self, tip_pose: np.ndarray, target: TaskTarget) -> bool:
+        """The target sits within the centre tolerance and the distance range of the camera."""
+        camera_pose = self.camera.pose(tip_pose)
+        xy, depth = self.camera.image_coordinates(camera_pose, target.position)
+        distance = float(np.linalg.norm(target.position - camera_pose[:3, 3]))
+        low, high = self.criteria.distance_range
+        return bool(depth[0] > 0.0 and np.hypot(*xy[0]) <= self.criteria.centre_tolerance and low <= distance <= high)
+
+    def update(
+        self,
+        t: float,
+        tip_pose: np.ndarray,
+        rcm_error: float,
+        fixture_acting: bool = False,
+        limits_acting: bool = False,
+    ) -> None:
+        """One sample of the run.
+
+        Args:
+            t: time [s].
+            tip_pose: 4x4 pose of the scope's tip in the trocar frame (z out of the scope).
+            rcm_error: RCM error at this sample [m].
+            fixture_acting: the virtual fixture moves the target now.
+            limits_acting: a master, trocar or roll limit moves the target now.
+        """
+        if self._start is None:
+            self._start = self._last_done = t
+        tip = np.asarray(tip_pose, float)[:3, 3]
+        if self._last_tip is not None:
+            self.path_length += float(np.linalg.norm(tip - self._last_tip))
+        self._last_tip = tip.copy()
+        self._last_t = t
+        self.max_rcm_error = max(self.max_rcm_error, float(rcm_error))
+        self.fixture_hits += bool(fixture_acting and not self._fixture_was)
+        self.limit_hits += bool(limits_acting and not self._limits_were)
+        self._fixture_was, self._limits_were = bool(fixture_acting), bool(limits_acting)
+        if self.finished:
+            return
+        if not self.is_centred(tip_pose, self.targets[self.current]):
+            self._hold_start = None
+            return
+        if self._hold_start is None:
+            self._hold_start = t
+        if t - self._hold_start >= self.criteria.hold_time - 1e-9:
+            self.target_times.append(t - self._last_done)
+            self._last_done = t
+            self._hold_start = None
+            self.current += 1
+
+    def score(self) -> TaskScore:
+        """The score so far."""
+        start = self._start if self._start is not None else 0.0
+        end = self._last_done if self.finished else self._last_t
+        return TaskScore(
+            targets=len(self.targets),
+            completed=self.current,
+            target_times_s=list(self.target_times),
+            total_time_s=end - start,
+            path_length_mm=1e3 * self.path_length,
+            max_rcm_error_mm=1e3 * self.max_rcm_error,
+            fixture_hits=self.fixture_hits,
+            limit_hits=self.limit_hits,
+        )

@@ -1,0 +1,92 @@
+"""The camera-navigation task: a scripted run scored against a hand computation, and `telemanip task`."""
+
+import json
+
+import numpy as np
+import pytest
+
+from telemanip.cli import main
+from telemanip.model.endoscope_camera import EndoscopeCamera
+from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskTarget
+
+
+def looking_down(x, y, z):
+    """Tip pose at (x, y, z) [m] with the shaft (z) along the trocar z axis."""
+    pose = np.eye(4)
+    pose[:3, 3] = [x, y, z]
+    return pose
+
+
+A, B, C = looking_down(0.02, 0.0, 0.10), looking_down(0.0, 0.0, 0.10), looking_down(0.03, 0.0, 0.10)
+TARGETS = [TaskTarget(1, "bowel", np.array([0.0, 0.0, 0.15])), TaskTarget(2, "liver", np.array([0.03, 0.0, 0.15]))]
+
+
+def test_scripted_run_scores_as_computed_by_hand():
+    task = CameraNavigationTask(TARGETS, EndoscopeCamera(0.0), TaskCriteria())
+    for k in range(401):
+        t = k / 100
+        if k < 50:
+            pose = A  # target 1 is 20 mm off the axis at 50 mm: 0.57 of the half height, not centred
+        elif k < 200 or 240 <= k < 250:
+            pose = B  # target 1 centred at 50 mm
+        else:
+            pose = C  # target 2 centred at 50 mm
+        task.update(
+            t,
+            pose,
+            1e-4 * (k % 7),
+            fixture_acting=(10 <= k <= 12 or 300 <= k <= 305),
+            limits_acting=k in (100, 101, 350),
+        )
+    score = task.score()
+    # target 1: centred from 0.50 s, held 1 s -> done at 1.50 s, 1.50 s after the start
+    # target 2: centred from 2.00 s, broken at 2.40 s, centred again from 2.50 s -> done at 3.50 s, 2.00 s later
+    assert score.completed == 2 and score.finished
+    assert score.target_times_s == pytest.approx([1.50, 2.00], abs=1e-12)
+    assert score.total_time_s == pytest.approx(3.50, abs=1e-12)
+    # path: A->B 20 mm at 0.50 s, B->C 30 mm at 2.00 s, C->B at 2.40 s, B->C at 2.50 s
+    assert score.path_length_mm == pytest.approx(20.0 + 3 * 30.0, abs=1e-9)
+    assert score.max_rcm_error_mm == pytest.approx(0.6, abs=1e-12)
+    assert (score.fixture_hits, score.limit_hits) == (2, 2)
+
+
+def test_distance_and_optics_are_part_of_being_centred():
+    task = CameraNavigationTask(TARGETS, EndoscopeCamera(0.0))
+    assert task.is_centred(looking_down(0.0, 0.0, 0.105), TARGETS[0])  # 45 mm
+    assert not task.is_centred(looking_down(0.0, 0.0, 0.115), TARGETS[0])  # 35 mm: too close
+    assert not task.is_centred(looking_down(0.0, 0.0, 0.085), TARGETS[0])  # 65 mm: too far
+    assert not task.is_centred(looking_down(0.004, 0.0, 0.10), TARGETS[0])  # 0.114 of the half height
+    assert task.is_centred(looking_down(0.0035, 0.0, 0.10), TARGETS[0])  # 0.0999
+    angled = CameraNavigationTask(TARGETS, EndoscopeCamera(30.0))
+    assert not angled.is_centred(B, TARGETS[0])  # a 30 deg scope looks 30 deg off the shaft
+    tilted = B.copy()
+    c, s = np.cos(np.radians(-30.0)), np.sin(np.radians(-30.0))
+    tilted[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    assert angled.is_centred(tilted, TARGETS[0])
+
+
+def test_cli_scores_a_scripted_path_through_the_live_pipeline(tmp_path, capsys):
+    from telemanip.teleop.patient import default_patient
+
+    patient = default_patient()
+    goal = patient.targets[1].position - 0.05 * patient.targets[1].position / np.linalg.norm(
+        patient.targets[1].position
+    )
+    rows = ["t,x,y,z", "0,0,0,0.1"]
+    for s in np.linspace(0.0, 1.0, 21)[1:]:
+        blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+        p = np.array([0.0, 0.0, 0.1]) + blend * (goal - np.array([0.0, 0.0, 0.1]))
+        rows.append(f"{1.0 + 1.5 * s:.4f},{p[0]:.7f},{p[1]:.7f},{p[2]:.7f}")
+    rows.append(f"5.0,{goal[0]:.7f},{goal[1]:.7f},{goal[2]:.7f}")
+    path = tmp_path / "task.csv"
+    path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "score.json"
+    assert main(["task", "--path", str(path), "--json", str(out)]) == 0
+    score = json.loads(out.read_text())
+    # target 1 is seen centred from the home pose: done after the 1 s hold; target 2 once the move ends
+    assert score["completed"] == 2 and not score["finished"]
+    assert score["target_times_s"][0] == pytest.approx(1.0, abs=0.011)
+    assert 1.0 + 1.5 - 1.0 < score["target_times_s"][1] < 1.5 + 1.0 + 1.0
+    assert score["max_rcm_error_mm"] < 0.25 and score["fixture_hits"] == 0
+    assert "targets 2/5" in capsys.readouterr().out
+    assert main(["task", "--path", str(tmp_path / "missing.csv")]) == 2
