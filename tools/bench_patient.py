@@ -1,0 +1,85 @@
+"""Figures for the inside-the-patient features, printed with their units (medians of repeats).
+
+* anatomy build time (meshes from the seed);
+* distance grid: build time from the meshes and load time from the cache;
+* fixture cost per query: a target in the free space, and one the fixture moves;
+* the 1 kHz teleoperation step (afsmc_ctc, live reference) without and with the fixture,
+  the master link (150 ms, 20 ms jitter, 1 % loss) and a scope roll;
+* MCAP session log size per minute of simulated time at the default 100 Hz.
+
+Run: ``python tools/bench_patient.py`` (about a minute on two cores).
+"""
+
+import statistics
+import time
+
+import numpy as np
+
+from telemanip.loop.session_log import SessionRecorder
+from telemanip.model.anatomy import build_anatomy
+from telemanip.model.distance_grid import DistanceGrid, default_grid
+from telemanip.sim.latency import LinkSettings
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.teleop.fixture import VirtualFixture
+from telemanip.teleop.patient import attach_patient, default_patient
+from telemanip.teleop.session import TeleopSession
+
+
+def median_time(function, repeats: int) -> float:
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        samples.append(time.perf_counter() - start)
+    return statistics.median(samples)
+
+
+def main() -> None:
+    build = median_time(lambda: build_anatomy(0), 7)
+    print(f"anatomy build (seed 0, 8 closed meshes): {1e3 * build:.1f} ms median of 7")
+    anatomy = build_anatomy(0)
+    grid = DistanceGrid.build(anatomy)
+    print(f"distance grid build ({grid.shape} samples, 2 mm): {grid.build_seconds:.1f} s (one run)")
+    print(f"distance grid load from assets/anatomy: {1e3 * median_time(default_grid, 5):.0f} ms median of 5")
+
+    fixture = VirtualFixture(default_grid())
+    rng = np.random.default_rng(0)
+    points = rng.uniform(fixture.grid.origin, fixture.grid.upper, (20000, 3))
+    distance = fixture.grid.sample_many(points)
+    free = points[distance > 0.01][:2000]
+    acting = points[(distance < 0.004) & (distance > -0.01)][:2000]
+    for name, batch in (("free target", free), ("target moved", acting)):
+        per_query = [median_time(lambda b=batch: [fixture.project(p) for p in b], 1) / len(batch) for _ in range(5)]
+        print(f"fixture query, {name}: {1e6 * statistics.median(per_query):.1f} us median of 5 x {len(batch)}")
+
+    def step_cost(configure) -> float:
+        session = TeleopSession(controller="afsmc_ctc")
+        configure(session)
+        reference = session.teleop_reference
+        start = reference.target.copy()
+        costs = []
+        for repeat in range(5):
+            # a 20 mm move down towards the bowel and back: the fixture acts near the bottom
+            reference.set_target(start + np.array([0.0, 0.0, 0.06 if repeat % 2 == 0 else 0.0]))
+            if repeat == 2:
+                reference.add_roll(0.3)
+            t0 = time.perf_counter()
+            session.advance(1000)
+            costs.append((time.perf_counter() - t0) / 1000)
+        return statistics.median(costs)
+
+    patient = default_patient()
+    plain = step_cost(lambda s: None)
+    full = step_cost(lambda s: attach_patient(s, patient, LinkSettings(0.150, 0.020, 0.01)))
+    print(f"teleoperation step, afsmc_ctc: {1e6 * plain:.0f} us plain, {1e6 * full:.0f} us with fixture + link + roll")
+
+    config = ExperimentConfig(duration=10.0, controller="afsmc_ctc")
+    simulation = build_simulation(config)
+    recorder = SessionRecorder(simulation, rate_hz=100.0, configuration=config.to_dict()).attach()
+    simulation.run(config.duration)
+    size = len(recorder.to_bytes())
+    print(f"MCAP session log at 100 Hz: {size / 1e6 * 60.0 / config.duration:.2f} MB per minute (zstd chunks)")
+
+
+if __name__ == "__main__":
+    main()
