@@ -21,6 +21,7 @@ from telemanip.teleop.session import (
     SessionState,
     TeleopSession,
 )
+from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes
 from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskScore, TaskTarget, place_targets
 from telemanip.teleop.tip_filter import TipFilter
 
@@ -51,7 +52,9 @@ __all__ = [
     "TipFilter",
     "VirtualFixture",
     "attach_patient",
+    "attach_session_recorder",
     "default_patient",
     "place_targets",
     "score_path",
+    "session_log_bytes",
 ]

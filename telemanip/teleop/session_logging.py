@@ -1,0 +1,38 @@
+"""Session logs of a live teleoperation session (the app's *Download session log*).
+
+:func:`attach_session_recorder` adds a :class:`SessionRecorder` to a session's
+simulation, with the master's unfiltered target as the master input; call it before
+the session starts or through ``session.submit``. :func:`session_log_bytes` copies the
+session's event log into the recorder and returns the MCAP file in memory, for
+``client.send_file_download`` (no server paths). The laws switched during the session
+show on ``/controller``; with a master link on, ``/master`` is what the master sent.
+"""
+
+from telemanip.loop.session_log import SessionRecorder
+from telemanip.teleop.session import TeleopSession
+
+
+def attach_session_recorder(session: TeleopSession, rate_hz: float = 100.0) -> SessionRecorder:
+    """Record ``session`` from now on at ``rate_hz`` [Hz]."""
+    settings = session.plant_settings
+    configuration = {
+        "scenario": "teleoperation",
+        "controller": session.controller_name,
+        "uncertainty": settings.uncertainty,
+        "seed": settings.seed,
+        "disturbance": settings.disturbance,
+        "disturbance_amplitude": list(settings.disturbance_amplitude),
+        "friction": settings.friction,
+        "sensor_noise": settings.sensor_noise,
+        "dt": session.dt,
+    }
+    reference = session.teleop_reference
+    return SessionRecorder(
+        session.simulation, rate_hz=rate_hz, master=lambda _t: reference.target, configuration=configuration
+    ).attach()
+
+
+def session_log_bytes(session: TeleopSession, recorder: SessionRecorder) -> bytes:
+    """The session so far as an MCAP file in memory, with its event log."""
+    recorder.events = [(e.sim_time, e.severity, e.kind, e.message) for e in session.events]
+    return recorder.to_bytes()
