@@ -5,12 +5,16 @@
 * fixture cost per query: a target in the free space, and one the fixture moves;
 * the 1 kHz teleoperation step (afsmc_ctc, live reference) without and with the fixture,
   the master link (150 ms, 20 ms jitter, 1 % loss) and a scope roll;
-* MCAP session log size per minute of simulated time at the default 100 Hz.
+* MCAP session log size per minute of simulated time at the default 100 Hz;
+* the real-time 1 kHz loop (the engine's situation, no viewer) for 20 s with the fixture,
+  the link and a roll on: late steps.
 
-Run: ``python tools/bench_patient.py`` (about a minute on two cores).
+Run: ``python tools/bench_patient.py [--build-grid]`` (one to two minutes on two cores;
+``--build-grid`` adds the grid's build from the meshes, 7-35 s).
 """
 
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -37,9 +41,9 @@ def median_time(function, repeats: int) -> float:
 def main() -> None:
     build = median_time(lambda: build_anatomy(0), 7)
     print(f"anatomy build (seed 0, 8 closed meshes): {1e3 * build:.1f} ms median of 7")
-    anatomy = build_anatomy(0)
-    grid = DistanceGrid.build(anatomy)
-    print(f"distance grid build ({grid.shape} samples, 2 mm): {grid.build_seconds:.1f} s (one run)")
+    if "--build-grid" in sys.argv:
+        grid = DistanceGrid.build(build_anatomy(0))
+        print(f"distance grid build ({grid.shape} samples, 2 mm): {grid.build_seconds:.1f} s (one run)")
     print(f"distance grid load from assets/anatomy: {1e3 * median_time(default_grid, 5):.0f} ms median of 5")
 
     fixture = VirtualFixture(default_grid())
@@ -79,6 +83,26 @@ def main() -> None:
     simulation.run(config.duration)
     size = len(recorder.to_bytes())
     print(f"MCAP session log at 100 Hz: {size / 1e6 * 60.0 / config.duration:.2f} MB per minute (zstd chunks)")
+
+    session = TeleopSession(controller="afsmc_ctc")
+    attach_patient(session, patient, LinkSettings(0.150, 0.020, 0.01))
+    reference = session.teleop_reference
+    start = reference.target.copy()
+    session.start()
+    try:
+        for second in range(20):
+            reference.set_target(start + np.array([0.0, 0.01 * np.sin(second), 0.06 if second % 4 < 2 else 0.0]))
+            if second % 5 == 0:
+                reference.add_roll(0.2)
+            time.sleep(1.0)
+        stats = session.runner.stats()
+    finally:
+        session.stop()
+    print(
+        f"real-time loop, 20 s, afsmc_ctc with fixture + link + roll: {stats.steps} steps, late "
+        f"{100 * stats.late_fraction:.2f} %, rate {stats.control_rate_hz:.0f} Hz, max lag {stats.max_lag_ms:.1f} ms, "
+        f"fixture hits {reference.fixture_hits}"
+    )
 
 
 if __name__ == "__main__":

@@ -79,6 +79,7 @@ class TeleopReference(ReferenceSource):
         self.fixture: VirtualFixture | None = None
         self.fixture_acting = False
         self.fixture_hits = 0  # times the fixture started acting
+        self._goal_cache = None  # (target, (fixture, enabled, margin), projection); targets are never mutated
         self.on_event: Callable[[str, str], None] | None = None
         self._roll_command = 0.0  # cumulative roll asked by the master [rad]
         self._roll_applied = 0.0  # cumulative roll applied to the reference [rad]
@@ -167,7 +168,13 @@ class TeleopReference(ReferenceSource):
             target, roll_command = self.link.receive(t)
         fixture = self.fixture
         if fixture is not None:
-            goal = fixture.project(target)
+            key = (fixture, fixture.enabled, fixture.margin)
+            cached = self._goal_cache
+            if cached is not None and cached[0] is target and cached[1] == key:
+                goal = cached[2]  # the same target as last step: one grid query saved
+            else:
+                goal = fixture.project(target)
+                self._goal_cache = (target, key, goal)
             target = goal.point
         sample = self.filter.step(target, self.dt)
         roll = self.roll_filter.step(np.array([roll_command, 0.0, 0.0]), self.dt)
