@@ -87,8 +87,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="set a gain of the law: one number or six comma-separated ones (repeatable; see `telemanip gains`)",
     )
+    run.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay of a path replay [ms]")
+    run.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
+    run.add_argument("--loss", type=_float, default=0.0, help="fraction of 1 kHz master packets lost (0-1)")
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
+    run.add_argument("--log", default=None, metavar="FILE.mcap", help="write an MCAP session log (Foxglove opens it)")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
+
+    replay = commands.add_parser("replay", help="re-run a session log's master input headless and compare")
+    replay.add_argument("log", metavar="FILE.mcap", help="a session log written by `telemanip run --log`")
+
+    task = commands.add_parser("task", help="score a recorded master path on the camera-navigation task")
+    task.add_argument("--path", required=True, help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target)")
+    task.add_argument("--controller", default="afsmc_ctc", help="control law (default afsmc_ctc)")
+    task.add_argument("--optics", type=_float, default=0.0, help="optics angle of the scope [deg] (0)")
+    task.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay [ms]")
+    task.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
+    task.add_argument("--loss", type=_float, default=0.0, help="fraction of master packets lost (0-1)")
+    task.add_argument("--seed", type=_int, default=0, help="seed of the plant and the link (0)")
+    task.add_argument("--json", dest="json_out", default=None, help="write the score to FILE, or -")
 
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
@@ -161,6 +178,9 @@ def _config_from(args: argparse.Namespace) -> ExperimentConfig:
         substeps=args.substeps,
         integrator=args.integrator,
         gains=parse_gains(args.gain),
+        latency_ms=args.latency_ms,
+        jitter_ms=args.jitter_ms,
+        loss=args.loss,
     )
 
 
@@ -184,26 +204,90 @@ def format_table(metrics: RunMetrics, config: ExperimentConfig) -> str:
 
 
 def _write_json_atomically(path: Path, payload: dict) -> None:
-    """Write to a temporary file beside ``path`` and rename: a failed run leaves nothing behind."""
-    directory = path.resolve().parent
-    if not directory.is_dir():
-        raise TelemanipError(f"--json {str(path)!r}: folder {str(directory)!r} does not exist")
-    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it 0600; the file gets the mode open() would give
-        with os.fdopen(handle, "w") as stream:
-            json.dump(payload, stream, indent=2)
-            stream.write("\n")
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    """JSON to ``path`` through :func:`_write_atomically`."""
+    _write_atomically(path, (json.dumps(payload, indent=2) + "\n").encode(), option="--json")
 
 
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def _session_recorder(simulation, config: ExperimentConfig, log: str):
+    """A recorder of the run for ``--log``, with the master path attached for an exact replay."""
+    from telemanip.loop.session_log import SessionRecorder
+    from telemanip.studies.replay import MASTER_PATH_ATTACHMENT
+
+    if not log.endswith(".mcap"):
+        raise _UsageError(f"--log {log!r} must name a .mcap file")
+    if not Path(log).resolve().parent.is_dir():
+        raise _UsageError(f"--log {log!r}: folder {str(Path(log).resolve().parent)!r} does not exist")
+    trajectory = getattr(simulation.reference, "trajectory", None)
+    sent = getattr(trajectory, "trajectory", trajectory)  # before the link's delay, if any
+    recorder = SessionRecorder(
+        simulation, master=(lambda t: sent.sample(t)[0]) if sent is not None else None, configuration=config.to_dict()
+    ).attach()
+    if config.scenario == "path":
+        recorder.attachments[MASTER_PATH_ATTACHMENT] = Path(config.path).read_bytes()
+    recorder.event(0.0, "info", "start", f"{config.controller} on the {config.scenario} scenario")
+    return recorder
+
+
+def _write_atomically(path: Path, data: bytes, option: str = "--log") -> None:
+    """Bytes to a temporary file beside ``path``, then renamed: a failed run leaves nothing behind.
+
+    The file gets the mode ``open()`` would give it (mkstemp makes it 0600).
+    """
+    directory = path.resolve().parent
+    if not directory.is_dir():
+        raise TelemanipError(f"{option} {str(path)!r}: folder {str(directory)!r} does not exist")
+    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(temporary, 0o666 & ~_umask())
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def task_command(args: argparse.Namespace) -> int:
+    """``telemanip task``: run a master path through the live pipeline and score the camera-navigation task."""
+    from telemanip.sim.latency import LinkSettings
+    from telemanip.teleop.patient import score_path
+    from telemanip.teleop.session import PlantSettings
+
+    if args.controller not in CONTROLLERS:
+        raise _UsageError(f"unknown controller {args.controller!r}; known: {', '.join(CONTROLLERS)}")
+    link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
+    if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
+        raise _UsageError(f"--json {args.json_out!r}: its folder does not exist")
+    score = score_path(
+        args.path,
+        controller=args.controller,
+        plant=PlantSettings(seed=args.seed),
+        master_link=link,
+        optics_deg=args.optics,
+    )
+    payload = {**score.to_dict(), "configuration": {**vars(args), "command": "task"}}
+    if args.json_out == "-":
+        json.dump(_finite(payload), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(score.format())
+        if args.json_out:
+            _write_json_atomically(Path(args.json_out), _finite(payload))
+    return 0
+
+
+def replay_command(args: argparse.Namespace) -> int:
+    """``telemanip replay``: re-run a log's master input and print the comparison."""
+    from telemanip.studies.replay import replay
+
+    print(replay(args.log).format())
+    return 0
 
 
 def _finite(value: object) -> object:
@@ -226,8 +310,12 @@ def run_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
+    recorder = _session_recorder(simulation, config, args.log) if args.log else None
     metrics = simulation.run(config.duration, progress=progress)
     payload = _finite({**metrics.to_dict(), "configuration": config.to_dict()})
+    if recorder is not None:
+        recorder.event(simulation.t, "info", "end", f"max tip error {metrics.tip_error_max_mm:.4f} mm")
+        _write_atomically(Path(args.log), recorder.to_bytes())
     if not args.quiet and args.json_out != "-":
         print(format_table(metrics, config))
     if args.json_out == "-":
@@ -363,6 +451,10 @@ def main(argv: list[str] | None = None) -> int:
             return bench_command(args)
         if args.command == "gains":
             return gains_command(args)
+        if args.command == "replay":
+            return replay_command(args)
+        if args.command == "task":
+            return task_command(args)
         if args.command == "compare":
             return compare_command(args)
     except _UsageError as error:

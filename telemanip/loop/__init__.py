@@ -6,6 +6,7 @@ the studies and the tests all run this same loop.
 """
 
 from telemanip.loop.batch_simulation import BatchServo, BatchSimulation, IdealServo
+from telemanip.loop.session_log import SessionLog, SessionRecorder, read_session_log
 from telemanip.loop.simulation import Simulation, Snapshot, TorqueHook
 from telemanip.loop.trace import Trace
 
@@ -13,8 +14,11 @@ __all__ = [
     "BatchServo",
     "BatchSimulation",
     "IdealServo",
+    "SessionLog",
+    "SessionRecorder",
     "Simulation",
     "Snapshot",
     "TorqueHook",
     "Trace",
+    "read_session_log",
 ]

@@ -7,10 +7,13 @@ through, and the signal types that cross every layer above (:class:`JointReferen
 :class:`Measurement`).
 """
 
+from telemanip.model.anatomy import Anatomy, Tissue, build_anatomy
 from telemanip.model.batch_dynamics import BatchDynamics, column_major
 from telemanip.model.batch_signals import BatchJointReference, BatchMeasurement
+from telemanip.model.distance_grid import GRID_ERROR, DistanceGrid, default_grid
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
+from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import (
@@ -25,13 +28,17 @@ from telemanip.model.visual_model import RobotVisuals, VisualPart
 
 __all__ = [
     "ASSET_DIR",
+    "GRID_ERROR",
     "HOME_SEED",
     "URDF_PATH",
     "BatchDynamics",
     "BatchJointReference",
     "BatchMeasurement",
+    "Anatomy",
+    "DistanceGrid",
     "DriveData",
     "Endoscope",
+    "EndoscopeCamera",
     "JointReference",
     "Measurement",
     "Payload",
@@ -41,8 +48,11 @@ __all__ = [
     "TrocarKinematics",
     "TrocarLimits",
     "TrocarSolution",
+    "Tissue",
     "VisualPart",
     "column_major",
+    "build_anatomy",
+    "default_grid",
     "default_trocar",
     "puma560",
 ]

@@ -14,6 +14,14 @@ from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, Disturbance, parse_amplitude
 from telemanip.sim.disturbance import KINDS as DISTURBANCE_KINDS
 from telemanip.sim.history import History
+from telemanip.sim.latency import (
+    MAX_LATENCY_S,
+    DelayedTrajectory,
+    DelayLine,
+    LinkSettings,
+    PacketSchedule,
+    TelesurgeryLink,
+)
 from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
 from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
@@ -29,12 +37,17 @@ __all__ = [
     "BatchPlant",
     "BatchReference",
     "BatchTipKinematics",
+    "MAX_LATENCY_S",
     "CircleTrajectory",
+    "DelayLine",
+    "DelayedTrajectory",
     "Disturbance",
     "History",
     "MetricsAccumulator",
+    "LinkSettings",
     "MinimumJerkTrajectory",
     "NormalStreams",
+    "PacketSchedule",
     "PathTrajectory",
     "Plant",
     "PlantConfig",
@@ -42,6 +55,7 @@ __all__ = [
     "RunMetrics",
     "SensorModel",
     "StreamingTrajectoryReference",
+    "TelesurgeryLink",
     "TipTrajectory",
     "TrajectoryReference",
     "parse_amplitude",

@@ -7,8 +7,10 @@ it away from the viewer's GIL. Uses the loop; no viser import.
 """
 
 from telemanip.teleop.engine_process import EngineSettings, EngineUnavailableError, RemoteSession
+from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixture
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
+from telemanip.teleop.patient import Patient, attach_patient, default_patient, score_path
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
 from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
 from telemanip.teleop.session import (
@@ -21,9 +23,12 @@ from telemanip.teleop.session import (
     TeleopSession,
     parse_path_csv,
 )
+from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes
+from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskScore, TaskTarget, place_targets
 from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
+    "DEFAULT_MARGIN",
     "HISTORY_RATE_HZ",
     "HISTORY_SECONDS",
     "MAX_PATH_CSV_BYTES",
@@ -31,9 +36,12 @@ __all__ = [
     "SEVERITIES",
     "EngineSettings",
     "EngineUnavailableError",
+    "CameraNavigationTask",
+    "FixtureResult",
     "LoopStats",
     "MasterLimits",
     "MasterMapping",
+    "Patient",
     "PlantSettings",
     "RealTimeRunner",
     "RemoteSession",
@@ -41,8 +49,18 @@ __all__ = [
     "SafetyLimits",
     "SafetySupervisor",
     "SessionState",
+    "TaskCriteria",
+    "TaskScore",
+    "TaskTarget",
     "TeleopReference",
     "TeleopSession",
     "TipFilter",
     "parse_path_csv",
+    "VirtualFixture",
+    "attach_patient",
+    "attach_session_recorder",
+    "default_patient",
+    "place_targets",
+    "score_path",
+    "session_log_bytes",
 ]
