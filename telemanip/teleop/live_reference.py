@@ -177,8 +177,7 @@ class TeleopReference(ReferenceSource):
                 self._goal_cache = (target, key, goal)
             target = goal.point
         sample = self.filter.step(target, self.dt)
-        roll = self.roll_filter.step(np.array([roll_command, 0.0, 0.0]), self.dt)
-        rolling = roll.velocity[0] != 0.0 or roll.position[0] != self._roll_applied
+        roll, rolling = self._roll_sample(roll_command)
         if fixture is not None:
             sample = self._fixture_on_command(fixture, sample, goal.acted)
         if not rolling and not sample.velocity.any() and np.array_equal(sample.position, previous.tip):
@@ -208,6 +207,21 @@ class TeleopReference(ReferenceSource):
             acted = acted + ("fixture",)
         self.limits_acted = acted
         return JointReference(q, qd, qdd, solution.target.copy())
+
+    def _roll_sample(self, roll_command: float):
+        """The roll filter's next sample and whether the scope is to roll this step.
+
+        At rest on the command (within 1e-9 rad and 1e-9 rad/s) the filter snaps onto it and
+        stops: the loop pays for the roll only while one is in progress.
+        """
+        roll_filter = self.roll_filter
+        if roll_command == self._roll_applied and not roll_filter.velocity[0]:
+            return None, False
+        roll = roll_filter.step(np.array([roll_command, 0.0, 0.0]), self.dt)
+        if abs(roll.position[0] - roll_command) < 1e-9 and abs(roll.velocity[0]) < 1e-9:
+            roll_filter.reset(np.array([roll_command, 0.0, 0.0]))
+            roll = type(roll)(np.array([roll_command, 0.0, 0.0]), np.zeros(3), np.zeros(3))
+        return roll, roll.position[0] != self._roll_applied or bool(roll.velocity[0])
 
     def _fixture_on_command(self, fixture: VirtualFixture, sample, goal_moved: bool):
         """Push the filtered command out of the tissue; keep only velocity along or away from the surface."""

@@ -81,7 +81,7 @@ def test_live_roll_turns_the_scope_and_keeps_the_tip(kinematics):
     roll0 = kinematics.roll_angle(start.q)
     samples = run(reference, 3000, {10: lambda r: r.add_roll(0.5)})
     end = samples[-1]
-    assert reference.roll == pytest.approx(0.5, abs=1e-6)
+    assert reference.roll == 0.5 and reference.roll_filter.velocity[0] == 0.0  # settled, and the roll stops
     assert kinematics.roll_angle(end.q) - roll0 == pytest.approx(0.5, abs=1e-6)
     for sample in samples[::50]:
         tip, rcm = kinematics.tip_and_rcm(sample.q)
