@@ -18,8 +18,8 @@ display), each 0-500 ms. :class:`DelayedTrajectory` applies a master-to-robot li
 a recorded tip path for headless replays.
 """
 
+import heapq
 import math
-from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,7 +114,7 @@ class DelayLine:
         self.settings = settings
         self.schedule = PacketSchedule(settings)
         self._next_packet = 0
-        self._in_flight: deque[tuple[float, int, Any]] = deque()
+        self._in_flight: list[tuple[float, int, Any]] = []  # a heap by arrival time
         self._held = initial
         self._held_index = -1
         self.sent = 0
@@ -135,24 +135,20 @@ class DelayLine:
             if arrival == math.inf:
                 self.lost += 1
                 continue
-            self._in_flight.append((arrival, index, value))
+            heapq.heappush(self._in_flight, (arrival, index, value))
 
     def receive(self, t: float) -> Any:
         """The newest-sent value that has arrived by time ``t`` [s]."""
         if self.settings.ideal:
             return self._held
         epsilon = 1e-9 * self.schedule.period
-        if self._in_flight:
-            remaining = deque()
-            for arrival, index, value in self._in_flight:
-                if arrival <= t + epsilon:
-                    if index > self._held_index:
-                        self._held, self._held_index = value, index
-                    else:
-                        self.discarded += 1
-                else:
-                    remaining.append((arrival, index, value))
-            self._in_flight = remaining
+        in_flight = self._in_flight
+        while in_flight and in_flight[0][0] <= t + epsilon:
+            _, index, value = heapq.heappop(in_flight)
+            if index > self._held_index:
+                self._held, self._held_index = value, index
+            else:
+                self.discarded += 1
         return self._held
 
     def reset(self, value: Any) -> None:
