@@ -3,6 +3,7 @@
 import numpy as np
 
 from telemanip.loop.session_log import read_session_log
+from telemanip.studies.replay import replay
 from telemanip.teleop.patient import attach_patient, default_patient
 from telemanip.teleop.session import TeleopSession
 from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes
@@ -17,7 +18,8 @@ def test_live_session_log_has_master_input_events_and_law_switches():
     session.advance(1500)
     session.set_controller("afsmc_ctc")
     session.advance(500)
-    log = read_session_log(session_log_bytes(session, recorder))
+    data = session_log_bytes(session, recorder)
+    log = read_session_log(data)
     assert len(log.times("/joint_states")) == 200
     np.testing.assert_array_equal(log.column("/master", "target")[-1], target)
     assert [m["law"] for _, m in log.messages["/controller"]] == ["pd_ctc", "afsmc_ctc"]
@@ -26,3 +28,8 @@ def test_live_session_log_has_master_input_events_and_law_switches():
     assert log.configuration["scenario"] == "teleoperation"
     # the fixture held the desired tip short of the bowel target, 5 mm from tissue
     assert log.column("/tip", "tip_desired")[-1][2] < target[2] - 0.005
+
+    # a live log replays from its /master topic, as a path through the headless pipeline
+    comparison = replay(data)
+    assert comparison.source == "master topic" and comparison.samples == 200
+    assert np.isfinite(comparison.joint_difference_max_rad)
