@@ -3,7 +3,8 @@
 The lowest layer. Nothing here knows about time, control or the plant's integrator: it
 describes the arm (``puma560()`` loads ``assets/puma560/puma560.urdf`` with pinocchio and
 adds the drive data pinocchio does not carry), the endoscope it holds, the trocar it works
-through, and the signal types that cross every layer above (:class:`JointReference`,
+through, the patient's anatomy and its signed-distance grid, the endoscope's camera,
+and the signal types that cross every layer above (:class:`JointReference`,
 :class:`Measurement`).
 """
 

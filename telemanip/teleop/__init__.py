@@ -3,7 +3,8 @@
 The master mapping (scale, clutch, limits), the tremor filter and speed limit, the live
 joint reference through the trocar, the safety supervisor and its event log, the
 real-time runner, the session (law switching, recorder) and the engine process that runs
-it away from the viewer's GIL. Uses the loop; no viser import.
+it away from the viewer's GIL; the patient's stages (virtual fixture, scope roll, master
+link), the camera-navigation task and the live session's MCAP log. Uses the loop; no viser import.
 """
 
 from telemanip.teleop.engine_process import RemoteSession
