@@ -644,8 +644,14 @@ class TelemanipApp:
             lines.append("limits acting: " + html.escape(", ".join(sorted(set(state.limits_acted)))))
         else:
             lines.append("&nbsp;")
-        if self._engine_note:
-            lines = [f"<b style='color:#c00'>{html.escape(self._engine_note)}</b>", *lines[:4]]
+        if self._engine_note:  # the last state's numbers would be stale: say so instead of showing them
+            lines = [
+                f"<b style='color:#c00'>{html.escape(self._engine_note)}</b>",
+                "no simulation is running: the figures come back with the new engine",
+                "&nbsp;",
+                "&nbsp;",
+                "&nbsp;",
+            ]
         return _fixed_box("<br>".join(lines), lines=5)
 
 

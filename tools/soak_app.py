@@ -60,6 +60,14 @@ def growth_per_minute(minutes: list[float], mib: list[float]) -> float:
     return float(np.polyfit(minutes, mib, 1)[0])
 
 
+def _take_control(page) -> None:
+    """Press Take control once the button is there (forced: on a machine this loaded the page
+    renders a frame every few seconds, and Playwright's wait for a stable button can time out)."""
+    button = page.get_by_role("button", name="Take control")
+    button.wait_for(timeout=300_000)
+    button.click(force=True, timeout=300_000)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="length of the soak [min] (default 30)")
@@ -86,7 +94,7 @@ def main() -> None:
             for page in (holder, watcher):
                 page.add_init_script(CAPTURE_SOCKETS)
                 page.goto(app.url)
-            holder.get_by_role("button", name="Take control").click(timeout=180_000)
+            _take_control(holder)
             while app.lock.holder is None:
                 time.sleep(0.05)
             first = app.session.latest.stats
@@ -116,7 +124,7 @@ def main() -> None:
                     next_law += 20.0
                 if elapsed >= next_reload:
                     holder.reload()
-                    holder.get_by_role("button", name="Take control").click(timeout=180_000)
+                    _take_control(holder)
                     while app.lock.holder is None:
                         time.sleep(0.05)
                     next_reload += 300.0

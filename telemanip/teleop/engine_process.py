@@ -224,6 +224,7 @@ class RemoteSession:
         self._next_request = 0
         self.latest: SessionState | None = None
         self._new_state = threading.Event()
+        self._first_state = threading.Event()
         self._process: Any = None
         self._connection: Any = None
         self._receiver: threading.Thread | None = None
@@ -242,7 +243,7 @@ class RemoteSession:
         self._process = context.Process(
             target=_engine_main, args=(child, self.settings), name="telemanip-engine", daemon=True
         )
-        self.latest = None
+        self._first_state = threading.Event()  # the last engine's state stays in `latest` until then
         self._process.start()
         child.close()  # ours is the only other end: its EOF tells us the engine is gone
         self.generation += 1
@@ -251,10 +252,9 @@ class RemoteSession:
         )
         self._receiver.start()
         deadline = time.monotonic() + timeout
-        while self.latest is None:
+        while not self._first_state.wait(0.01):
             if not self._process.is_alive() or time.monotonic() > deadline:
                 raise EngineUnavailableError("the simulation engine process did not start")
-            time.sleep(0.01)
         self.death_cause = None
         self.alive = True
 
@@ -302,6 +302,7 @@ class RemoteSession:
                     self.events.extend(events)
                     del self.events[:-500]
                 self.latest = state
+                self._first_state.set()
                 self._new_state.set()
             else:
                 _, request_id, result, error = message
@@ -393,7 +394,7 @@ class RemoteSession:
     def set_gain(self, name: str, value) -> None:
         value = np.asarray(value, float)
         self._call("set_gain", name, value)
-        self.settings.gains.setdefault(self.controller_name, {})[name] = value
+        self.settings.gains.setdefault(self.settings.controller, {})[name] = value
 
     def reset_adaptation(self) -> None:
         self._call("reset_adaptation")
