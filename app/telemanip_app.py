@@ -627,6 +627,7 @@ class TelemanipApp:
     def _status_html(self, state) -> str:
         snap, stats = state.snapshot, state.stats
         held = " · <b>HOLD</b>" if state.held else ""
+        held += "" if stats.running else " · <b>PAUSED</b>"
         alarm = " · <b style='color:#c00'>RCM alarm</b>" if state.rcm_alarm else ""
         lines = [
             f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)}{held}"

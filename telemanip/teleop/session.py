@@ -12,6 +12,7 @@ Headless use (tests, scripts): do not start the runner; call :meth:`advance`.
 
 import io
 import threading
+import time
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -427,6 +428,10 @@ class TeleopSession:
         """Stop stepping (the plant freezes in time)."""
         self.runner.paused = True
         self.safety.log("info", "pause", "simulation paused")
+        if self.runner.alive:  # the loop publishes no more: publish once, so the viewer shows the pause
+            time.sleep(0.03)  # the loop notices within 10 ms and zeroes its rates
+            self.latest = self._state()
+            self.published.set()
 
     def resume(self) -> None:
         """Step again after a pause."""

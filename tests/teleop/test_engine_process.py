@@ -135,3 +135,15 @@ def test_a_killed_engine_is_noticed_calls_fail_cleanly_and_restart_keeps_the_set
         assert wait_until(lambda: session.latest.stats.steps > 500)
     finally:
         session.stop()
+
+
+def test_a_pause_is_published():
+    session = RemoteSession()
+    session.start()
+    try:
+        session.pause()
+        assert wait_until(lambda: not session.latest.stats.running)
+        session.resume()
+        assert wait_until(lambda: session.latest.stats.running and session.latest.stats.control_rate_hz > 900)
+    finally:
+        session.stop()
