@@ -2,8 +2,9 @@
 
     python tools/soak_app.py [--minutes 30] [--warmup 5] [--tracemalloc]
 
-Starts the app as `telemanip serve` does (engine in its own process) and opens two headless
-Debian chromium pages (1280 x 800): the first takes control and drags the master handle in
+Starts the app as `telemanip serve` does (engine in its own process) and, from a third
+process (so that the server's memory is the server's alone), opens two headless Debian
+chromium pages (1280 x 800): the first takes control and drags the master handle in
 random strokes, switches the law every 20 s and reloads itself every 5 minutes; the second
 watches. Every minute it prints the resident memory of the server process and of the
 engine process, and the loop's figures. At the end it prints:
@@ -68,13 +69,39 @@ def _take_control(page) -> None:
     button.click(force=True, timeout=300_000)
 
 
+def _pages_main(url: str, commands, acks) -> None:
+    """The browser side, in its own process (so the server's memory is the server's alone)."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = launch_chromium(playwright)
+        holder = browser.new_page(viewport={"width": 1280, "height": 800})
+        watcher = browser.new_page(viewport={"width": 1280, "height": 800})
+        for page in (holder, watcher):
+            page.add_init_script(CAPTURE_SOCKETS)
+            page.goto(url)
+        while True:
+            command, payload = commands.get()
+            if command == "stop":
+                break
+            if command == "reload":
+                holder.reload()
+            if command in ("take", "reload"):
+                _take_control(holder)
+            elif command == "drag":
+                holder.evaluate(DRAG_SCRIPT, ["/master_handle", *payload, 15])
+            acks.put(command)
+        browser.close()
+    acks.put("stopped")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="length of the soak [min] (default 30)")
     parser.add_argument("--warmup", type=float, default=5.0, help="minutes left out of the growth fit (default 5)")
     parser.add_argument("--tracemalloc", action="store_true", help="also show where server allocations grew")
     args = parser.parse_args()
-    from playwright.sync_api import sync_playwright
+    import multiprocessing as mp
 
     from app.telemanip_app import TelemanipApp
 
@@ -86,58 +113,59 @@ def main() -> None:
     rng = np.random.default_rng(7)
     samples: list[tuple[float, float, float]] = []  # (minute, server MiB, engine MiB)
     warm_snapshot = None
+    context = mp.get_context("spawn")
+    commands, acks = context.Queue(), context.Queue()
+    pages = context.Process(target=_pages_main, args=(app.url, commands, acks), name="soak-pages", daemon=True)
+    pages.start()
+
+    def ask(command: str, payload=None) -> None:
+        commands.put((command, payload))
+        acks.get(timeout=600)
+
     try:
-        with sync_playwright() as playwright:
-            browser = launch_chromium(playwright)
-            holder = browser.new_page(viewport={"width": 1280, "height": 800})
-            watcher = browser.new_page(viewport={"width": 1280, "height": 800})
-            for page in (holder, watcher):
-                page.add_init_script(CAPTURE_SOCKETS)
-                page.goto(app.url)
-            _take_control(holder)
-            while app.lock.holder is None:
-                time.sleep(0.05)
-            first = app.session.latest.stats
-            t0 = time.perf_counter()
-            next_sample, next_law, next_reload, law = 0.0, 20.0, 300.0, 0
-            strokes = 0
-            while (elapsed := time.perf_counter() - t0) < 60.0 * args.minutes:
-                if elapsed >= next_sample:
-                    minute = elapsed / 60.0
-                    samples.append((minute, rss_mib(server_pid), rss_mib(app.session._process.pid)))
-                    stats = app.session.latest.stats
-                    print(
-                        f"{minute:5.1f} min  server {samples[-1][1]:7.1f} MiB  engine {samples[-1][2]:7.1f} MiB  "
-                        f"late {stats.late_steps - first.late_steps}  resyncs {stats.resyncs - first.resyncs}  "
-                        f"max lag {stats.max_lag_ms:.1f} ms  strokes {strokes}",
-                        flush=True,
-                    )
-                    if args.tracemalloc and warm_snapshot is None and minute >= args.warmup:
-                        warm_snapshot = tracemalloc.take_snapshot()
-                    next_sample += 60.0
-                if elapsed >= next_law:
-                    law = (law + 1) % len(LAWS)
-                    panel = app.panels.get(app.lock.holder)
-                    if panel is not None:
-                        app._apply("law", LAWS[law])
-                        app._show_everywhere("law", LAWS[law])
-                    next_law += 20.0
-                if elapsed >= next_reload:
-                    holder.reload()
-                    _take_control(holder)
-                    while app.lock.holder is None:
-                        time.sleep(0.05)
-                    next_reload += 300.0
-                start = np.array(app.session.handle_position, float)
-                home = app.session.home_handle_position()
-                offset = np.clip(start + rng.normal(scale=0.02, size=3) - home, -0.08, 0.08) + home - start
-                holder.evaluate(DRAG_SCRIPT, ["/master_handle", start.tolist(), offset.tolist(), 15])
-                strokes += 1
-                time.sleep(rng.uniform(0.3, 1.0))
-            samples.append((elapsed / 60.0, rss_mib(server_pid), rss_mib(app.session._process.pid)))
-            last = app.session.latest.stats
-            end_snapshot = tracemalloc.take_snapshot() if args.tracemalloc else None
-            browser.close()
+        ask("take")
+        while app.lock.holder is None:
+            time.sleep(0.05)
+        first = app.session.latest.stats
+        t0 = time.perf_counter()
+        next_sample, next_law, next_reload, law = 0.0, 20.0, 300.0, 0
+        strokes = 0
+        while (elapsed := time.perf_counter() - t0) < 60.0 * args.minutes:
+            if elapsed >= next_sample:
+                minute = elapsed / 60.0
+                samples.append((minute, rss_mib(server_pid), rss_mib(app.session._process.pid)))
+                stats = app.session.latest.stats
+                print(
+                    f"{minute:5.1f} min  server {samples[-1][1]:7.1f} MiB  engine {samples[-1][2]:7.1f} MiB  "
+                    f"late {stats.late_steps - first.late_steps}  resyncs {stats.resyncs - first.resyncs}  "
+                    f"max lag {stats.max_lag_ms:.1f} ms  strokes {strokes}",
+                    flush=True,
+                )
+                if args.tracemalloc and warm_snapshot is None and minute >= args.warmup:
+                    warm_snapshot = tracemalloc.take_snapshot()
+                next_sample += 60.0
+            if elapsed >= next_law:
+                law = (law + 1) % len(LAWS)
+                if app.lock.holder is not None:
+                    app._apply("law", LAWS[law])
+                    app._show_everywhere("law", LAWS[law])
+                next_law += 20.0
+            if elapsed >= next_reload:
+                ask("reload")
+                while app.lock.holder is None:
+                    time.sleep(0.05)
+                next_reload += 300.0
+            start = np.array(app.session.handle_position, float)
+            home = app.session.home_handle_position()
+            offset = np.clip(start + rng.normal(scale=0.02, size=3) - home, -0.08, 0.08) + home - start
+            ask("drag", [start.tolist(), offset.tolist()])
+            strokes += 1
+            time.sleep(rng.uniform(0.3, 1.0))
+        samples.append((elapsed / 60.0, rss_mib(server_pid), rss_mib(app.session._process.pid)))
+        last = app.session.latest.stats
+        end_snapshot = tracemalloc.take_snapshot() if args.tracemalloc else None
+        commands.put(("stop", None))
+        pages.join(60.0)
     finally:
         app.stop()
     steps = last.steps - first.steps
