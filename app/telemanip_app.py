@@ -112,6 +112,7 @@ class TelemanipApp:
         self._display_thread: threading.Thread | None = None
         self.panels: dict[int, ConsolePanel] = {}
         self._panels_lock = threading.Lock()
+        self._values_lock = threading.RLock()
         self._endoscope_view: dict[int, float | None] = {}
         self._saved_camera: dict[int, tuple] = {}
         self.frames_drawn = 0
@@ -235,11 +236,12 @@ class TelemanipApp:
         trocar = self.session.trocar.origin
         client.camera.position = (trocar[0] - 0.75, trocar[1] - 0.9, trocar[2] + 0.55)
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
-        panel = ConsolePanel(
-            self, client, self.values, self._gains_in_use(str(self.values["law"])), self.access.required
-        )
-        with self._panels_lock:
-            self.panels[client.client_id] = panel
+        with self._values_lock:  # a law switch meanwhile would miss this panel's gain fields
+            panel = ConsolePanel(
+                self, client, self.values, self._gains_in_use(str(self.values["law"])), self.access.required
+            )
+            with self._panels_lock:
+                self.panels[client.client_id] = panel
         self._refresh_control()
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
@@ -322,6 +324,10 @@ class TelemanipApp:
             self.values[key] = value
             self._show_everywhere(key, value, but=panel)
             return
+        with self._values_lock:
+            self._set_gain(panel, key, values)
+
+    def _set_gain(self, panel: ConsolePanel, key: str, values: np.ndarray) -> None:
         name = key[5:]
         law = str(self.values["law"])
         value = values[0] if len(values) == 1 else values
@@ -392,6 +398,12 @@ class TelemanipApp:
 
     # --- applying -----------------------------------------------------------------------
     def _apply(self, key: str, value) -> None:
+        # one change at a time: a page's request and the display loop's sync (a law switch seen in
+        # the state) would otherwise rebuild the same gain fields from two threads at once
+        with self._values_lock:
+            self._apply_now(key, value)
+
+    def _apply_now(self, key: str, value) -> None:
         session = self.session
         if key in PLANT_KEYS:
             session.set_plant(**PLANT_KEYS[key](value))
@@ -611,6 +623,10 @@ class TelemanipApp:
 
     def _sync_from_state(self, state) -> None:
         """What the engine changed on its own (a fault drops to teleoperation) shows in every panel."""
+        with self._values_lock:
+            self._sync_now(state)
+
+    def _sync_now(self, state) -> None:
         for key, value in (("law", state.snapshot.controller), ("scenario", state.scenario)):
             if self.values.get(key) != value and not self._restarting:
                 self.values[key] = value
