@@ -5,7 +5,6 @@
 (the CLI's commands of the same names). Uses the loop; no viser import.
 """
 
-from telemanip.studies.batch_bench import format_batch_bench, run_batch_bench
 from telemanip.studies.batch_experiment import (
     batch_key,
     build_batch_simulation,
@@ -27,7 +26,6 @@ __all__ = [
     "batch_key",
     "build_batch_simulation",
     "build_simulation",
-    "format_batch_bench",
     "format_bench",
     "format_comparison",
     "group_into_batches",
@@ -36,7 +34,6 @@ __all__ = [
     "profile_law",
     "run_all",
     "run_batch",
-    "run_batch_bench",
     "run_bench",
     "run_comparison",
     "run_sweep",
