@@ -48,8 +48,9 @@ def _open(browser, app, viewport=(1280, 800)):
     page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
     page.add_init_script(CAPTURE_SOCKETS)
     page.goto(app.url)
+    # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
     page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
-        timeout=60_000
+        timeout=180_000
     )
     return page
 
