@@ -60,6 +60,7 @@ class ConsolePanel:
         self.buttons: dict[str, viser.GuiButtonHandle] = {}
         self.number_fields: dict[str, NumberField] = {}
         self.gain_fields: dict[str, NumberField] = {}
+        self._gain_pool: list[NumberField] = []
         self.editable: bool | None = None  # set by the first set_control
 
         # --- control strip --------------------------------------------------------------
@@ -173,23 +174,30 @@ class ConsolePanel:
         return lambda event, values: self.app.on_number(self, key, event, values)
 
     def build_gain_fields(self, law: str, gains: dict[str, np.ndarray]) -> None:
-        """One field per gain of ``law``, in its physical unit, the default marked."""
-        for field in self.gain_fields.values():
-            field.remove()
-        self.gain_fields = {}
+        """One field per gain of ``law``, in its physical unit, the default marked.
+
+        The fields are a fixed pool, relabelled on a law switch: widgets made and removed at
+        every switch would each leave messages behind in viser's buffers (the server's memory
+        grew with every law switch).
+        """
+        spec = CONTROLLERS[law].gains_spec
         with self.gain_folder:
-            for gain in CONTROLLERS[law].gains_spec:
-                field = NumberField(
-                    self.gui,
-                    f"{gain.name} [{gain.unit}]",
-                    gains[gain.name],
-                    self._number_commit(f"gain:{gain.name}"),
-                    count=6,
-                    default=gain.validate(gain.default),
-                    hint=f"{gain.description}; one number or six (joints 1-6), in [{gain.low:g}, {gain.high:g}]",
-                )
+            while len(self._gain_pool) < len(spec):
+                field = NumberField(self.gui, "gain", 0.0, lambda event, values: None, count=6)
                 field.set_disabled(not self.editable)
-                self.gain_fields[gain.name] = field
+                self._gain_pool.append(field)
+        self.gain_fields = {}
+        for field, gain in zip(self._gain_pool, spec, strict=False):
+            field.configure(
+                f"{gain.name} [{gain.unit}]",
+                gains[gain.name],
+                self._number_commit(f"gain:{gain.name}"),
+                default=gain.validate(gain.default),
+                hint=f"{gain.description}; one number or six (joints 1-6), in [{gain.low:g}, {gain.high:g}]",
+            )
+            self.gain_fields[gain.name] = field
+        for field in self._gain_pool[len(spec) :]:
+            field.hide()
 
     # --- what the app shows -----------------------------------------------------------------
     def show(self, key: str, value) -> None:
@@ -233,5 +241,5 @@ class ConsolePanel:
         self.editable = editable
         for handle in (*self.inputs.values(), *self.buttons.values(), self.upload):
             handle.disabled = not editable
-        for field in (*self.number_fields.values(), *self.gain_fields.values()):
+        for field in (*self.number_fields.values(), *self._gain_pool):
             field.set_disabled(not editable)

@@ -125,6 +125,27 @@ class NumberField:
         self._set_text(format_values(self.value))
         self.note.content = f"**refused**: {reason}; {format_values(self.value)} is in use"
 
+    def configure(
+        self,
+        label: str,
+        value: float | np.ndarray,
+        commit: Callable[[viser.GuiEvent, np.ndarray], None],
+        default: float | np.ndarray | None = None,
+        hint: str | None = None,
+    ) -> None:
+        """Reuse the field for another quantity (a law switch): new label, value, default and target."""
+        self._commit = commit
+        self.default = None if default is None else np.atleast_1d(np.asarray(default, float))
+        self.text.label = label
+        self.text.hint = hint
+        self.show(value)
+        self.form.visible = True
+
+    def hide(self) -> None:
+        """Take the field off the page until it is configured again."""
+        self._pending = False
+        self.form.visible = False
+
     def set_disabled(self, disabled: bool) -> None:
         """Read-only (a watcher's panel) or editable (the holder's)."""
         self.text.disabled = disabled
