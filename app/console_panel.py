@@ -7,7 +7,9 @@ panel only forwards what its page does (:class:`app.telemanip_app.TelemanipApp` 
 
 Layout, top to bottom, for a 1280 x 800 window: the control strip (who holds control,
 *Take control*), the shared status and the chart tabs (see :mod:`app.live_plots`), a note
-line for refusals, then the settings in tabs: Master, Law, Plant, Run, View.
+line for refusals, then the settings in tabs: Master, Law, Plant, Run, View (endoscope view,
+optics, camera-frame mapping, scope roll), Patient (virtual fixture), Link (telesurgery
+latency) and Task (the camera-navigation task).
 """
 
 from collections.abc import Callable
@@ -17,6 +19,8 @@ import numpy as np
 import viser
 
 from app.number_field import NumberField
+from app.session_log_download import HINT as SESSION_LOG_HINT
+from app.session_log_download import LABEL as SESSION_LOG_LABEL
 from telemanip.controllers import CONTROLLERS
 from telemanip.sim import DISTURBANCE_KINDS
 from telemanip.teleop import SCENARIOS
@@ -30,6 +34,16 @@ HINT = (
     "the endoscope tip follows (at the motion scale) through the trocar ring. Drag empty space to turn the camera."
 )
 
+#: The telesurgery link's fields: key, label, default, hint (0-500 ms each way).
+LINK_FIELDS = (
+    ("m_latency", "Master-to-robot delay [ms]", 0.0, "one-way delay of the surgeon's commands, 0-500 ms"),
+    ("m_jitter", "Master-to-robot jitter [ms]", 0.0, "standard deviation of that delay, 0-500 ms"),
+    ("m_loss", "Master-to-robot loss [%]", 0.0, "packets of the master lost, 0-99 %"),
+    ("d_latency", "Robot-to-display delay [ms]", 0.0, "one-way delay of the picture, 0-500 ms"),
+    ("d_jitter", "Robot-to-display jitter [ms]", 0.0, "standard deviation of that delay, 0-500 ms"),
+    ("d_loss", "Robot-to-display loss [%]", 0.0, "video frames lost, 0-99 %"),
+)
+
 
 class ConsolePanel:
     """The widgets of one page.
@@ -40,6 +54,7 @@ class ConsolePanel:
         values: the values in use, by key (see :attr:`inputs`).
         gains: the active law's gains in use, by name [their units].
         token_required: show the token box next to *Take control*.
+        task_text: the task's progress line (markdown).
     """
 
     def __init__(
@@ -49,6 +64,7 @@ class ConsolePanel:
         values: dict,
         gains: dict[str, np.ndarray],
         token_required: bool,
+        task_text: str = "",
     ) -> None:
         self.app = app
         self.client = client
@@ -149,6 +165,7 @@ class ConsolePanel:
             )
             self.upload.on_upload(lambda event: app.on_upload(self, event))
             self._button("record", gui.add_button("Start recording the master path", hint="ends in a CSV download"))
+            self._button("session_log", gui.add_button(SESSION_LOG_LABEL, hint=SESSION_LOG_HINT))
             self._button("pause", gui.add_button("Pause"))
             self._button("resume", gui.add_button("Resume"))
             self._button("reset", gui.add_button("Reset to home"))
@@ -159,6 +176,45 @@ class ConsolePanel:
             self.optics = gui.add_dropdown("Optics", ("0 deg", "30 deg"), initial_value="0 deg")
             self.endoscope.on_update(lambda event: app.on_view(self, event))
             self.optics.on_update(lambda event: app.on_view(self, event))
+            self._input(
+                "camera_frame",
+                gui.add_checkbox(
+                    "Handle moves the picture",
+                    values["camera_frame"],
+                    hint="camera-frame mapping (on with the endoscope view): the handle's red arrow pans the "
+                    "picture right, green tilts it down, blue zooms in; off: the room's axes",
+                ),
+            )
+            with gui.add_folder("Scope roll (about the shaft)"):
+                self._button("roll_left", gui.add_button("Roll -15 deg", hint="turn the scope about its shaft"))
+                self._button("roll_right", gui.add_button("Roll +15 deg", hint="turn the scope about its shaft"))
+        with tabs.add_tab("Patient"):
+            self._input(
+                "fixture",
+                gui.add_checkbox(
+                    "Virtual fixture", values["fixture"], hint="keep the tip target the margin away from tissue"
+                ),
+            )
+            self.number_fields["margin"] = NumberField(
+                gui,
+                "Fixture margin [mm]",
+                values["margin"],
+                self._number_commit("margin"),
+                default=5.0,
+                hint="distance kept from tissue surfaces [mm], 0-30",
+            )
+        with tabs.add_tab("Link"):
+            # telesurgery: the two directions of the network between surgeon and robot
+            for key, label, default, hint in LINK_FIELDS:
+                self.number_fields[key] = NumberField(
+                    gui, label, values[key], self._number_commit(key), default=default, hint=hint
+                )
+        with tabs.add_tab("Task"):
+            self._button(
+                "task",
+                gui.add_button("Start task", hint="camera navigation: bring each numbered target to the centre"),
+            )
+            self.task_text = gui.add_markdown(task_text)
 
     # --- wiring -----------------------------------------------------------------------------
     def _input(self, key: str, handle: viser.GuiInputHandle) -> None:

@@ -1,28 +1,31 @@
-"""The camera-navigation task in the panel: start it, watch the current target, read the score.
+"""The camera-navigation task of the app: started by the control holder, scored on the published states.
 
 The task is scored in the viewer's process on the published states (about 30 a second),
 with the same :class:`telemanip.teleop.CameraNavigationTask` that ``telemanip task`` uses
 headless at 100 Hz. The fixture and limit hits come from the state's acting limits.
 
-Hook-up (for the lead): build one ``TaskPanel(server, patient, nominal, trocar, view)``
-inside the panel's folder layout, and call ``panel.update(state)`` from the display loop
-with the session's latest :class:`SessionState`. ``view`` is the :class:`AnatomyView`
-whose targets it colours.
+One task runs for the whole app (there is one arm); each page's *Task* tab shows
+:attr:`TaskPanel.text` (the app copies it there) and only the holder's *Start task* button
+works (:class:`app.telemanip_app.TelemanipApp` decides).
 """
 
 import numpy as np
-import viser
 
 from app.anatomy_view import AnatomyView
 from telemanip.model import EndoscopeCamera, Robot, Trocar
 from telemanip.teleop import CameraNavigationTask, Patient
 
+#: The line before the first start.
+IDLE_TEXT = (
+    "Bring each numbered target, in order, to the **centre of the endoscope view**, 40-60 mm away, "
+    "and hold it 1 s. Switch on *Endoscope view* (View tab), then press **Start task**."
+)
+
 
 class TaskPanel:
-    """Start / restart button, progress line and score of the camera-navigation task.
+    """The running camera-navigation task: start / restart, progress line and score.
 
     Args:
-        server: the viser server (the panel is shared by all clients).
         patient: the targets.
         nominal: the robot (tip pose from the published joints).
         trocar: the trocar (tip pose in its frame).
@@ -32,7 +35,6 @@ class TaskPanel:
 
     def __init__(
         self,
-        server: viser.ViserServer,
         patient: Patient,
         nominal: Robot,
         trocar: Trocar,
@@ -45,10 +47,8 @@ class TaskPanel:
         self._to_trocar = np.linalg.inv(trocar.pose)
         self.optics_deg = float(optics_deg)
         self.task: CameraNavigationTask | None = None
-        with server.gui.add_folder("Camera-navigation task"):
-            self.button = server.gui.add_button("Start task", hint="bring each numbered target to the centre, 40-60 mm")
-            self.markdown = server.gui.add_markdown("Press **Start task**.")
-        self.button.on_click(lambda _event: self.start())
+        #: the progress line (markdown), as every page shows it
+        self.text = IDLE_TEXT
 
     def set_optics(self, optics_deg: float) -> None:
         """The scope's optics changed (the task restarts if it runs)."""
@@ -60,7 +60,6 @@ class TaskPanel:
         """Start (or restart) the task from its first target."""
         camera = EndoscopeCamera(self.optics_deg, self.nominal.tool.field_of_view_deg)
         self.task = CameraNavigationTask(self.patient.targets, camera)
-        self.button.label = "Restart task"
         if self.view is not None:
             self.view.show_progress(0)
 
@@ -77,7 +76,7 @@ class TaskPanel:
         if self.view is not None:
             self.view.show_progress(score.completed)
         if score.finished:
-            self.markdown.content = "**Done.** " + score.format()
+            self.text = "**Done.** " + score.format()
         else:
             target = task.targets[task.current]
-            self.markdown.content = f"Target **{target.number}** ({target.tissue}) · " + score.format()
+            self.text = f"Target **{target.number}** ({target.tissue}) · " + score.format()

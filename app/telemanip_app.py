@@ -33,15 +33,19 @@ import numpy as np
 import viser
 
 from app.access import AccessToken
+from app.anatomy_view import AnatomyView
 from app.console_panel import ConsolePanel
 from app.control_lock import ControlLock
 from app.event_log import coalesce
 from app.live_plots import LivePlots
 from app.scene import ArmScene
+from app.session_log_download import send_session_log
+from app.task_panel import TaskPanel
+from app.telesurgery_display import DelayedDisplay
 from telemanip.controllers import CONTROLLERS
-from telemanip.errors import TelemanipError
-from telemanip.sim import DEFAULT_AMPLITUDE
-from telemanip.teleop import RemoteSession, TeleopSession, parse_path_csv
+from telemanip.errors import ConfigurationError, TelemanipError
+from telemanip.sim import DEFAULT_AMPLITUDE, LinkSettings
+from telemanip.teleop import PatientSession, RemoteSession, TeleopSession, default_patient, parse_path_csv
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -64,6 +68,12 @@ PLANT_KEYS: dict[str, Callable[[object], dict]] = {
     "noise": lambda v: {"sensor_noise": bool(v)},
 }
 
+#: One press of a roll button [deg].
+ROLL_STEP_DEG = 15.0
+
+#: The telesurgery link's fields by direction: master-to-robot ("m_") and robot-to-display ("d_").
+LINK_KEYS = ("latency", "jitter", "loss")
+
 #: What a refused request tried to do, for its message.
 WHAT = {
     "clutch": "use the clutch",
@@ -81,6 +91,14 @@ WHAT = {
     "fault": "resume after a fault",
     "record": "record",
     "upload": "load a path",
+    "session_log": "download the session log",
+    "camera_frame": "change the handle's frame",
+    "roll_left": "roll the scope",
+    "roll_right": "roll the scope",
+    "fixture": "switch the virtual fixture",
+    "margin": "change the fixture margin",
+    "task": "start the task",
+    **{f"{d}_{k}": "change the telesurgery link" for d in "md" for k in LINK_KEYS},
     **{key: "change the plant" for key in PLANT_KEYS},
 }
 
@@ -89,7 +107,8 @@ class TelemanipApp:
     """The app: scene, per-page panels, shared status and plots, control lock, display loop, engine supervision.
 
     Args:
-        session: the simulation session (a new default one if None).
+        session: the simulation session (a new :class:`RemoteSession` if None; in process, a
+            :class:`PatientSession`: the app uses its fixture, link, roll, camera-frame and log commands).
         host: address to bind (loopback by default; beyond it *Take control* needs a token).
         port: TCP port; 0 picks a free one (see :attr:`port`).
         token: the control token beyond loopback (random if None).
@@ -97,7 +116,7 @@ class TelemanipApp:
 
     def __init__(
         self,
-        session: TeleopSession | RemoteSession | None = None,
+        session: PatientSession | RemoteSession | None = None,
         host: str = "127.0.0.1",
         port: int = 8080,
         token: str | None = None,
@@ -114,7 +133,7 @@ class TelemanipApp:
         self._panels_lock = threading.Lock()
         self._values_lock = threading.RLock()
         self._endoscope_view: dict[int, float | None] = {}
-        self._saved_camera: dict[int, tuple] = {}
+        self._view_lock = threading.Lock()  # a page leaving the scope vs the display loop moving its camera
         self.frames_drawn = 0
         self.last_frame_time = 0.0
         self._motion_probe: tuple[float, np.ndarray] | None = None
@@ -140,6 +159,10 @@ class TelemanipApp:
             "friction": bool(plant.friction),
             "noise": bool(plant.sensor_noise),
             "scenario": "teleoperation",
+            "camera_frame": False,
+            "fixture": True,
+            "margin": 5.0,
+            **{f"{d}_{k}": 0.0 for d in "md" for k in LINK_KEYS},
         }
         #: gains set per law [their units]; defaults for the others
         self.gains: dict[str, dict[str, np.ndarray]] = {}
@@ -147,6 +170,13 @@ class TelemanipApp:
         self.scene = ArmScene(self.server, session.nominal, session.trocar, session.handle_position)
         self.scene.set_robot(session.latest.snapshot.q)
         self.scene.handle.on_update(self._safely("move the handle", self._on_handle))
+        # the viewer's own copy of the patient (meshes and targets; the engine has the fixture's)
+        patient = getattr(session, "patient", None) or default_patient()
+        self.anatomy = AnatomyView(self.server, patient, session.trocar, session.nominal.tool.field_of_view_deg)
+        self.task = TaskPanel(patient, session.nominal, session.trocar, self.anatomy)
+        self._task_text = self.task.text
+        #: the robot-to-display link (the master-to-robot one runs in the session)
+        self.display = DelayedDisplay()
         self.status = self.server.gui.add_html("", order=1.0)
         self.plots = LivePlots(self.server, session.nominal.drive.torque_limit, order=2.0)
         self.events_html = self.server.gui.add_html("", order=9.0)
@@ -238,7 +268,12 @@ class TelemanipApp:
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
         with self._values_lock:  # a law switch meanwhile would miss this panel's gain fields
             panel = ConsolePanel(
-                self, client, self.values, self._gains_in_use(str(self.values["law"])), self.access.required
+                self,
+                client,
+                self.values,
+                self._gains_in_use(str(self.values["law"])),
+                self.access.required,
+                self.task.text,
             )
             with self._panels_lock:
                 self.panels[client.client_id] = panel
@@ -247,8 +282,9 @@ class TelemanipApp:
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         with self._panels_lock:
             self.panels.pop(client.client_id, None)
-        self._endoscope_view.pop(client.client_id, None)
-        self._saved_camera.pop(client.client_id, None)
+        with self._view_lock:
+            self._endoscope_view.pop(client.client_id, None)
+            self.anatomy.forget(client.client_id)
         if self.lock.client_left(client.client_id):
             self._log("info", "control", f"client {client.client_id} left; control is free")
             if getattr(self.session, "alive", True):
@@ -310,11 +346,18 @@ class TelemanipApp:
         self._safely(WHAT[key], apply)(event)
 
     def on_number(self, panel: ConsolePanel, key: str, event: viser.GuiEvent, values: np.ndarray) -> None:
-        """A number field was committed: apply it, or raise ConfigurationError (the field shows why)."""
-        if not self._allowed(event.client_id, "change a gain" if key.startswith("gain:") else WHAT[key]):
-            from telemanip.errors import ConfigurationError
-
+        """A number field was committed: apply it, or raise ConfigurationError (the field shows why; one event)."""
+        what = "change a gain" if key.startswith("gain:") else WHAT[key]
+        if not self._allowed(event.client_id, what):
             raise ConfigurationError("you do not hold control")
+        try:
+            self._commit_number(panel, key, values)
+        except Exception as error:
+            reason = str(error) if isinstance(error, TelemanipError) else f"{type(error).__name__}: {error}"
+            self._log("warning", "refused", f"client {event.client_id} tried to {what}: {reason}")
+            raise
+
+    def _commit_number(self, panel: ConsolePanel, key: str, values: np.ndarray) -> None:
         if not key.startswith("gain:"):
             value = float(values[0])
             if key == "cutoff":
@@ -372,29 +415,42 @@ class TelemanipApp:
         self._safely("load the path", load)(event)
 
     def on_view(self, panel: ConsolePanel, event: viser.GuiEvent) -> None:
-        """Endoscope view on/off for this page only; off restores the camera the page had."""
+        """Endoscope view on/off and its optics, for this page only; off restores the camera the page had.
+
+        For the control holder the handle follows: camera-frame mapping with the view on, the
+        room's axes with it off, and the task is scored with the holder's optics.
+        """
 
         def view(event) -> None:
-            client = panel.client
             on = bool(panel.endoscope.value)
-            angle = 30.0 if panel.optics.value.startswith("30") else 0.0
-            was_on = self._endoscope_view.get(panel.client_id) is not None
-            if on and not was_on:
-                camera = client.camera
-                self._saved_camera[panel.client_id] = (
-                    tuple(camera.position),
-                    tuple(camera.look_at),
-                    tuple(camera.up_direction),
-                )
-            self._endoscope_view[panel.client_id] = angle if on else None
-            if not on and was_on and panel.client_id in self._saved_camera:
-                position, look_at, up = self._saved_camera.pop(panel.client_id)
-                with client.atomic():
-                    client.camera.up_direction = up
-                    client.camera.position = position
-                    client.camera.look_at = look_at
+            angle = self._optics(panel)
+            with self._view_lock:
+                was_on = self._endoscope_view.get(panel.client_id) is not None
+                self._endoscope_view[panel.client_id] = angle if on else None
+                if on and not was_on:  # keeps the room camera now, before the display loop moves it
+                    tip_pose = self.session.nominal.frame_pose(self.session.latest.snapshot.q, "tip")
+                    self.anatomy.look_through_scope(panel.client, tip_pose, angle)
+                if not on and was_on:
+                    self.anatomy.leave_scope(panel.client)
+            if self.lock.is_holder(panel.client_id) and not self._restarting:
+                if self.task.optics_deg != angle:
+                    self.task.set_optics(angle)
+                if on != was_on and on != self.values["camera_frame"]:
+                    self._apply("camera_frame", on)
+                    self._show_everywhere("camera_frame", on)
+                elif on and self.values["camera_frame"]:
+                    self.session.set_camera_frame(angle)  # the optics changed
 
         self._safely("change the view", view)(event)
+
+    @staticmethod
+    def _optics(panel: ConsolePanel) -> float:
+        """The page's optics angle [deg]."""
+        return 30.0 if panel.optics.value.startswith("30") else 0.0
+
+    def _holder_optics(self) -> float:
+        panel = self.panels.get(self.lock.holder) if self.lock.holder is not None else None
+        return self._optics(panel) if panel is not None else 0.0
 
     # --- applying -----------------------------------------------------------------------
     def _apply(self, key: str, value) -> None:
@@ -419,12 +475,40 @@ class TelemanipApp:
             gains = self._gains_in_use(str(value))
             for other in list(self.panels.values()):
                 other.build_gain_fields(str(value), gains)
+        elif key == "camera_frame":
+            self.session.set_camera_frame(self._holder_optics() if value else None)
+            self._log("info", "mapping", "handle in the picture's frame" if value else "handle in the room's axes")
+        elif key == "fixture":
+            self.session.set_fixture(bool(value), float(self.values["margin"]) / 1e3)
+        elif key == "margin":
+            self.session.set_fixture(bool(self.values["fixture"]), float(value) / 1e3)
+        elif key[:2] in ("m_", "d_") and key[2:] in LINK_KEYS:
+            self._set_link(key, float(value))
         elif key == "scenario":
             if value == "path":
                 raise TelemanipError("to replay a path, upload its CSV with Replay a path CSV... (Run tab)")
             session.set_scenario(str(value))
             self._log("info", "scenario", f"scenario {value}")
         self.values[key] = value
+
+    def _set_link(self, key: str, value: float) -> None:
+        """One field of a telesurgery link [ms or %]: the whole direction is checked and set."""
+        direction = key[:2]
+        numbers = {k: float(self.values[direction + k]) for k in LINK_KEYS}
+        numbers[key[2:]] = value
+        if not 0.0 <= numbers["loss"] < 100.0:  # said in the field's unit, before LinkSettings says it as a fraction
+            raise ConfigurationError(f"packet loss {numbers['loss']:g} % must lie in [0, 100) %")
+        latency, jitter, loss = numbers["latency"] / 1e3, numbers["jitter"] / 1e3, numbers["loss"] / 100.0
+        if direction == "m_":
+            self.session.set_master_link(latency, jitter, loss)
+        else:
+            self.display.set_link(LinkSettings(latency, jitter, loss))  # checks the ranges
+            self._log(
+                "info",
+                "link",
+                f"robot-to-display link {numbers['latency']:g} ms +- {numbers['jitter']:g} ms, "
+                f"loss {numbers['loss']:g} %",
+            )
 
     def _press(self, key: str, panel: ConsolePanel) -> None:
         session = self.session
@@ -450,6 +534,18 @@ class TelemanipApp:
             session.resume_from_fault()
         elif key == "record":
             self._toggle_recording(panel)
+        elif key in ("roll_left", "roll_right"):
+            session.add_roll(np.radians(ROLL_STEP_DEG if key == "roll_right" else -ROLL_STEP_DEG))
+        elif key == "task":
+            self.task.set_optics(self._holder_optics())
+            self.task.start()
+            self._log("info", "task", "camera-navigation task started")
+            for other in list(self.panels.values()):
+                other.buttons["task"].label = "Restart task"
+        elif key == "session_log":
+            data = session.session_log()
+            name = send_session_log(panel.client, data)
+            self._log("info", "session_log", f"{len(data) / 1e6:.2f} MB sent to client {panel.client_id} as {name}")
 
     def _toggle_recording(self, panel: ConsolePanel) -> None:
         labels = ("Start recording the master path", "Stop and download the master path")
@@ -496,6 +592,8 @@ class TelemanipApp:
             panel.hint.visible = False  # found it
         if event.phase == "start":
             self._probe_armed = True
+            if self.values["camera_frame"]:  # the picture's axes as they are now, frozen for this drag
+                self.session.set_camera_frame(self._holder_optics())
         elif event.phase == "update" and self._probe_armed and self.session.latest is not None:
             self._probe_armed = False  # from the first position of a drag to the first frame that shows it
             self._motion_probe = (time.perf_counter(), self.session.latest.snapshot.q.copy())
@@ -540,7 +638,7 @@ class TelemanipApp:
         self.engine_restarts += 1
         self.scene.handle.position = self.session.home_handle_position()
         self.scene.clear_trail()
-        for key, value in (("clutch", False), ("scenario", "teleoperation")):
+        for key, value in (("clutch", False), ("scenario", "teleoperation"), ("camera_frame", False)):
             self.values[key] = value
             self._show_everywhere(key, value)
         for panel in list(self.panels.values()):
@@ -583,9 +681,12 @@ class TelemanipApp:
 
     def draw(self, slow: bool = True) -> None:
         """Update the scene (and, if ``slow``, the plots, trail, status and event log) from the session."""
-        state = self.session.latest
+        latest = self.session.latest
+        self.task.update(latest)  # scored on the robot as it is; the page sees it through the display link
+        state = self.display.delayed(latest)
         snap = state.snapshot
         tip_world = self.session.trocar.to_world(snap.tip)
+        tip_pose = self.session.nominal.frame_pose(snap.q, "tip")
         with self.server.atomic():
             self.scene.set_robot(snap.q)
             self.scene.set_tip_command(state.tip_command)
@@ -593,14 +694,13 @@ class TelemanipApp:
             self.scene.add_trail_point(tip_world)
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
-            for client_id, optics in list(self._endoscope_view.items()):
-                client = self.server.get_clients().get(client_id)
-                if optics is None or client is None:
-                    continue
-                tip_pose = self.session.nominal.frame_pose(snap.q, "tip")
-                wxyz, position = self.scene.endoscope_camera(tip_pose, optics)
-                client.camera.wxyz = wxyz
-                client.camera.position = position
+            self.anatomy.follow_scope(tip_pose, self._holder_optics())
+            with self._view_lock:
+                clients = self.server.get_clients()
+                for client_id, optics in self._endoscope_view.items():
+                    client = clients.get(client_id)
+                    if optics is not None and client is not None:
+                        self.anatomy.look_through_scope(client, tip_pose, optics)
         self.frames_drawn += 1
         self.last_frame_time = time.perf_counter()
         probe = self._motion_probe
@@ -613,6 +713,10 @@ class TelemanipApp:
             self.plots.update(self.session.history)
             self.status.content = self._status_html(state)
             self._sync_from_state(state)
+            if self.task.text != self._task_text:
+                self._task_text = self.task.text
+                for panel in list(self.panels.values()):
+                    panel.task_text.content = self._task_text
             lines = coalesce(self.session.events)
             self.events_html.content = _fixed_box(
                 "<b>Events</b> (newest first)<br>"

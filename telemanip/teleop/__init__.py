@@ -12,6 +12,7 @@ from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixtu
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
 from telemanip.teleop.patient import Patient, attach_patient, default_patient, score_path
+from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
 from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
 from telemanip.teleop.session import (
@@ -43,6 +44,7 @@ __all__ = [
     "MasterLimits",
     "MasterMapping",
     "Patient",
+    "PatientSession",
     "PlantSettings",
     "RealTimeRunner",
     "RemoteSession",

@@ -38,6 +38,8 @@ from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import default_trocar
 from telemanip.sim.history import History
+from telemanip.teleop.fixture import DEFAULT_MARGIN
+from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyLimits
 from telemanip.teleop.session import HISTORY_RATE_HZ, HISTORY_SECONDS, PlantSettings, SessionState, TeleopSession
 
@@ -63,6 +65,11 @@ ALLOWED = frozenset(
         "start_recording",
         "stop_recording",
         "log",
+        "set_fixture",
+        "set_master_link",
+        "add_roll",
+        "set_camera_frame",
+        "session_log",
     }
 )
 
@@ -83,6 +90,9 @@ class EngineSettings:
         motion_scale: master motion scale.
         tremor_filter: tremor filter on.
         tremor_cutoff_hz: its cutoff [Hz].
+        fixture_enabled: virtual fixture on.
+        fixture_margin: its distance from tissue [m].
+        master_link: master-to-robot (latency [s], jitter [s], loss [0-1)).
     """
 
     controller: str = "afsmc_ctc"
@@ -92,6 +102,9 @@ class EngineSettings:
     motion_scale: float = 0.2
     tremor_filter: bool = True
     tremor_cutoff_hz: float = 2.0
+    fixture_enabled: bool = True
+    fixture_margin: float = DEFAULT_MARGIN
+    master_link: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def _refusal(method: str, error: BaseException) -> TelemanipError:
@@ -101,13 +114,16 @@ def _refusal(method: str, error: BaseException) -> TelemanipError:
     return ConfigurationError(f"{method} refused: {type(error).__name__}: {error}")
 
 
-def _build_session(settings: EngineSettings) -> TeleopSession:
-    session = TeleopSession(controller=settings.controller, plant=settings.plant, safety_limits=settings.safety_limits)
+def _build_session(settings: EngineSettings) -> PatientSession:
+    session = PatientSession(controller=settings.controller, plant=settings.plant, safety_limits=settings.safety_limits)
     for law, gains in settings.gains.items():
         for name, value in gains.items():
             session._controller(law).set_gain(name, value)
     session.set_scale(settings.motion_scale)
     session.set_tremor_filter(settings.tremor_filter, settings.tremor_cutoff_hz)
+    session.set_fixture(settings.fixture_enabled, settings.fixture_margin)
+    if any(settings.master_link):
+        session.set_master_link(*settings.master_link)
     return session
 
 
@@ -451,3 +467,24 @@ class RemoteSession:
 
     def stop_recording(self) -> str:
         return self._call("stop_recording")
+
+    # --- the PatientSession commands ------------------------------------------------------
+    def set_fixture(self, enabled: bool, margin: float | None = None) -> None:
+        self._call("set_fixture", enabled, margin)
+        self.settings.fixture_enabled = bool(enabled)
+        if margin is not None:
+            self.settings.fixture_margin = float(margin)
+
+    def set_master_link(self, latency: float, jitter: float = 0.0, loss: float = 0.0) -> None:
+        self._call("set_master_link", latency, jitter, loss)
+        self.settings.master_link = (float(latency), float(jitter), float(loss))
+
+    def add_roll(self, angle: float) -> None:
+        self._call("add_roll", angle)
+
+    def set_camera_frame(self, optics_deg: float | None) -> None:
+        self._call("set_camera_frame", optics_deg)
+
+    def session_log(self) -> bytes:
+        """The engine's MCAP session log so far [bytes] (built over there; a long session takes seconds)."""
+        return self._call("session_log", timeout=60.0)

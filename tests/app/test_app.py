@@ -15,8 +15,8 @@ from app.number_field import format_values, parse_values
 from app.scene import shaft_color
 from app.telemanip_app import TelemanipApp
 from telemanip.errors import ConfigurationError
+from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyEvent
-from telemanip.teleop.session import TeleopSession
 
 HOLDER, WATCHER = 11, 22
 
@@ -29,7 +29,15 @@ class FakePage:
         self.gui = gui
         self.notifications = []
         self.downloads = []
-        self.camera = SimpleNamespace(position=(0.0, 0.0, 1.0), look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
+        self.camera = SimpleNamespace(
+            position=(0.0, 0.0, 1.0),
+            look_at=(0.0, 0.0, 0.0),
+            up_direction=(0.0, 0.0, 1.0),
+            wxyz=(1.0, 0.0, 0.0, 0.0),
+            fov=1.3,
+            near=0.01,
+            far=100.0,
+        )
 
     def add_notification(self, title, body, **_):
         self.notifications.append((title, body))
@@ -40,7 +48,7 @@ class FakePage:
 
 @pytest.fixture
 def app():
-    application = TelemanipApp(session=TeleopSession(), port=0)
+    application = TelemanipApp(session=PatientSession(), port=0)
     pages = {cid: FakePage(cid, application.server.gui) for cid in (HOLDER, WATCHER)}
     for page in pages.values():
         application._on_connect(page)
@@ -326,3 +334,67 @@ def test_beyond_loopback_take_control_needs_the_token(app):
     app.panels[WATCHER].token._impl.value = " s3cret-token "
     take(app, WATCHER)
     assert app.lock.holder == WATCHER
+
+
+# --- inside the patient: the wiring of issue 13 ------------------------------------------------
+def test_the_endoscope_view_switches_the_handle_to_the_pictures_frame_and_right_moves_the_tip_right(app):
+    panel = app.panels[HOLDER]
+    session = app.session
+    fire(panel.endoscope, True, HOLDER)
+    assert app.values["camera_frame"] and session.mapping.camera_frame
+    assert app.panels[WATCHER].inputs["camera_frame"].value is True  # every page shows it
+    q = session.simulation.reference.at(session.simulation.plant.steps).q
+    camera = app.anatomy.camera_pose(session.nominal.frame_pose(q, "tip"), 0.0)[:3, :3]
+    tip_before = session.trocar.to_world(session.teleop_reference.target)
+    drag(app, [0.02, 0.0, 0.0], HOLDER)  # the handle's x arrow, 20 mm
+    moved = session.trocar.to_world(session.teleop_reference.target) - tip_before
+    along = camera.T @ moved  # in the picture's axes: x right, y down, z viewing direction
+    assert along[0] == pytest.approx(0.2 * 0.02, rel=1e-6)  # the motion scale times the step [m]
+    assert np.abs(along[1:]).max() < 1e-9
+    fire(panel.endoscope, False, HOLDER)
+    assert not app.values["camera_frame"] and not session.mapping.camera_frame
+
+
+def test_fixture_margin_and_link_fields_apply_and_a_bad_value_is_refused_with_one_event(app):
+    panel = app.panels[HOLDER]
+    session = app.session
+    type_and_enter(panel.number_fields["margin"], "40", HOLDER)
+    note = panel.number_fields["margin"].note.content
+    assert "refused" in note and "40 mm" in note
+    session.advance(2)
+    assert session.patient.fixture.margin == 0.005
+    type_and_enter(panel.number_fields["margin"], "8", HOLDER)
+    fire(panel.inputs["fixture"], False, HOLDER)
+    session.advance(2)
+    assert session.patient.fixture.margin == 0.008 and not session.patient.fixture.enabled
+    type_and_enter(panel.number_fields["m_latency"], "900", HOLDER)
+    assert "500" in panel.number_fields["m_latency"].note.content
+    type_and_enter(panel.number_fields["m_latency"], "150", HOLDER)
+    type_and_enter(panel.number_fields["d_latency"], "100", HOLDER)
+    session.advance(2)
+    assert session.master_link.latency == pytest.approx(0.150) and session.teleop_reference.link is not None
+    assert app.display.settings.latency == pytest.approx(0.100)
+    refusals = [e.message for e in session.events if e.kind == "refused"]
+    assert sum("fixture margin" in m for m in refusals) == 1 and sum("900" in m for m in refusals) == 1
+    assert app.panels[WATCHER].number_fields["m_latency"].value[0] == 150.0  # every page shows it
+
+
+def test_roll_task_and_session_log_are_the_holders_and_the_log_is_an_mcap_download(app):
+    from telemanip.loop.session_log import read_session_log
+
+    session = app.session
+    watcher, holder = app.panels[WATCHER], app.panels[HOLDER]
+    for key in ("roll_right", "task", "session_log"):
+        assert watcher.buttons[key].disabled and not holder.buttons[key].disabled
+        app.on_button(watcher, key, event(watcher.buttons[key], WATCHER))
+    assert app.task.task is None and app.pages[WATCHER].downloads == []
+    app.on_button(holder, "roll_right", event(holder.buttons["roll_right"], HOLDER))
+    session.advance(2000)
+    assert session.teleop_reference.roll == pytest.approx(np.radians(15.0), abs=1e-6)
+    app.on_button(holder, "task", event(holder.buttons["task"], HOLDER))
+    app.draw()
+    assert holder.task_text.content.startswith("Target **1**") and watcher.task_text.content == holder.task_text.content
+    app.on_button(holder, "session_log", event(holder.buttons["session_log"], HOLDER))
+    ((name, data),) = app.pages[HOLDER].downloads
+    log = read_session_log(data)
+    assert name.endswith(".mcap") and len(log.times("/joint_states")) >= 200  # 2 s at 100 Hz

@@ -162,7 +162,17 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
         "Master": ["Handle to tip"],
         "Law": ["Reset adaptation"],
         "Plant": ["Re-draw the robot"],
-        "Run": ["Replay a path CSV...", "Start recording the master path", "Pause", "Resume", "Reset to home"],
+        "Run": [
+            "Replay a path CSV...",
+            "Start recording the master path",
+            "Download session log",
+            "Pause",
+            "Resume",
+            "Reset to home",
+        ],
+        "Patient": [],
+        "Link": [],
+        "Task": ["Start task"],
     }
     for tab, names in buttons.items():
         watcher.get_by_role("tab", name=tab).click()
@@ -173,8 +183,8 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
             assert inputs.nth(i).is_disabled(), (tab, inputs.nth(i).evaluate("e => e.outerHTML")[:200])
         for name in names:
             assert watcher.get_by_role("button", name=name).is_disabled(), (tab, name)
-        # a click on a disabled control does nothing
-        watcher.get_by_role("button", name=names[0]).click(force=True)
+        if names:  # a click on a disabled control does nothing
+            watcher.get_by_role("button", name=names[0]).click(force=True)
     watcher.get_by_role("tab", name="Law").click()
     law_box = watcher.locator("label", has_text="Law").first.locator("xpath=ancestor::div[.//input][1]//input").first
     assert law_box.is_disabled()
@@ -265,5 +275,114 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
     assert app.session.latest.scenario == "teleoperation"
     assert _steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
     assert "IHDR" not in " ".join(e.message for e in app.session.events)
+    _release(page, app)
+    page.close()
+
+
+FRAME_COUNTER = """
+async (ms) => {
+  let frames = 0;
+  const start = performance.now();
+  await new Promise((resolve) => {
+    const tick = () => { frames++; if (performance.now() - start < ms) requestAnimationFrame(tick); else resolve(); };
+    requestAnimationFrame(tick);
+  });
+  return frames / ((performance.now() - start) / 1000);
+}
+"""
+
+
+def _canvas_pixels(page):
+    """The canvas's pixels left of the control panel (its left edge measured in the page)."""
+    from PIL import Image
+
+    canvas = page.locator("canvas").first
+    shot = canvas.screenshot(timeout=90_000)  # a software-rendered frame can take seconds
+    pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
+    panel_left = page.get_by_role("tab", name="Master").bounding_box()["x"] - 20
+    return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
+
+
+def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_downloads(browser, app):
+    """As a person would: reset, start the task, tick Endoscope view, look; then download the log."""
+    from mcap.reader import make_reader
+
+    page = _open(browser, app)
+    _take(page, app)
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Reset to home").click()
+    page.get_by_role("tab", name="Task").click()
+    page.get_by_role("button", name="Start task").click()
+    page.get_by_text("Target 1", exact=False).first.wait_for(timeout=10_000)
+    page.wait_for_timeout(3000)  # the arm settles at home: target 1 straight ahead at 57 mm
+    room_fps = page.evaluate(FRAME_COUNTER, 2000)
+    room, _ = _canvas_pixels(page)
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "room_view.png"))  # committed as docs/patient/room_view.png
+    page.get_by_role("tab", name="View").click()
+    page.get_by_role("checkbox", name="Endoscope view").check()
+    assert wait_until(lambda: app.values["camera_frame"])  # the handle now moves the picture
+    page.wait_for_timeout(4000)
+    scope_fps = page.evaluate(FRAME_COUNTER, 2000)
+    pixels, (h, w, _) = _canvas_pixels(page)
+    page.screenshot(path=str(ARTIFACTS / "endoscope_view.png"))  # committed as docs/patient/endoscope_view.png
+    print(f"\nframes rendered: room view {room_fps:.1f} /s, endoscope view {scope_fps:.1f} /s (1280 x 800)")
+    # not a flat image: strong variation and many shades of tissue
+    assert pixels.std() > 15.0
+    assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 40
+    # reds dominate inside the patient (tissue), unlike the grey room
+    red = (pixels[..., 0] > pixels[..., 2] + 25).mean()
+    assert red > 0.5 and red > 2 * (room[..., 0] > room[..., 2] + 25).mean()
+    # the current target (cyan: blue above red, which no tissue colour is) lies in the middle of the picture
+    cyan = (pixels[..., 2] > pixels[..., 0] + 60) & (pixels[..., 1] > 100)
+    assert cyan.sum() > 20
+    rows, cols = np.nonzero(cyan)
+    assert abs(rows.mean() - h / 2) < 0.1 * h and abs(cols.mean() - w / 2) < 0.1 * w
+    # a pending target (yellow) shows too
+    yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
+    assert yellow.sum() > 5
+    # unticked: the page's room camera is back
+    page.get_by_role("checkbox", name="Endoscope view").uncheck()
+    assert wait_until(lambda: not app.values["camera_frame"])
+    client = app.server.get_clients()[app.lock.holder]
+    assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
+
+    page.get_by_role("tab", name="Run").click()
+    with page.expect_download(timeout=60_000) as download:
+        page.get_by_role("button", name="Download session log").click()
+    assert download.value.suggested_filename.endswith(".mcap")
+    with open(download.value.path(), "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        topics = {channel.topic for channel in summary.channels.values()}
+        counts = {summary.channels[i].topic: n for i, n in summary.statistics.channel_message_counts.items()}
+    assert {"/joint_states", "/tip", "/master", "/events"} <= topics, topics
+    assert counts["/joint_states"] > 300  # more than 3 s of the session at 100 Hz
+    _release(page, app)
+    page.close()
+
+
+@pytest.mark.parametrize(
+    ("tab", "label", "text", "reason"),
+    [
+        ("Link", "Master-to-robot delay [ms]", "900", "must lie in [0, 500] ms"),
+        ("Link", "Robot-to-display loss [%]", "100", "must lie in [0, 100) %"),
+        ("Patient", "Fixture margin [mm]", "-2", "must lie in [0, 30] mm"),
+    ],
+)
+def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps_stepping(
+    browser, app, tab, label, text, reason
+):
+    page = _open(browser, app)
+    _take(page, app)
+    page.get_by_role("tab", name=tab).click()
+    box = _text_box(page, label)
+    before = box.input_value()
+    box.fill(text)
+    box.press("Enter")
+    page.get_by_text(reason, exact=False).first.wait_for(timeout=10_000)
+    assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
+    assert _steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
+    assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
     _release(page, app)
     page.close()

@@ -82,6 +82,17 @@ BAD_COMMANDS = [
     ("stop_recording", (), {}),  # nothing recorded
     ("log", ("severe", "x", "y"), {}),
     ("log", (), {}),
+    ("set_fixture", ("on",), {}),
+    ("set_fixture", (True, 0.5), {}),
+    ("set_fixture", (True, float("nan")), {}),
+    ("set_master_link", (0.9,), {}),
+    ("set_master_link", ("slow",), {}),
+    ("set_master_link", (0.1, 0.0, 1.0), {}),
+    ("add_roll", (float("inf"),), {}),
+    ("add_roll", (10.0,), {}),
+    ("set_camera_frame", (80.0,), {}),
+    ("set_camera_frame", ("picture",), {}),
+    ("session_log", ("x",), {}),
     ("__init__", (), {}),
     ("os.system", ("true",), {}),
 ]
