@@ -8,8 +8,8 @@ panel only forwards what its page does (:class:`app.telemanip_app.TelemanipApp` 
 Layout, top to bottom, for a 1280 x 800 window: the control strip (who holds control,
 *Take control*), the shared status and the chart tabs (see :mod:`app.live_plots`), a note
 line for refusals, then the settings in tabs: Master, Law, Plant, Run, View (endoscope view,
-optics, camera-frame mapping, scope roll), Patient (virtual fixture), Link (telesurgery
-latency) and Task (the camera-navigation task).
+optics, camera-frame mapping, scope roll), Patient (virtual fixture, telesurgery latency)
+and Task (the camera-navigation task).
 """
 
 from collections.abc import Callable
@@ -203,12 +203,12 @@ class ConsolePanel:
                 default=5.0,
                 hint="distance kept from tissue surfaces [mm], 0-30",
             )
-        with tabs.add_tab("Link"):
             # telesurgery: the two directions of the network between surgeon and robot
-            for key, label, default, hint in LINK_FIELDS:
-                self.number_fields[key] = NumberField(
-                    gui, label, values[key], self._number_commit(key), default=default, hint=hint
-                )
+            with gui.add_folder("Telesurgery link (Enter applies)"):
+                for key, label, default, hint in LINK_FIELDS:
+                    self.number_fields[key] = NumberField(
+                        gui, label, values[key], self._number_commit(key), default=default, hint=hint
+                    )
         with tabs.add_tab("Task"):
             self._button(
                 "task",

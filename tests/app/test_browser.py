@@ -48,8 +48,9 @@ def _open(browser, app, viewport=(1280, 800)):
     page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
     page.add_init_script(CAPTURE_SOCKETS)
     page.goto(app.url)
+    # the first page load sends the anatomy's meshes; on a loaded 2-core machine that took over a minute
     page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
-        timeout=60_000
+        timeout=150_000
     )
     return page
 
@@ -171,7 +172,6 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
             "Reset to home",
         ],
         "Patient": [],
-        "Link": [],
         "Task": ["Start task"],
     }
     for tab, names in buttons.items():
@@ -365,8 +365,8 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
 @pytest.mark.parametrize(
     ("tab", "label", "text", "reason"),
     [
-        ("Link", "Master-to-robot delay [ms]", "900", "must lie in [0, 500] ms"),
-        ("Link", "Robot-to-display loss [%]", "100", "must lie in [0, 100) %"),
+        ("Patient", "Master-to-robot delay [ms]", "900", "must lie in [0, 500] ms"),
+        ("Patient", "Robot-to-display loss [%]", "100", "must lie in [0, 100) %"),
         ("Patient", "Fixture margin [mm]", "-2", "must lie in [0, 30] mm"),
     ],
 )
