@@ -55,14 +55,20 @@ def _open(browser, app, viewport=(1280, 800)):
     return page
 
 
+def _click(page, role, name):
+    """A real mouse click on the control; with the anatomy drawn, software WebGL on a loaded machine draws
+    about one frame a second, so Playwright's wait for two equal animation frames ("stable") is skipped."""
+    page.get_by_role(role, name=name).first.click(force=True, timeout=60_000)
+
+
 def _take(page, app):
-    page.get_by_role("button", name="Take control").click()
+    _click(page, "button", "Take control")
     assert wait_until(lambda: app.lock.holder is not None)
     page.get_by_text("You hold control").wait_for(timeout=10_000)
 
 
 def _release(page, app):
-    page.get_by_role("button", name="Release control").click()
+    _click(page, "button", "Release control")
     assert wait_until(lambda: app.lock.holder is None)
 
 
@@ -125,7 +131,7 @@ def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_l
     assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.0, 0.008, 0.0]) < 3e-4), _tip_world(app) - tip0
     time.sleep(0.5)
     assert app.session.latest.snapshot.rcm_error < 1e-3  # m
-    page.get_by_role("tab", name="Law").click()
+    _click(page, "tab", "Law")
     page.get_by_role("textbox", name="Law").or_(page.get_by_label("Law")).first.click()
     page.get_by_role("option", name="smc_ctc", exact=True).click()
     assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
@@ -136,7 +142,7 @@ def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_l
 def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(browser, app):
     page = _open(browser, app)
     _take(page, app)
-    page.get_by_role("tab", name="Law").click()
+    _click(page, "tab", "Law")
     box = _text_box(page, "lambda [1/s]")
     box.fill("0")
     box.press("Enter")
@@ -175,7 +181,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
         "Task": ["Start task"],
     }
     for tab, names in buttons.items():
-        watcher.get_by_role("tab", name=tab).click()
+        _click(watcher, "tab", tab)
         watcher.wait_for_timeout(300)
         inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
         assert inputs.count() > 0 or tab == "Run", tab
@@ -185,7 +191,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
             assert watcher.get_by_role("button", name=name).is_disabled(), (tab, name)
         if names:  # a click on a disabled control does nothing
             watcher.get_by_role("button", name=names[0]).click(force=True)
-    watcher.get_by_role("tab", name="Law").click()
+    _click(watcher, "tab", "Law")
     law_box = watcher.locator("label", has_text="Law").first.locator("xpath=ancestor::div[.//input][1]//input").first
     assert law_box.is_disabled()
     # a page that sends the update anyway (a forged message) is refused and told
@@ -205,7 +211,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
     assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4
     holder.close()  # the holder leaves: control is free again
     assert wait_until(lambda: app.lock.holder is None)
-    watcher.get_by_role("button", name="Take control").click()
+    _click(watcher, "button", "Take control")
     assert wait_until(lambda: app.lock.holder is not None)
     _release(watcher, app)
     watcher.close()
@@ -214,7 +220,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
 def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_server(browser, app, tmp_path):
     page = _open(browser, app)
     _take(page, app)
-    page.get_by_role("tab", name="Run").click()
+    _click(page, "tab", "Run")
     written = []
 
     def audit(event, args):  # every file this process opens for writing
@@ -225,13 +231,13 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     marker.write_text("")
     sys.addaudithook(audit)
     watch = [REPO, Path.home(), Path.cwd()]
-    page.get_by_role("button", name="Start recording the master path").click()
+    _click(page, "button", "Start recording the master path")
     assert wait_until(lambda: app.session.latest.recording)
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.03, 0.0], steps=15)
     time.sleep(1.0)
     with page.expect_download(timeout=20_000) as download:
-        page.get_by_role("button", name="Stop and download the master path").click()
+        _click(page, "button", "Stop and download the master path")
     content = Path(download.value.path()).read_text().splitlines()
     recording_over = list(written)
     written.append("(audit hooks cannot be removed: this list is no longer read)")
@@ -266,9 +272,9 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
 def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(browser, app, name, content, reason):
     page = _open(browser, app)
     _take(page, app)
-    page.get_by_role("tab", name="Run").click()
+    _click(page, "tab", "Run")
     with page.expect_file_chooser() as chooser:
-        page.get_by_role("button", name="Replay a path CSV...").click()
+        _click(page, "button", "Replay a path CSV...")
     chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
     page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
     page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=10_000)
@@ -309,18 +315,18 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
 
     page = _open(browser, app)
     _take(page, app)
-    page.get_by_role("tab", name="Run").click()
-    page.get_by_role("button", name="Reset to home").click()
-    page.get_by_role("tab", name="Task").click()
-    page.get_by_role("button", name="Start task").click()
+    _click(page, "tab", "Run")
+    _click(page, "button", "Reset to home")
+    _click(page, "tab", "Task")
+    _click(page, "button", "Start task")
     page.get_by_text("Target 1", exact=False).first.wait_for(timeout=10_000)
     page.wait_for_timeout(3000)  # the arm settles at home: target 1 straight ahead at 57 mm
     room_fps = page.evaluate(FRAME_COUNTER, 2000)
     room, _ = _canvas_pixels(page)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "room_view.png"))  # committed as docs/patient/room_view.png
-    page.get_by_role("tab", name="View").click()
-    page.get_by_role("checkbox", name="Endoscope view").check()
+    _click(page, "tab", "View")
+    _click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: app.values["camera_frame"])  # the handle now moves the picture
     page.wait_for_timeout(4000)
     scope_fps = page.evaluate(FRAME_COUNTER, 2000)
@@ -342,14 +348,14 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
     assert yellow.sum() > 5
     # unticked: the page's room camera is back
-    page.get_by_role("checkbox", name="Endoscope view").uncheck()
+    _click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
     client = app.server.get_clients()[app.lock.holder]
     assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
 
-    page.get_by_role("tab", name="Run").click()
+    _click(page, "tab", "Run")
     with page.expect_download(timeout=60_000) as download:
-        page.get_by_role("button", name="Download session log").click()
+        _click(page, "button", "Download session log")
     assert download.value.suggested_filename.endswith(".mcap")
     with open(download.value.path(), "rb") as stream:
         reader = make_reader(stream)
@@ -375,7 +381,7 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
 ):
     page = _open(browser, app)
     _take(page, app)
-    page.get_by_role("tab", name=tab).click()
+    _click(page, "tab", tab)
     box = _text_box(page, label)
     before = box.input_value()
     box.fill(text)
