@@ -134,6 +134,7 @@ class TelemanipApp:
         self._values_lock = threading.RLock()
         self._endoscope_view: dict[int, float | None] = {}
         self._view_lock = threading.Lock()  # a page leaving the scope vs the display loop moving its camera
+        self._scope_drawn: tuple | None = None  # (tip pose, optics) the light and scope cameras were last put at
         self.frames_drawn = 0
         self.last_frame_time = 0.0
         self._motion_probe: tuple[float, np.ndarray] | None = None
@@ -694,13 +695,19 @@ class TelemanipApp:
             self.scene.add_trail_point(tip_world)
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
-            self.anatomy.follow_scope(tip_pose, self._holder_optics())
-            with self._view_lock:
-                clients = self.server.get_clients()
-                for client_id, optics in self._endoscope_view.items():
-                    client = clients.get(client_id)
-                    if optics is not None and client is not None:
-                        self.anatomy.look_through_scope(client, tip_pose, optics)
+            # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
+            optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())))
+            moved = self._scope_drawn is None or optics_key != self._scope_drawn[1]
+            moved = moved or not np.array_equal(tip_pose, self._scope_drawn[0])
+            if moved:
+                self._scope_drawn = (tip_pose, optics_key)
+                self.anatomy.follow_scope(tip_pose, optics_key[0])
+                with self._view_lock:
+                    clients = self.server.get_clients()
+                    for client_id, optics in self._endoscope_view.items():
+                        client = clients.get(client_id)
+                        if optics is not None and client is not None:
+                            self.anatomy.look_through_scope(client, tip_pose, optics)
         self.frames_drawn += 1
         self.last_frame_time = time.perf_counter()
         probe = self._motion_probe
