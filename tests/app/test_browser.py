@@ -46,6 +46,7 @@ def browser():
 
 def _open(browser, app, viewport=(1280, 800)):
     page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
+    page.set_default_timeout(120_000)  # each click waits for a frame of a software-rendered page
     page.add_init_script(CAPTURE_SOCKETS)
     page.goto(app.url)
     # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
