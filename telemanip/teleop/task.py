@@ -24,7 +24,8 @@ from telemanip.model.endoscope_camera import EndoscopeCamera
 
 #: Directions of the default targets from the trocar: (angle from the trocar axis [deg],
 #: azimuth about it [deg], 0 = towards the head). Each target is where that ray meets tissue.
-DEFAULT_TARGET_RAYS = ((0.0, 0.0), (10.0, 60.0), (20.0, 300.0), (16.0, 240.0), (20.0, 120.0))
+# target 1 lies off the trocar axis, so the home pose (looking down the axis) does not already centre it
+DEFAULT_TARGET_RAYS = ((8.0, 0.0), (10.0, 60.0), (20.0, 300.0), (16.0, 240.0), (20.0, 120.0))
 
 
 @dataclass(frozen=True)

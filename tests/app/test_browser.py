@@ -44,9 +44,24 @@ def browser():
         chromium.close()
 
 
+_OPEN_PAGES = []
+
+
+@pytest.fixture(autouse=True)
+def _pages_closed_after_each_test(app):
+    """A test that fails mid-way leaves its page holding control; close it so the next test starts free."""
+    yield
+    while _OPEN_PAGES:
+        page = _OPEN_PAGES.pop()
+        if not page.is_closed():
+            page.close()
+    assert wait_until(lambda: app.lock.holder is None)
+
+
 def _open(browser, app, viewport=(1280, 800)):
     page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
     page.set_default_timeout(120_000)  # each click waits for a frame of a software-rendered page
+    _OPEN_PAGES.append(page)
     page.add_init_script(CAPTURE_SOCKETS)
     page.goto(app.url)
     # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
@@ -185,7 +200,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
         _click(watcher, "tab", tab)
         watcher.wait_for_timeout(300)
         inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
-        assert inputs.count() > 0 or tab == "Run", tab
+        assert inputs.count() > 0 or tab in ("Run", "Task"), tab  # these two hold buttons only
         for i in range(inputs.count()):
             assert inputs.nth(i).is_disabled(), (tab, inputs.nth(i).evaluate("e => e.outerHTML")[:200])
         for name in names:
@@ -321,7 +336,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     _click(page, "tab", "Task")
     _click(page, "button", "Start task")
     page.get_by_text("Target 1", exact=False).first.wait_for(timeout=10_000)
-    page.wait_for_timeout(3000)  # the arm settles at home: target 1 straight ahead at 57 mm
+    page.wait_for_timeout(3000)  # the arm settles at home: target 1 ahead at 53 mm, 22 mm off the axis
     room_fps = page.evaluate(FRAME_COUNTER, 2000)
     room, _ = _canvas_pixels(page)
     ARTIFACTS.mkdir(exist_ok=True)
@@ -340,11 +355,21 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # reds dominate inside the patient (tissue), unlike the grey room
     red = (pixels[..., 0] > pixels[..., 2] + 25).mean()
     assert red > 0.5 and red > 2 * (room[..., 0] > room[..., 2] + 25).mean()
-    # the current target (cyan: blue above red, which no tissue colour is) lies in the middle of the picture
+    # the current target (cyan: blue above red, which no tissue colour is) is drawn where the scope's
+    # camera model projects it: the page's picture is what the scope sees
+    task = app.task.task
+    assert task.current == 0  # the home pose does not already centre target 1
+    tip_pose = app.task._to_trocar @ app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
+    xy, depth = task.camera.image_coordinates(task.camera.pose(tip_pose), task.targets[0].position)
+    expected_row, expected_col = h / 2 - xy[0, 1] * h / 2, w / 2 + xy[0, 0] * h / 2
+    assert depth[0] > 0.0 and 0.2 < np.hypot(*xy[0]) < 0.9, xy  # in the picture, off its centre
     cyan = (pixels[..., 2] > pixels[..., 0] + 60) & (pixels[..., 1] > 100)
     assert cyan.sum() > 20
     rows, cols = np.nonzero(cyan)
-    assert abs(rows.mean() - h / 2) < 0.1 * h and abs(cols.mean() - w / 2) < 0.1 * w
+    assert abs(rows.mean() - expected_row) < 0.05 * h and abs(cols.mean() - expected_col) < 0.05 * h, (
+        (rows.mean(), cols.mean()),
+        (expected_row, expected_col),
+    )
     # a pending target (yellow) shows too
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
     assert yellow.sum() > 5

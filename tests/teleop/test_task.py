@@ -69,24 +69,34 @@ def test_cli_scores_a_scripted_path_through_the_live_pipeline(tmp_path, capsys):
     from telemanip.teleop.patient import default_patient
 
     patient = default_patient()
-    goal = patient.targets[1].position - 0.05 * patient.targets[1].position / np.linalg.norm(
-        patient.targets[1].position
-    )
-    rows = ["t,x,y,z", "0,0,0,0.1"]
-    for s in np.linspace(0.0, 1.0, 21)[1:]:
-        blend = 10 * s**3 - 15 * s**4 + 6 * s**5
-        p = np.array([0.0, 0.0, 0.1]) + blend * (goal - np.array([0.0, 0.0, 0.1]))
-        rows.append(f"{1.0 + 1.5 * s:.4f},{p[0]:.7f},{p[1]:.7f},{p[2]:.7f}")
-    rows.append(f"5.0,{goal[0]:.7f},{goal[1]:.7f},{goal[2]:.7f}")
+
+    def viewpoint(target):
+        """The tip 50 mm short of the target on its ray from the trocar (the scope looks straight at it)."""
+        p = target.position
+        return p - 0.05 * p / np.linalg.norm(p)
+
+    home = np.array([0.0, 0.0, 0.1])
+    rows, last = ["t,x,y,z", "0,0,0,0.1"], home
+    # home -> target 1 during 1.0-2.5 s, hold; -> target 2 during 4.0-5.5 s, hold to 7.0 s
+    for start, goal in ((1.0, viewpoint(patient.targets[0])), (4.0, viewpoint(patient.targets[1]))):
+        for s in np.linspace(0.0, 1.0, 21):
+            blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+            p = last + blend * (goal - last)
+            rows.append(f"{start + 1.5 * s:.4f},{p[0]:.7f},{p[1]:.7f},{p[2]:.7f}")
+        last = goal
+    rows.append(f"7.0,{last[0]:.7f},{last[1]:.7f},{last[2]:.7f}")
     path = tmp_path / "task.csv"
     path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "score.json"
     assert main(["task", "--path", str(path), "--json", str(out)]) == 0
     score = json.loads(out.read_text())
-    # target 1 is seen centred from the home pose: done after the 1 s hold; target 2 once the move ends
+    # each target is centred at the latest when its move ends (2.5 s, 5.5 s), never before its move
+    # starts, and is done after a 1 s hold; target 3 is never visited
     assert score["completed"] == 2 and not score["finished"]
-    assert score["target_times_s"][0] == pytest.approx(1.0, abs=0.011)
-    assert 1.0 + 1.5 - 1.0 < score["target_times_s"][1] < 1.5 + 1.0 + 1.0
+    done_1 = score["target_times_s"][0]
+    done_2 = done_1 + score["target_times_s"][1]
+    assert 1.0 + 1.0 < done_1 <= 2.5 + 1.0 + 0.05
+    assert 4.0 + 1.0 < done_2 <= 5.5 + 1.0 + 0.05
     assert score["max_rcm_error_mm"] < 0.25 and score["fixture_hits"] == 0
     assert "targets 2/5" in capsys.readouterr().out
     assert main(["task", "--path", str(tmp_path / "missing.csv")]) == 2
