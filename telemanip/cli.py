@@ -13,9 +13,11 @@ import tempfile
 from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS
+from telemanip.controllers.estimators import ESTIMATORS
 from telemanip.errors import TelemanipError
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, parse_amplitude
 from telemanip.sim.metrics import RunMetrics
+from telemanip.sim.servo import PROFILES, ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -44,6 +46,54 @@ def _int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
 
 
+def _add_servo_arguments(parser: argparse.ArgumentParser) -> None:
+    """The servo-loop options every simulating command shares."""
+    parser.add_argument(
+        "--servo", default="realistic", help=f"servo loop between law and plant: {' | '.join(PROFILES)} (realistic)"
+    )
+    parser.add_argument("--delay-steps", type=_int, default=None, help="torque delay [samples] (realistic: 1)")
+    parser.add_argument(
+        "--current-loop-ms", type=_float, default=None, help="current-loop time constant [ms] (realistic: 0.5)"
+    )
+    parser.add_argument(
+        "--velocity-estimator",
+        default=None,
+        help=f"none (true velocity) | {' | '.join(ESTIMATORS)} (realistic: the law's default)",
+    )
+    parser.add_argument(
+        "--estimator-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a parameter of the velocity estimator (repeatable)",
+    )
+
+
+def servo_from(args: argparse.Namespace, substeps: int | None = None) -> ServoConfig:
+    """The :class:`ServoConfig` of the servo options (validated: bad values raise ConfigurationError)."""
+    params = []
+    for item in args.estimator_param:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if not sep or not name.strip() or value is None:
+            raise _UsageError(f"--estimator-param {item!r} must read NAME=NUMBER")
+        params.append((name.strip(), value))
+    tau = None if args.current_loop_ms is None else args.current_loop_ms * 1e-3
+    if tau is not None and not math.isfinite(tau):
+        raise _UsageError(f"--current-loop-ms {args.current_loop_ms!r} must be a finite number")
+    return ServoConfig(
+        profile=args.servo,
+        delay_steps=args.delay_steps,
+        current_loop_tau=tau,
+        substeps=substeps,
+        velocity_estimator=args.velocity_estimator,
+        estimator_params=tuple(params),
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``telemanip`` command."""
     parser = _Parser(prog="telemanip", description="PUMA 560 endoscope telemanipulator simulator")
@@ -68,7 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-friction", action="store_true", help="leave friction out of the plant")
     run.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise")
     run.add_argument("--payload", type=_float, default=0.0, help="unknown tip payload [kg] (default 0)")
-    run.add_argument("--substeps", type=_int, default=1, help="plant sub-steps per 1 ms control period")
+    run.add_argument(
+        "--substeps", type=_int, default=None, help="plant sub-steps per 1 ms control period (ideal 1, realistic 4)"
+    )
     run.add_argument("--integrator", default="semi_implicit_euler", help="semi_implicit_euler | rk4")
     run.add_argument(
         "--gain",
@@ -77,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="set a gain of the law: one number or six comma-separated ones (repeatable; see `telemanip gains`)",
     )
+    _add_servo_arguments(run)
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
 
@@ -88,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--steps", type=_int, default=2000, help="steps per timed repeat (default 2000)")
     bench.add_argument("--repeats", type=_int, default=7, help="timed repeats per law (default 7)")
     bench.add_argument("--profile", default=None, metavar="LAW", help="also print where LAW's step spends its time")
+    _add_servo_arguments(bench)
 
     sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
     sweep.add_argument("--laws", default="pd_ctc,afsmc_ctc", help="comma-separated laws (default pd_ctc,afsmc_ctc)")
@@ -100,6 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--backend", default="local", help="local | ray (default local)")
     sweep.add_argument("--address", default=None, help="Ray cluster address to join (default: a local Ray)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_servo_arguments(sweep)
 
     serve = commands.add_parser("serve", help="start the browser teleoperation app")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
@@ -111,6 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--no-robustness", action="store_true", help="skip the other circles and seeds")
     compare.add_argument("--no-figures", action="store_true", help="write no PNG files")
     compare.add_argument("--quiet", action="store_true", help="no progress lines")
+    compare.add_argument(
+        "--frontier",
+        action="store_true",
+        help="also run every law over a range of bandwidths (tip error vs chattering)",
+    )
     return parser
 
 
@@ -146,18 +206,33 @@ def _config_from(args: argparse.Namespace) -> ExperimentConfig:
         friction=not args.no_friction,
         sensor_noise=args.sensor_noise,
         payload_mass=args.payload,
-        substeps=args.substeps,
         integrator=args.integrator,
         gains=parse_gains(args.gain),
+        servo=servo_from(args, args.substeps),
     )
 
 
-def format_table(metrics: RunMetrics, config: ExperimentConfig) -> str:
+def servo_line(record: dict) -> str:
+    """One line saying what the servo loop was, from :meth:`ServoLoop.describe`."""
+    if record["velocity_estimator"] == "none":
+        velocity = "true velocity"
+    else:
+        params = ", ".join(f"{k} {v:g}" for k, v in record["estimator_params"].items())
+        velocity = f"velocity from {record['velocity_estimator']}" + (f" ({params})" if params else "")
+    encoders = "encoder angles" if record["quantize"] else "true angles"
+    return (
+        f"servo {record['profile']}: delay {record['delay_steps']} samples, current loop "
+        f"{1e3 * record['current_loop_tau']:g} ms, {record['substeps']} plant sub-steps, {encoders}, {velocity}"
+    )
+
+
+def format_table(metrics: RunMetrics, config: ExperimentConfig, servo: dict | None = None) -> str:
     """A readable summary of a run, every number with its unit."""
     joints = "".join(f"{'joint ' + str(j + 1):>11}" for j in range(6))
     lines = [
         f"controller {config.controller}, scenario {config.scenario}, {metrics.sim_time_s:g} s simulated, "
         f"uncertainty {config.uncertainty:g}, disturbance {config.disturbance}, seed {config.seed}",
+        *([servo_line(servo)] if servo else []),
         f"{'':26}{joints}",
         f"{'mean |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_mean_rad),
         f"{'max |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_max_rad),
@@ -202,18 +277,19 @@ def run_command(args: argparse.Namespace) -> int:
     """``telemanip run``: build, run, print, write."""
     config = _config_from(args)
     simulation = build_simulation(config)
+    servo_record = simulation.servo.describe()
 
     def progress(line: str) -> None:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
     metrics = simulation.run(config.duration, progress=progress)
-    payload = _finite({**metrics.to_dict(), "configuration": config.to_dict()})
+    payload = _finite({**metrics.to_dict(), "configuration": config.to_dict(), "servo": servo_record})
     if not args.quiet and args.json_out != "-":
-        print(format_table(metrics, config))
+        print(format_table(metrics, config, servo_record))
     if args.json_out == "-":
         if not args.quiet:
-            print(format_table(metrics, config), file=sys.stderr)
+            print(format_table(metrics, config, servo_record), file=sys.stderr)
         json.dump(payload, sys.stdout, indent=2)
         sys.stdout.write("\n")
     elif args.json_out:
@@ -243,10 +319,13 @@ def bench_command(args: argparse.Namespace) -> int:
         raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
     if args.profile is not None and args.profile not in CONTROLLERS:
         raise _UsageError(f"unknown controller {args.profile!r}; known: {', '.join(CONTROLLERS)}")
-    result = run_bench(steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr))
+    servo = servo_from(args)
+    result = run_bench(
+        steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), servo=servo
+    )
     print(format_bench(result))
     if args.profile:
-        print(profile_law(args.profile))
+        print(profile_law(args.profile, servo=servo))
     if args.json_out:
         _write_json_atomically(Path(args.json_out), _finite(result))
     return 0
@@ -269,6 +348,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         _list(args.amplitude, float, "--amplitude"),
         args.seeds,
         args.duration,
+        servo_from(args),
     )
     out = Path(args.out)
 

@@ -159,3 +159,39 @@ def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, caps
         for stem in ("tip_xyz", "errors"):
             png = out / f"{stem}_{condition}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_run_json_records_the_whole_servo_configuration(capsys):
+    argv = ["run", "--duration", "0.2", "--json", "-", "--delay-steps", "2", "--current-loop-ms", "0.25"]
+    argv += ["--velocity-estimator", "levant", "--estimator-param", "L=8"]
+    assert main(argv) == 0
+    servo = json.loads(capsys.readouterr().out)["servo"]
+    assert servo["profile"] == "realistic" and servo["delay_steps"] == 2 and servo["substeps"] == 4
+    assert servo["current_loop_tau"] == pytest.approx(0.25e-3) and servo["quantize"] is True
+    assert servo["velocity_estimator"] == "levant" and servo["estimator_params"] == {"L": 8.0}
+    assert servo["encoder_counts_per_joint_degree"] == pytest.approx([173.92, 239.59, 149.18, 211.21, 199.79, 106.51])
+
+
+def test_run_json_of_the_ideal_profile_says_no_estimator_runs(capsys):
+    assert main(["run", "--duration", "0.1", "--json", "-", "--servo", "ideal"]) == 0
+    servo = json.loads(capsys.readouterr().out)["servo"]
+    assert servo["profile"] == "ideal" and servo["velocity_estimator"] == "none" and servo["delay_steps"] == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--servo", "perfect"], "'perfect'"),
+        (["--delay-steps", "-1"], "-1"),
+        (["--current-loop-ms", "nan"], "nan"),
+        (["--velocity-estimator", "kalman"], "'kalman'"),
+        (["--estimator-param", "bandwidth=fast"], "bandwidth=fast"),
+        (["--estimator-param", "gain=3"], "'gain'"),
+    ],
+)
+def test_bad_servo_options_give_one_line_exit_2_and_no_file(tmp_path, capsys, args, named):
+    out = tmp_path / "run.json"
+    assert main(["run", "--duration", "0.1", "--json", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and named in err
+    assert not out.exists()

@@ -11,6 +11,7 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
+from telemanip.controllers.estimators.base import VelocityEstimator
 from telemanip.errors import ConfigurationError
 from telemanip.model.robot import Robot
 from telemanip.model.signals import JointReference, Measurement
@@ -64,6 +65,11 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
     gains_spec: ClassVar[tuple[Gain, ...]] = ()
+    #: The velocity estimator this law runs on in the realistic servo loop, and its parameters.
+    default_estimator: ClassVar[str] = "observer"
+    default_estimator_params: ClassVar[dict[str, float]] = {}
+    #: The loop's velocity estimator (set by the loop; None in the ideal loop): a law may read its state.
+    estimator: "VelocityEstimator | None" = None
 
     def __init__(self, model: Robot, dt: float = 1e-3, **gains: float | np.ndarray) -> None:
         if not (np.isfinite(dt) and dt > 0.0):

@@ -1,26 +1,67 @@
 """One simulation loop for the browser app, the CLI and the tests alike.
 
-A :class:`Simulation` composes the plant, a reference source, a controller, the
-supervisor hooks and the metrics. Each :meth:`Simulation.step` is one control
-period: measure, look up the reference, compute the torque, let the hooks check
-it, step the plant, update the metrics.
+A :class:`Simulation` composes the plant behind its servo loop, a reference source,
+a controller, the supervisor hooks and the metrics. Each :meth:`Simulation.step` is
+one control period: read the encoders and estimate the velocity (or, in the ideal
+loop, read the true state), look up the reference, compute the torque, let the hooks
+check it, send it through the servo loop to the plant, update the metrics.
+
+The loop owns the velocity estimator, not the law: it feeds the estimator the torque
+actually commanded (after the hooks and saturation), and keeps it across a law
+switch so that the new law starts from a converged estimate. The active law can read
+the estimator's state through ``controller.estimator``.
 """
 
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
 
 from telemanip.controllers.base import Controller
+from telemanip.controllers.estimators import VelocityEstimator, make_estimator
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import TrocarKinematics
 from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
 from telemanip.sim.plant import Plant
 from telemanip.sim.reference import ReferenceSource
+from telemanip.sim.servo import ServoConfig, ServoLoop
+
+
+def make_servo(plant: Plant, config: ServoConfig, controller: Controller) -> tuple[ServoLoop, VelocityEstimator | None]:
+    """The servo loop around ``plant`` and the velocity estimator the controller side runs.
+
+    Args:
+        plant: the true robot, built with the resolved config's sub-steps.
+        config: the servo settings; None fields resolve to the profile's values, and the
+            estimator to the law's default (``controller.default_estimator``).
+        controller: the law (its nominal model and control period build the estimator).
+
+    Returns:
+        The servo loop and the estimator, or None where the loop reads the true velocity.
+
+    Raises:
+        ConfigurationError: an unknown estimator or a bad parameter.
+    """
+    law_default = controller.default_estimator
+    resolved = config.resolved(plant.robot.drive, law_default)
+    servo = ServoLoop(plant, resolved)
+    if resolved.velocity_estimator == "none":
+        if resolved.estimator_params:
+            raise ConfigurationError(
+                f"estimator parameters {dict(resolved.estimator_params)!r} given, but no velocity estimator runs"
+            )
+        return servo, None
+    params = dict(controller.default_estimator_params) if resolved.velocity_estimator == law_default else {}
+    params.update(dict(resolved.estimator_params))
+    estimator = make_estimator(
+        resolved.velocity_estimator, controller.model, controller.dt, resolved.delay_steps, **params
+    )
+    servo.config = replace(resolved, estimator_params=tuple(sorted(estimator.params.items())))  # every value used
+    return servo, estimator
 
 
 class TorqueHook(Protocol):
@@ -71,6 +112,9 @@ class Simulation:
         reference: the joint reference source.
         kinematics: trocar kinematics of the nominal robot (for tip and RCM metrics).
         hooks: supervisor stages applied in order to the controller's torque.
+        servo: the servo loop around ``plant``; None: the ideal loop (true state, torque at once).
+        estimator: the velocity estimator the controller side runs on the encoder angles;
+            None: the controller reads the plant's (true or noisy) velocity.
     """
 
     def __init__(
@@ -80,9 +124,17 @@ class Simulation:
         reference: ReferenceSource,
         kinematics: TrocarKinematics,
         hooks: Sequence[TorqueHook] = (),
+        servo: ServoLoop | None = None,
+        estimator: VelocityEstimator | None = None,
     ) -> None:
-        self.plant = plant
+        self.servo = servo or ServoLoop(
+            plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive)
+        )
+        if self.servo.plant is not plant:
+            raise ConfigurationError("the servo loop drives another plant than the simulation's")
+        self.estimator = estimator
         self.controller = controller
+        controller.estimator = estimator
         self.reference = reference
         self.kinematics = kinematics
         self.hooks = list(hooks)
@@ -91,6 +143,33 @@ class Simulation:
         self._blend_pending = False
         self._blend_offset: np.ndarray | None = None
         self._blend_decay = 0.0
+        self._last_command = np.zeros(6)
+
+    @property
+    def plant(self) -> Plant:
+        """The true robot behind the servo loop."""
+        return self.servo.plant
+
+    def set_servo(self, servo: ServoLoop, estimator: VelocityEstimator | None) -> None:
+        """Put a new servo loop (and its plant) and estimator in place, e.g. after new plant settings.
+
+        The old estimator is kept when the new one is of the same kind, so the estimate stays continuous.
+        """
+        if (
+            estimator is not None
+            and type(estimator) is type(self.estimator)
+            and estimator.params == self.estimator.params
+        ):
+            estimator = self.estimator
+        self.servo = servo
+        self.estimator = estimator
+        self.controller.estimator = estimator
+
+    def restart(self) -> None:
+        """The plant was reset: empty the servo loop's delay and lag and restart the estimator."""
+        self.servo.reset()
+        if self.estimator is not None:
+            self.estimator.reset()
 
     @property
     def dt(self) -> float:
@@ -121,11 +200,16 @@ class Simulation:
             self._blend_pending = True
             self._blend_decay = math.exp(-self.dt / blend_time)
         self.controller = controller
+        controller.estimator = self.estimator
 
     def step(self) -> None:
         """One control period."""
-        k = self.plant.steps
-        measurement = self.plant.measure()
+        plant = self.servo.plant
+        k = plant.steps
+        if self.estimator is None:
+            measurement = plant.measure()
+        else:
+            measurement = self.estimator.update(plant.t, self.servo.angles())
         reference = self.reference.at(k)
         tau = self.controller(measurement, reference)
         if self._blend_pending or self._blend_offset is not None:
@@ -138,14 +222,17 @@ class Simulation:
                 f"controller {self.controller.name} commanded {tau[j]!r} N m at joint {j + 1}, "
                 f"t = {self.plant.t:.4f} s; the plant was not stepped"
             )
-        applied = self.plant.step(tau)
-        self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, self.plant.last_saturated_any)
+        applied = self.servo.step(tau)
+        self._last_command = applied
+        if self.estimator is not None:
+            self.estimator.commanded(applied)
+        self.metrics.update(plant.q, self.reference.at(k + 1), applied, self.servo.last_saturated_any)
 
     def _blended(self, tau: np.ndarray) -> np.ndarray:
         """Bumpless transfer: the new law's torque plus the decaying difference to the old one's."""
         if self._blend_pending:
             self._blend_pending = False
-            self._blend_offset = self.plant.last_torque - tau if self.plant.steps else None
+            self._blend_offset = self._last_command - tau if self.plant.steps else None
         if self._blend_offset is None:
             return tau
         tau = tau + self._blend_offset
@@ -223,7 +310,7 @@ class Simulation:
             tip_error=float(np.linalg.norm(tip - reference.tip)),
             rcm_error=rcm,
             tau=self.plant.last_torque.copy(),
-            saturated=self.plant.last_saturated.copy(),
+            saturated=self.servo.last_saturated.copy(),
             controller=self.controller.name,
             signals=dict(self.controller.signals),
         )

@@ -22,6 +22,7 @@ class DriveData:
         torque_limit: peak joint torque the drive can deliver [N m].
         velocity_limit: joint speed limit [rad/s].
         encoder_resolution: joint angle of one encoder count [rad].
+        current_loop_time_constant: time constant of the drive's first-order current loop [s] (an assumption).
         assumptions: text stating what the limits rest on.
     """
 
@@ -33,6 +34,7 @@ class DriveData:
     torque_limit: np.ndarray
     velocity_limit: np.ndarray
     encoder_resolution: np.ndarray
+    current_loop_time_constant: float = 0.0
     assumptions: tuple[str, ...] = ()
 
     @classmethod
@@ -51,13 +53,21 @@ class DriveData:
             tc_neg = np.array(raw["coulomb_friction_negative_N_m"], float)
             peak = np.array(raw["motor_peak_torque_N_m"], float)
             speed = np.array(raw["motor_max_speed_rad_per_s"], float)
-            counts = np.array(raw["encoder_counts_per_motor_rev"], float)
+            counts_per_degree = np.array(raw["encoder_counts_per_joint_degree"], float)
+            current_loop = float(raw["current_loop_time_constant_s"])
         except KeyError as missing:
             raise ConfigurationError(f"drive data {path} lacks the key {missing}") from None
         abs_gear = np.abs(gear)
-        for name, values in (("gear_ratio", abs_gear), ("motor_peak_torque_N_m", peak), ("motor_max_speed", speed)):
+        for name, values in (
+            ("gear_ratio", abs_gear),
+            ("motor_peak_torque_N_m", peak),
+            ("motor_max_speed", speed),
+            ("encoder_counts_per_joint_degree", counts_per_degree),
+        ):
             if values.shape != (6,) or not np.all(values > 0):
                 raise ConfigurationError(f"drive data {path}: {name} must be six positive numbers, got {values}")
+        if not (np.isfinite(current_loop) and current_loop >= 0.0):
+            raise ConfigurationError(f"drive data {path}: current_loop_time_constant_s {current_loop!r} must be >= 0")
         return cls(
             gear_ratio=gear,
             armature=motor_inertia * gear**2,
@@ -66,7 +76,8 @@ class DriveData:
             coulomb_negative=abs_gear * tc_neg,
             torque_limit=peak * abs_gear,
             velocity_limit=speed / abs_gear,
-            encoder_resolution=2.0 * np.pi / (counts * abs_gear),
+            encoder_resolution=np.deg2rad(1.0 / counts_per_degree),
+            current_loop_time_constant=current_loop,
             assumptions=tuple(raw.get("assumptions", ())),
         )
 

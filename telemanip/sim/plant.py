@@ -218,13 +218,52 @@ class Plant:
         self.last_torque = tau
         disturbance = self.disturbance
         tau_total = tau if disturbance.kind == "none" else tau + disturbance.torque(self.t, self._dt)
+        self._integrate([tau_total] * self._substeps)
+        return tau
+
+    def step_substeps(self, torques: np.ndarray) -> np.ndarray:
+        """Advance one control period under a torque that changes at every sub-step.
+
+        This is how the servo loop drives the plant: the drive's current loop moves the
+        delivered torque within the control period. No saturation here: the servo loop
+        clips the command before its current loop, whose output stays within the limits.
+
+        Args:
+            torques: (substeps, 6) joint torques the drives deliver, one row per sub-step [N m].
+
+        Returns:
+            Their mean over the period [N m].
+
+        Raises:
+            PlantDivergenceError: a torque is not finite (the plant is not stepped) or the
+                state became non-finite or ran away.
+        """
+        torques = np.asarray(torques, float)
+        if torques.shape != (self._substeps, 6):
+            raise ConfigurationError(f"sub-step torques must have shape ({self._substeps}, 6), got {torques.shape}")
+        if not math.isfinite(torques.sum()):
+            i, j = np.argwhere(~np.isfinite(torques))[0]
+            raise PlantDivergenceError(
+                f"non-finite torque {torques[i, j]!r} at joint {j + 1}, t = {self.t:.4f} s; plant not stepped"
+            )
+        self.last_torque = torques.mean(axis=0)
+        self.last_saturated = np.zeros(6, bool)
+        self.last_saturated_any = False
+        disturbance = self.disturbance
+        if disturbance.kind != "none":
+            torques = torques + disturbance.torque(self.t, self._dt)
+        self._integrate(list(torques))
+        return self.last_torque
+
+    def _integrate(self, tau_totals: list[np.ndarray]) -> None:
+        """Integrate one control period, sub-step i under the total joint torque ``tau_totals[i]`` [N m]."""
         q, v, h = self.q, self.v, self._h
         if self._semi_implicit:
-            for _ in range(self._substeps):
+            for tau_total in tau_totals:
                 v = v + h * self._acceleration(q, v, tau_total)
                 q = q + h * v
         else:
-            for _ in range(self._substeps):
+            for tau_total in tau_totals:
                 a1 = self._acceleration(q, v, tau_total)
                 q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
                 a2 = self._acceleration(q2, v2, tau_total)
@@ -249,7 +288,6 @@ class Plant:
                 f"(runaway above {self._runaway[j]:.3g} rad/s)"
             )
         self.q, self.v = q, v
-        return tau
 
     def measure(self) -> Measurement:
         """The joint sensors' reading of the current state."""

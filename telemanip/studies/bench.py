@@ -1,8 +1,9 @@
 """``telemanip bench``: microseconds per 1 ms control step for every law, against Robotics Toolbox.
 
-A step is what the real-time loop runs: measure, reference lookup, the law, the
-plant (pin.aba with friction, stops, saturation, disturbance) and the metrics (tip
-and RCM through forward kinematics). The joint reference is solved before timing.
+A step is what the real-time loop runs: read the encoders and estimate the velocity,
+reference lookup, the law, the servo loop (delay, saturation, current loop) and the
+plant (pin.aba with friction, stops and disturbance, 4 sub-steps in the realistic
+loop), and the metrics (tip and RCM through forward kinematics). The joint reference is solved before timing.
 
 The outside reference is the same closed loop written with Robotics Toolbox for
 Python's ``Puma560``: ``rne`` for a PD computed-torque law, ``accel`` for the plant,
@@ -21,6 +22,7 @@ import numpy as np
 
 from telemanip.controllers import CONTROLLERS
 from telemanip.sim.reference import TrajectoryReference
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -59,10 +61,16 @@ def _time(run_steps: Callable[[int], None], steps: int, repeats: int, name: str,
 
 
 def time_law(
-    name: str, steps: int = 2000, repeats: int = 7, reference: TrajectoryReference | None = None
+    name: str,
+    steps: int = 2000,
+    repeats: int = 7,
+    reference: TrajectoryReference | None = None,
+    servo: ServoConfig | None = None,
 ) -> StepTiming:
     """Time ``name`` on the default experiment (circle, 20 % uncertainty, friction, sine disturbance)."""
-    config = ExperimentConfig(controller=name, duration=(repeats + 1) * steps * 1e-3 + 1.0)
+    config = ExperimentConfig(
+        controller=name, duration=(repeats + 1) * steps * 1e-3 + 1.0, servo=servo or ServoConfig()
+    )
     simulation = build_simulation(config, reference)
     simulation.reference.prepare(int(config.duration / config.dt) + 2)
 
@@ -98,9 +106,9 @@ def time_roboticstoolbox(reference: TrajectoryReference, steps: int = 2000, repe
     return _time(run_steps, steps, repeats, "roboticstoolbox", dt)
 
 
-def profile_law(name: str, steps: int = 3000, top: int = 14) -> str:
+def profile_law(name: str, steps: int = 3000, top: int = 14, servo: ServoConfig | None = None) -> str:
     """Where one law's step spends its time: cProfile's table, sorted by own time."""
-    config = ExperimentConfig(controller=name, duration=steps * 1e-3 + 1.0)
+    config = ExperimentConfig(controller=name, duration=steps * 1e-3 + 1.0, servo=servo or ServoConfig())
     simulation = build_simulation(config)
     simulation.reference.prepare(steps + 2)
     profiler = cProfile.Profile()
@@ -118,15 +126,18 @@ def run_bench(
     steps: int = 2000,
     repeats: int = 7,
     progress: Callable[[str], None] | None = None,
+    servo: ServoConfig | None = None,
 ) -> dict:
-    """Time every law and the Robotics Toolbox loop in one run; ratios are to the toolbox loop."""
+    """Time every law (on the servo loop ``servo``, the realistic one by default) and the Robotics
+    Toolbox loop (ideal: no estimator, no delay, one plant step) in one run; ratios are to the toolbox loop."""
     say = progress or (lambda line: None)
-    config = ExperimentConfig()
+    servo = servo or ServoConfig()
+    config = ExperimentConfig(servo=servo)
     reference = build_simulation(config).reference
     reference.prepare((repeats + 2) * steps + 1000)
     timings = []
     for name in laws:
-        timings.append(time_law(name, steps, repeats, reference))
+        timings.append(time_law(name, steps, repeats, reference, servo))
         say(f"{name:16} {timings[-1].median_us:7.1f} us/step")
     try:
         outside = time_roboticstoolbox(reference, steps, repeats)
@@ -139,7 +150,7 @@ def run_bench(
         row = asdict(timing)
         row["speedup_vs_roboticstoolbox"] = outside.median_us / timing.median_us if outside else None
         rows.append(row)
-    return {"laws": rows, "roboticstoolbox": asdict(outside) if outside else None}
+    return {"laws": rows, "roboticstoolbox": asdict(outside) if outside else None, "servo": servo.to_dict()}
 
 
 def format_bench(result: dict) -> str:

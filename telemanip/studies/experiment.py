@@ -5,13 +5,15 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from telemanip.controllers import CONTROLLERS, make_controller
+from telemanip.controllers.estimators import ESTIMATORS
 from telemanip.errors import ConfigurationError
-from telemanip.loop.simulation import Simulation
+from telemanip.loop.simulation import Simulation, make_servo
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import TrajectoryReference
+from telemanip.sim.servo import ServoConfig
 from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory, TipTrajectory
 
 SCENARIOS = ("circle", "path")
@@ -38,9 +40,10 @@ class ExperimentConfig:
         sensor_noise: add encoder quantisation and sensor noise.
         payload_mass: unknown point load at the tip [kg].
         dt: control period [s].
-        substeps: plant sub-steps per control period.
         integrator: plant integrator.
         gains: controller gains by name (defaults if empty).
+        servo: the servo loop between controller and plant (the realistic profile by
+            default; its ``substeps`` are the plant's sub-steps).
     """
 
     controller: str = "pd_ctc"
@@ -59,9 +62,9 @@ class ExperimentConfig:
     sensor_noise: bool = False
     payload_mass: float = 0.0
     dt: float = 1e-3
-    substeps: int = 1
     integrator: str = "semi_implicit_euler"
     gains: dict = field(default_factory=dict)
+    servo: ServoConfig = field(default_factory=ServoConfig)
 
     def validate(self) -> None:
         """Raise ConfigurationError naming the first bad value."""
@@ -80,11 +83,17 @@ class ExperimentConfig:
         parse_amplitude(self.disturbance_amplitude)
         if self.integrator not in INTEGRATORS:
             raise ConfigurationError(f"unknown integrator {self.integrator!r}; known: {', '.join(INTEGRATORS)}")
+        if not isinstance(self.servo, ServoConfig):
+            raise ConfigurationError(f"servo {self.servo!r} must be a ServoConfig")
+        estimator = self.servo.velocity_estimator
+        if estimator is not None and estimator != "none" and estimator not in ESTIMATORS:
+            raise ConfigurationError(f"unknown velocity estimator {estimator!r}; known: none, {', '.join(ESTIMATORS)}")
 
     def to_dict(self) -> dict:
         """JSON-ready record of the configuration."""
         record = asdict(self)
         record["disturbance_amplitude"] = list(parse_amplitude(self.disturbance_amplitude))
+        record["servo"] = self.servo.to_dict()
         return record
 
 
@@ -118,9 +127,11 @@ def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | 
         reference = TrajectoryReference(kinematics, make_trajectory(config), config.dt)
     elif reference.dt != config.dt:
         raise ConfigurationError(f"the reused reference has dt {reference.dt!r} s, the run {config.dt!r} s")
+    controller = make_controller(config.controller, nominal, dt=config.dt, **config.gains)
+    substeps = config.servo.resolved(true_robot.drive, controller.default_estimator).substeps
     plant_config = PlantConfig(
         dt=config.dt,
-        substeps=config.substeps,
+        substeps=substeps,
         integrator=config.integrator,
         friction=config.friction,
         sensor=SensorModel.realistic() if config.sensor_noise else SensorModel(),
@@ -133,5 +144,5 @@ def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | 
         seed=config.seed,
     )
     plant = Plant(true_robot, plant_config, reference.initial_q)
-    controller = make_controller(config.controller, nominal, dt=config.dt, **config.gains)
-    return Simulation(plant, controller, reference, kinematics)
+    servo, estimator = make_servo(plant, config.servo, controller)
+    return Simulation(plant, controller, reference, kinematics, servo=servo, estimator=estimator)

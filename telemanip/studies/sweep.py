@@ -19,7 +19,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ import numpy as np
 from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 BACKENDS = ("local", "ray")
@@ -56,6 +57,7 @@ class Trial:
         amplitude_scale: sine disturbance amplitude as a multiple of the default (5, 5, 2, 0.5, 0.5, 0.2 N m).
         seed: seed of the perturbation and the disturbance.
         duration: simulated time [s].
+        servo: the servo loop.
     """
 
     law: str
@@ -63,15 +65,25 @@ class Trial:
     amplitude_scale: float
     seed: int
     duration: float
+    servo: ServoConfig = field(default_factory=ServoConfig)
 
     @property
     def key(self) -> str:
         """A stable identifier, the ``trial`` column."""
-        return f"{self.law}|u={self.uncertainty:g}|a={self.amplitude_scale:g}|s={self.seed}|d={self.duration:g}"
+        servo = ",".join(f"{k}={v}" for k, v in self.servo.to_dict().items() if v not in (None, {}))
+        return (
+            f"{self.law}|u={self.uncertainty:g}|a={self.amplitude_scale:g}|s={self.seed}|d={self.duration:g}"
+            f"|servo={servo}"
+        )
 
 
 def make_grid(
-    laws: Iterable[str], uncertainties: Iterable[float], amplitudes: Iterable[float], seeds: int, duration: float
+    laws: Iterable[str],
+    uncertainties: Iterable[float],
+    amplitudes: Iterable[float],
+    seeds: int,
+    duration: float,
+    servo: ServoConfig | None = None,
 ) -> list[Trial]:
     """Every combination, in a fixed order; validates each value."""
     laws, uncertainties, amplitudes = list(laws), list(uncertainties), list(amplitudes)
@@ -91,7 +103,7 @@ def make_grid(
     if not (laws and uncertainties and amplitudes):
         raise ConfigurationError("the grid is empty: give at least one law, uncertainty and amplitude")
     return [
-        Trial(law, float(u), float(a), seed, float(duration))
+        Trial(law, float(u), float(a), seed, float(duration), servo or ServoConfig())
         for law, u, a, seed in itertools.product(laws, uncertainties, amplitudes, range(seeds))
     ]
 
@@ -108,6 +120,7 @@ def run_trial(trial: Trial) -> dict:
         disturbance_amplitude=tuple(trial.amplitude_scale * a for a in DEFAULT_AMPLITUDE),
         seed=trial.seed,
         duration=trial.duration,
+        servo=trial.servo,
     )
     key = (config.radius, config.period, config.depth, config.dt)
     start = time.perf_counter()

@@ -19,13 +19,14 @@ import numpy as np
 
 from telemanip.controllers import CONTROLLERS, Controller, make_controller
 from telemanip.errors import ConfigurationError, TelemanipError
-from telemanip.loop.simulation import Simulation, Snapshot
+from telemanip.loop.simulation import Simulation, Snapshot, make_servo
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
 from telemanip.sim.history import History
 from telemanip.sim.plant import Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import StreamingTrajectoryReference
+from telemanip.sim.servo import ServoConfig
 from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
@@ -61,6 +62,7 @@ class PlantSettings:
         disturbance_amplitude: per-joint amplitude [N m].
         friction: friction in the plant (never in the controller's model).
         sensor_noise: encoder quantisation and sensor noise.
+        servo: servo loop between law and plant, ``realistic`` or ``ideal`` (``telemanip.sim.servo``).
     """
 
     uncertainty: float = 0.2
@@ -69,9 +71,11 @@ class PlantSettings:
     disturbance_amplitude: tuple[float, ...] = DEFAULT_AMPLITUDE
     friction: bool = True
     sensor_noise: bool = False
+    servo: str = "realistic"
 
     def validate(self) -> None:
         """Raise ConfigurationError naming the bad value."""
+        ServoConfig(self.servo)
         if not (np.isfinite(self.uncertainty) and 0.0 <= self.uncertainty < 1.0):
             raise ConfigurationError(f"uncertainty {self.uncertainty!r} must lie in [0, 1)")
         if self.disturbance not in KINDS:
@@ -150,12 +154,11 @@ class TeleopSession:
             self.nominal, safety_limits, rcm_error=lambda: self.simulation.metrics.last_rcm_error, on_hold=self._hold
         )
         q0 = self.teleop_reference.initial_q
+        law = self._controller(controller)
+        plant = self._make_plant(self.plant_settings, q0)
+        servo, estimator = make_servo(plant, ServoConfig(self.plant_settings.servo), law)
         self.simulation = Simulation(
-            self._make_plant(self.plant_settings, q0),
-            self._controller(controller),
-            self.teleop_reference,
-            self.kinematics,
-            hooks=[self.safety],
+            plant, law, self.teleop_reference, self.kinematics, hooks=[self.safety], servo=servo, estimator=estimator
         )
         self.scenario = "teleoperation"
         self.runner = RealTimeRunner(self._tick, dt, on_error=self._loop_error)
@@ -181,6 +184,7 @@ class TeleopSession:
         true_robot = self.nominal.perturbed(settings.uncertainty, seed=settings.seed)
         config = PlantConfig(
             dt=self.dt,
+            substeps=ServoConfig(settings.servo).resolved(true_robot.drive).substeps,
             friction=settings.friction,
             sensor=SensorModel.realistic() if settings.sensor_noise else SensorModel(),
             disturbance=Disturbance(
@@ -331,7 +335,7 @@ class TeleopSession:
             old = self.simulation.plant
             plant = self._make_plant(settings, old.q.copy(), old.v.copy())
             plant.t, plant.steps = old.t, old.steps
-            self.simulation.plant = plant
+            self.simulation.set_servo(*make_servo(plant, ServoConfig(settings.servo), self.simulation.controller))
             self.plant_settings = settings
 
         self.submit(apply)
@@ -372,6 +376,7 @@ class TeleopSession:
         t, steps = plant.t, plant.steps
         plant.reset(q)
         plant.t, plant.steps = t, steps
+        self.simulation.restart()
 
     def _reanchor_master(self) -> None:
         with self._master_lock:
