@@ -171,6 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also run every law over a range of bandwidths (tip error vs chattering)",
     )
+    _add_servo_arguments(compare)
     return parser
 
 
@@ -388,18 +389,33 @@ def compare_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
-    base = ExperimentConfig(duration=args.duration)
+    if args.servo != "realistic":
+        raise _UsageError(f"--servo {args.servo!r}: compare runs both profiles; its options set the realistic one")
+    base = ExperimentConfig(duration=args.duration, servo=servo_from(args))
     base.validate()
     result = run_comparison(base, robustness=not args.no_robustness, progress=progress)
     print(format_comparison(result))
+    frontier = None
+    if args.frontier:
+        from telemanip.studies.frontier import format_frontier, run_frontier
+
+        frontier = run_frontier(base, progress=progress)
+        print(format_frontier(frontier))
     if out is not None:
         _write_json_atomically(out / "comparison.json", _finite(result.to_dict()))
         write_csv(result, out / "comparison.csv")
         written = [out / "comparison.json", out / "comparison.csv"]
+        if frontier is not None:
+            from telemanip.studies.frontier import write_frontier_csv
+
+            write_frontier_csv(frontier, out / "frontier.csv")
+            written.append(out / "frontier.csv")
         if not args.no_figures:
-            from telemanip.studies.report_figures import write_figures
+            from telemanip.studies.report_figures import write_figures, write_frontier_figure
 
             written += write_figures(result, out)
+            if frontier is not None:
+                written.append(write_frontier_figure(frontier, out / "frontier.png"))
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 

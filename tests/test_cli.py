@@ -144,21 +144,29 @@ def test_gains_lists_every_law_with_units(capsys):
     assert "[N m s/rad]" in out and "[N m/rad]" in out
 
 
-def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, capsys):
+def test_compare_prints_both_profiles_and_writes_json_csv_and_figures(tmp_path, capsys):
     out = tmp_path / "cmp"
-    assert main(["compare", "--duration", "1.0", "--no-robustness", "--out", str(out), "--quiet"]) == 0
+    assert main(["compare", "--duration", "0.2", "--no-robustness", "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
     for label in ("pd_ctc", "smc_ctc sign", "smc_ctc layer", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
         assert label in text
+    assert "== ideal servo loop" in text and "== realistic servo loop" in text
     record = json.loads((out / "comparison.json").read_text())
-    assert set(record["conditions"]) == {"exact", "uncertain", "uncertain_disturbed"}
-    assert len(record["conditions"]["uncertain"]) == 7
+    assert set(record["profiles"]) == {"ideal", "realistic"}
+    assert set(record["profiles"]["realistic"]) == {"exact", "uncertain", "uncertain_disturbed"}
+    assert len(record["profiles"]["ideal"]["uncertain"]) == 7
+    assert record["servo"]["profile"] == "realistic" and record["servo"]["delay_steps"] == 1
     rows = (out / "comparison.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * 7 and rows[0].startswith("condition,law,joint1_mean_rad")
+    assert len(rows) == 1 + 2 * 3 * 7 and rows[0].startswith("profile,condition,law,joint1_mean_rad")
     for condition in ("exact", "uncertain", "uncertain_disturbed"):
         for stem in ("tip_xyz", "errors"):
             png = out / f"{stem}_{condition}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_compare_refuses_an_ideal_base_in_one_line(tmp_path, capsys):
+    assert main(["compare", "--servo", "ideal", "--out", str(tmp_path / "cmp")]) == 2
+    assert "'ideal'" in capsys.readouterr().err
 
 
 def test_run_json_records_the_whole_servo_configuration(capsys):

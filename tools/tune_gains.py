@@ -1,69 +1,87 @@
-"""The seed sweep behind the default gains (controllers/tuning.py): afsmc_ctc over the s-loop bandwidth.
+"""The sweep behind the default gains (controllers/tuning.py): every law over the s-loop bandwidth, realistic loop.
 
-For each omega the law gets lambda = omega / 2, K_D = 2 omega M_jj and Gamma = 2 omega^2 M_jj
-(the bandwidth rule), and runs the disturbed comparison condition on three circles x three
-seeds, without and with the realistic sensor noise. It prints the worst max tip error,
-the worst mean |e| of joints 1-3 as a fraction of the paper's Table 1, and the chattering.
+For each omega every law gets ``tuning.rule_gains(law, omega)`` and the velocity
+observer a bandwidth of ``tuning.OBSERVER_RATIO * omega``, and runs the paper's circle
+(20 % uncertainty, friction the model lacks, the sine disturbance, 8 s) on the
+realistic servo loop (encoder quantum, one-sample delay, 0.5 ms current loop, 4 plant
+sub-steps). It prints per law the max tip error, the chattering (mean |delta tau| over
+steps and joints) and the saturated fraction; then, for the adaptive fuzzy law, the
+worst max tip and RCM error, the worst mean |e| of joints 1-3 as a fraction of the
+paper's Table 1 and the worst chattering over three circles x three seeds.
 
-    python tools/tune_gains.py [--omegas 60,100,150,200,300]
+    python tools/tune_gains.py [--omegas 50,60,70,80,90,100] [--workers 2]
 
-The default omega = 150 rad/s (omega dt = 0.15) is where the worst tip error is
-well inside 0.25 mm on every circle and seed while the torque ripple with sensor noise
-is still a few N m per step; beyond about 300 rad/s the discrete loop starts to ring.
+The rule's OMEGA is the largest bandwidth at which every law keeps chattering <= 0.5 N m
+per step with no saturated step on the paper's circle.
 """
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from telemanip.controllers import tuning
+from telemanip.controllers import CONTROLLERS, tuning
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120))
 SEEDS = (0, 1, 2)
 PAPER = np.array([0.004953, 0.003322, 0.00165])
+_REFERENCES: dict = {}  # per worker process: each circle's joint reference, solved once
+
+
+def run(job: tuple) -> tuple:
+    law, omega, circle, seed = job
+    radius, period, depth = circle
+    config = ExperimentConfig(
+        controller=law,
+        gains=tuning.rule_gains(law, omega),
+        radius=radius,
+        period=period,
+        depth=depth,
+        seed=seed,
+        servo=ServoConfig(estimator_params=(("bandwidth", tuning.OBSERVER_RATIO * omega),)),
+    )
+    try:
+        simulation = build_simulation(config, _REFERENCES.get(circle))
+        _REFERENCES[circle] = simulation.reference
+        m = simulation.run(config.duration)
+    except Exception as error:  # a diverged run is a point of the sweep, not its end
+        print(f"  {law} omega {omega:g}: {error}", flush=True)
+        return job, float("inf"), float("inf"), float("inf"), float("inf"), 1.0
+    e = float(np.max(np.array(m.joint_error_mean_rad[:3]) / PAPER))
+    return job, m.tip_error_max_mm, m.rcm_error_max_mm, e, m.chattering_Nm, m.saturated_fraction
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--omegas", default="60,100,150,200,300", help="s-loop bandwidths to try [rad/s]")
+    parser.add_argument("--omegas", default="50,60,70,80,90,100", help="s-loop bandwidths to try [rad/s]")
+    parser.add_argument("--workers", type=int, default=2, help="processes")
     args = parser.parse_args()
-    references = {}
-    print(f"{'omega':>8}{'tip max':>10}{'mean e/paper':>14}{'chatter':>10}{'noisy tip':>11}{'noisy chat':>12}")
-    print(f"{'[rad/s]':>8}{'[mm]':>10}{'[-]':>14}{'[N m]':>10}{'[mm]':>11}{'[N m]':>12}")
-    for omega in (float(x) for x in args.omegas.split(",")):
-        gains = {
-            "lambda": omega / 2,
-            "K_D": list(tuning.damping_gain(omega)),
-            "Gamma": list(tuning.adaptation_gain(omega)),
-        }
-        worst = np.zeros(5)
-        for circle in CIRCLES:
-            for seed in SEEDS:
-                for noisy in (False, True):
-                    radius, period, depth = circle
-                    config = ExperimentConfig(
-                        controller="afsmc_ctc",
-                        gains=gains,
-                        radius=radius,
-                        period=period,
-                        depth=depth,
-                        seed=seed,
-                        sensor_noise=noisy,
-                    )
-                    simulation = build_simulation(config, references.get(circle))
-                    references[circle] = simulation.reference
-                    m = simulation.run(config.duration)
-                    if noisy:
-                        worst[3] = max(worst[3], m.tip_error_max_mm)
-                        worst[4] = max(worst[4], m.chattering_Nm)
-                    else:
-                        worst[0] = max(worst[0], m.tip_error_max_mm)
-                        worst[1] = max(worst[1], float(np.max(np.array(m.joint_error_mean_rad[:3]) / PAPER)))
-                        worst[2] = max(worst[2], m.chattering_Nm)
-        print(
-            f"{omega:8.0f}{worst[0]:10.4f}{worst[1]:14.4f}{worst[2]:10.4f}{worst[3]:11.4f}{worst[4]:12.3f}", flush=True
-        )
+    omegas = [float(x) for x in args.omegas.split(",")]
+    laws = list(CONTROLLERS)
+    jobs = [(law, omega, CIRCLES[0], 0) for omega in omegas for law in laws]
+    jobs += [
+        ("afsmc_ctc", omega, c, s) for omega in omegas for c in CIRCLES for s in SEEDS if (c, s) != (CIRCLES[0], 0)
+    ]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = {job: rest for job, *rest in pool.map(run, jobs)}
+    print("paper's circle, realistic loop: max tip error [mm] / chattering [N m per step] / saturated [%]")
+    print(f"{'omega [rad/s]':>14}" + "".join(f"{law:>24}" for law in laws) + f"{'all in budget':>15}")
+    for omega in omegas:
+        row, ok = f"{omega:14.0f}", True
+        for law in laws:
+            tip, _, _, chat, sat = results[(law, omega, CIRCLES[0], 0)]
+            ok &= chat <= 0.5 and sat == 0.0
+            row += f"{tip:10.3f}/{chat:6.3f}/{100 * sat:5.2f}"
+        print(row + f"{'yes' if ok else 'no':>15}")
+    print("\nafsmc_ctc over 3 circles x 3 seeds: worst values")
+    print(f"{'omega':>8}{'tip max':>10}{'RCM max':>10}{'mean e/paper':>14}{'chatter':>10}{'sat':>8}")
+    print(f"{'[rad/s]':>8}{'[mm]':>10}{'[mm]':>10}{'[-]':>14}{'[N m]':>10}{'[%]':>8}")
+    for omega in omegas:
+        rows = np.array([results[("afsmc_ctc", omega, c, s)] for c in CIRCLES for s in SEEDS])
+        worst = rows.max(axis=0)
+        print(f"{omega:8.0f}{worst[0]:10.4f}{worst[1]:10.4f}{worst[2]:14.4f}{worst[3]:10.3f}{100 * worst[4]:8.2f}")
 
 
 if __name__ == "__main__":

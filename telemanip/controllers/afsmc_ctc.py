@@ -1,22 +1,38 @@
-"""Adaptive fuzzy sliding computed torque (paper eq. 37-58, cleaned up in DESIGN.md section 4).
+"""Adaptive fuzzy sliding computed torque (paper eq. 37-58, cleaned up in DESIGN.md section 4), for a real servo.
 
     tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat
-    F_hat_j = theta_j^T xi(x_j),      theta_j' = Gamma_j s_j xi(x_j)   (projected onto |theta| <= theta_max)
+    F_hat_j = theta_j^T xi(qd_d_j) + c_j tanh(qd_d_j / eps)
+    theta_j' = Gamma_j s_j xi(qd_d_j)          (projected onto |theta| <= theta_max)
+    c_j'     = Gamma_c_j s_j tanh(qd_d_j / eps)  (projected onto 0 <= c <= theta_max)
 
 F_hat learns what the nominal model lacks. On this arm that is mostly Coulomb and
 viscous friction (a function of the joint's velocity that flips sign at every
-reversal) and a slowly varying gravity mismatch. So the fuzzy input of joint j is
-the *reference* velocity qd_d_j, which the controller knows exactly and ahead of
-the measured one, and the basis is a normalised Gaussian partition of it with
-centres spaced geometrically from 0: fine near zero where friction switches, coarse
-where it saturates. Because the basis sums to one, a constant (the gravity
-mismatch, a disturbance's slow part) is learned as well. The paper's third input
-(measured acceleration) is not available on a real robot and is not used.
+reversal) and a slowly varying gravity mismatch. So the input of joint j is the
+*reference* velocity qd_d_j, which the controller knows exactly, ahead of the
+measured one and free of the encoder's quantisation noise:
 
-Lyapunov function (eq. 50): V = 1/2 s^T M s + 1/2 sum_j theta_tilde_j^T theta_tilde_j / Gamma_j.
-With the adaptation above, V' = -s^T K_D s - W |s| + s^T (approximation error), so V
-decreases wherever |s_j| > phi and W bounds the approximation error. Projection onto
-the box never increases |theta_tilde| when the ideal theta lies inside it.
+* the fuzzy part is a normalised Gaussian partition of qd_d with centres spaced
+  geometrically from 0 (fine near zero where friction switches, coarse where it
+  saturates); because the basis sums to one, a constant (the gravity mismatch, a
+  disturbance's slow part) is learned as well. Its sets are local: what it learns
+  moving one way says nothing of the other way.
+* the learned Coulomb level c_j is the friction model learned online: one odd
+  regressor, so the level learned in the first half-circle already holds at the first
+  reversal, where the local fuzzy sets have not been visited yet.
+
+For the realistic loop the law also names :attr:`compensation` (F_hat + the robust
+term): the loop takes it out of the torque it feeds the model-based observer, so the
+observer's model holds the learned friction and its velocity estimate is not dragged
+by the friction's flip at each reversal. That halves the tip error on the paper's
+circle at the same gains. The feedback gains can then stay at the low bandwidth the
+encoder noise allows (``controllers/tuning.py``). The paper's third input (measured
+acceleration) is not available on a real robot and is not used.
+
+Lyapunov function (eq. 50): V = 1/2 s^T M s + 1/2 sum_j (theta_tilde_j^T theta_tilde_j / Gamma_j
++ c_tilde_j^2 / Gamma_c_j). With the adaptations above, V' = -s^T K_D s - W |s| +
+s^T (approximation error), so V decreases wherever |s_j| > phi and W bounds the
+approximation error. Projection onto the boxes never increases the parameter errors
+when the ideal parameters lie inside them.
 """
 
 import numpy as np
@@ -24,7 +40,7 @@ import numpy as np
 from telemanip.controllers.base import Gain
 from telemanip.controllers.fuzzy.basis import NormalisedGaussianBasis, symmetric_centres, widths_from_spacing
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
-from telemanip.controllers.tuning import adaptation_gain, boundary_layer, switching_gain
+from telemanip.controllers.tuning import adaptation_gain, boundary_layer, coulomb_adaptation_gain, switching_gain
 from telemanip.model.signals import JointReference, Measurement
 
 #: Switching gain: a tenth of the SMC's, since the fuzzy term carries the bulk of the unmodelled torque [N m].
@@ -48,6 +64,10 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         Gain("phi", boundary_layer(_W), 0.0, 10.0, "rad/s", "boundary-layer width of the switching term (0: sign)"),
         Gain("Gamma", adaptation_gain(), 0.0, 1e7, "N m/rad", "adaptation rate"),
         Gain("theta_max", _THETA_MAX, 0.0, 500.0, "N m", "projection bound of each fuzzy weight"),
+        Gain("gamma_coulomb", coulomb_adaptation_gain(), 0.0, 1e7, "N m/rad", "adaptation rate of the Coulomb level"),
+        Gain(
+            "coulomb_smoothing", 0.005, 1e-5, 1.0, "rad/s", "reference speed over which the learned Coulomb term turns"
+        ),
     )
 
     def __init__(self, model, **gains) -> None:
@@ -56,25 +76,38 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         super().__init__(model, **gains)
 
     def reset(self) -> None:
-        """Forget the learned fuzzy weights (theta = 0)."""
+        """Forget the learned fuzzy weights and Coulomb levels (both 0)."""
         super().reset()
         self.theta = np.zeros((6, self.basis.size))
+        self.coulomb = np.zeros(6)
         self._last_f = np.zeros(6)
+        self._compensation = np.zeros(6)
 
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         g = self.gains
         sv = self.surface(measurement, reference)
         xi = self.basis(reference.qd)
-        f_hat = (self.theta * xi).sum(axis=1)
+        direction = np.tanh(reference.qd / g["coulomb_smoothing"])
+        f_hat = (self.theta * xi).sum(axis=1) + self.coulomb * direction
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
-        tau += g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi")) + f_hat
+        robust = g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi"))
+        tau += robust + f_hat
+        self._compensation = robust + f_hat
         # adaptation over the step that follows (explicit Euler), then projection onto the box
         self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
+        self.coulomb += self.dt * g["gamma_coulomb"] * sv.s * direction
+        np.minimum(self.coulomb, g["theta_max"], out=self.coulomb)  # projection onto [0, theta_max]
+        np.maximum(self.coulomb, 0.0, out=self.coulomb)
         bound = g["theta_max"][:, None]
         np.minimum(self.theta, bound, out=self.theta)
         np.maximum(self.theta, -bound, out=self.theta)
         self._last_f = f_hat
         return tau
+
+    @property
+    def compensation(self) -> np.ndarray:
+        """The fuzzy estimate plus the robust term: the torque this law adds for what the model lacks [N m]."""
+        return self._compensation
 
     @property
     def signals(self) -> dict[str, np.ndarray]:

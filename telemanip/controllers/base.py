@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.controllers.estimators.base import VelocityEstimator
+from telemanip.controllers.tuning import OBSERVER_BANDWIDTH
 from telemanip.errors import ConfigurationError
 from telemanip.model.robot import Robot
 from telemanip.model.signals import JointReference, Measurement
@@ -67,7 +68,7 @@ class Controller(ABC):
     gains_spec: ClassVar[tuple[Gain, ...]] = ()
     #: The velocity estimator this law runs on in the realistic servo loop, and its parameters.
     default_estimator: ClassVar[str] = "observer"
-    default_estimator_params: ClassVar[dict[str, float]] = {}
+    default_estimator_params: ClassVar[dict[str, float]] = {"bandwidth": OBSERVER_BANDWIDTH}
     #: The loop's velocity estimator (set by the loop; None in the ideal loop): a law may read its state.
     estimator: "VelocityEstimator | None" = None
 
@@ -108,6 +109,16 @@ class Controller(ABC):
     def signals(self) -> dict[str, np.ndarray]:
         """Internal signals for plots (e.g. sliding surface ``s``), by name."""
         return {}
+
+    @property
+    def compensation(self) -> np.ndarray | None:
+        """The part of the last command that stands for what the nominal model lacks [N m], or None.
+
+        A law that learns the unmodelled torque (friction, mismatch) names it here; the loop
+        takes it out of the torque it feeds a model-based observer, whose model then holds
+        what the law has learned instead of leaving it all to the observer's lumped state.
+        """
+        return None
 
 
 class ComputedTorqueController(Controller):

@@ -1,13 +1,21 @@
 """The bandwidth rule every law's default gains come from (README "How the default gains were chosen").
 
 All laws share one closed-loop shape so that the comparison measures the laws, not
-their tuning:
+their tuning. The rule is stated for the realistic servo loop (``telemanip.sim.servo``):
+encoder angles with a quantum of about 1e-4 rad, velocity from the model-based
+observer, a one-sample torque delay, a 0.5 ms current loop. There every feedback gain
+multiplies the observer's quantisation noise, so the bandwidth is set by a
+torque-smoothness budget: chattering (mean |delta tau| over steps and joints) at most
+0.5 N m per step and no saturated step, for every law, on the paper's circle.
 
-* s-loop bandwidth ``OMEGA = 0.15 / dt`` = 150 rad/s at the 1 kHz control rate: the
-  discrete loop still behaves like the continuous one (omega dt = 0.15), and with the
-  realistic sensor noise the torque ripple stays a few N m (``tools/tune_gains.py``).
-* sliding-surface slope ``LAMBDA = OMEGA / 2`` = 75 rad/s, so the surface is slower
-  than the loop that drives s to it.
+* s-loop bandwidth ``OMEGA`` = 80 rad/s: the largest of the swept bandwidths at which
+  every law stays inside that budget (``tools/tune_gains.py``; at 150 rad/s, the
+  ideal loop's choice, the observer's noise gives 1.3-3.6 N m per step).
+* observer bandwidth ``OBSERVER_BANDWIDTH = 1.25 OMEGA`` = 100 rad/s (triple pole of
+  the extended-state observer): below about 1.2 OMEGA the observer's lag plus the
+  servo delay makes the adaptive laws oscillate, above it the noise grows as its cube.
+* sliding-surface slope ``LAMBDA = OMEGA / 2``, so the surface is slower than the loop
+  that drives s to it.
 * damping ``K_D_j = 2 OMEGA M_jj`` [N m s/rad] with ``M_jj`` the diagonal of the
   nominal mass matrix at the home pose: the s-dynamics M s' = -K_D s has its pole at
   2 OMEGA on every joint.
@@ -16,14 +24,17 @@ their tuning:
 * adaptation ``Gamma_j = 2 OMEGA^2 M_jj``: with the adaptive term as an integral on s,
   M s'' + K_D s' + Gamma |xi|^2 s = 0 is critically damped at OMEGA for |xi|^2 = 1/2
   (the typical value for a normalised basis with two or three active sets).
+* learned Coulomb level (adaptive laws): rate ``Gamma_c_j = OMEGA^2 M_jj / 2``, the same
+  integral action on s through the one regressor tanh(qd_d / eps), whose square is
+  about 1 away from reversals.
 * switching gain ``K_j`` = the largest unmodelled torque we expect: the largest
   catalogue Coulomb friction of the joint (drive data), 20 % of the nominal gravity
   torque at home, and the default disturbance amplitude; boundary layer
   ``phi_j = K_j / K_D_j`` so that inside it the switching term adds at most K_D again.
 
-``tools/tune_gains.py`` is the seed sweep that checks the rule: it runs the
-adaptive law over omega on three circles and three seeds and prints the worst tip
-error and the chattering with and without sensor noise.
+``tools/tune_gains.py`` is the sweep behind OMEGA: every law over the bandwidth on
+the paper's circle, chattering, saturation and tip error; then the adaptive fuzzy law
+on three circles and three seeds.
 """
 
 import numpy as np
@@ -31,8 +42,14 @@ import numpy as np
 #: Control period the rule is stated for [s].
 DT = 1e-3
 
-#: s-loop bandwidth [rad/s].
-OMEGA = 0.15 / DT
+#: s-loop bandwidth [rad/s] (the realistic loop's torque-smoothness budget, tools/tune_gains.py).
+OMEGA = 80.0
+
+#: Bandwidth of the model-based velocity observer relative to OMEGA [-].
+OBSERVER_RATIO = 1.5
+
+#: Bandwidth of the model-based velocity observer [rad/s].
+OBSERVER_BANDWIDTH = OBSERVER_RATIO * OMEGA
 
 #: Sliding-surface slope [1/s].
 LAMBDA = OMEGA / 2.0
@@ -62,8 +79,8 @@ def damping_gain(omega: float = OMEGA) -> tuple[float, ...]:
 
 
 def adaptation_gain(omega: float = OMEGA) -> tuple[float, ...]:
-    """Gamma per joint [N m/rad] of the fuzzy adaptation: critically damped integral action on s."""
-    return _rounded(2.0 * omega**2 * NOMINAL_INERTIA_AT_HOME)
+    """Gamma per joint [N m/rad] of the fuzzy adaptation: integral action on s, critically damped with one set active."""
+    return _rounded(omega**2 * NOMINAL_INERTIA_AT_HOME)
 
 
 def pd_gains(omega: float = OMEGA, lam: float = LAMBDA) -> tuple[float, float]:
@@ -79,3 +96,41 @@ def switching_gain() -> tuple[float, ...]:
 def boundary_layer(gain: tuple[float, ...], omega: float = OMEGA) -> tuple[float, ...]:
     """phi per joint [rad/s] so that ``gain / phi`` equals K_D: the layer at most doubles the linear gain."""
     return _rounded(np.asarray(gain) / np.asarray(damping_gain(omega)), 2)
+
+
+def coulomb_adaptation_gain(omega: float = OMEGA) -> tuple[float, ...]:
+    """Gamma_c per joint [N m/rad] of a learned Coulomb level: integral action on s through tanh(qd_d / eps)."""
+    return _rounded(0.5 * omega**2 * NOMINAL_INERTIA_AT_HOME)
+
+
+def rule_gains(law: str, omega: float = OMEGA) -> dict[str, float | tuple[float, ...]]:
+    """Every gain the rule sets for ``law`` at bandwidth ``omega`` [rad/s] (what ``tools/tune_gains.py`` sweeps).
+
+    The defaults of each law are ``rule_gains(law, OMEGA)``; the fixed ones (the switching
+    gains, which bound the unmodelled torque, not a bandwidth) are left out.
+    """
+    lam = omega / 2.0
+    sliding = {"lambda": lam, "K_D": damping_gain(omega)}
+    if law == "pd_ctc":
+        kp, kv = pd_gains(omega, lam)
+        return {"Kp": kp, "Kv": kv}
+    if law == "pd_gravity":
+        kp, kv = pd_gains(omega, lam)
+        return {"Kp": _rounded(kp * NOMINAL_INERTIA_AT_HOME), "Kd": _rounded(kv * NOMINAL_INERTIA_AT_HOME)}
+    if law in ("smc_ctc", "fuzzy_smc_ctc"):
+        gains = {**sliding, "phi": boundary_layer(switching_gain(), omega)}
+        if law == "fuzzy_smc_ctc":
+            gains["phi_dot"] = tuple(round(2.0 * omega * p, 2) for p in gains["phi"])
+            gains["derivative_cutoff"] = omega
+        return gains
+    if law == "afsmc_ctc":
+        w = tuple(round(0.1 * k, 2) for k in switching_gain())
+        return {
+            **sliding,
+            "phi": boundary_layer(w, omega),
+            "Gamma": adaptation_gain(omega),
+            "gamma_coulomb": coulomb_adaptation_gain(omega),
+        }
+    if law == "slotine_li":
+        return {**sliding, "gamma_friction": adaptation_gain(omega)}
+    raise ValueError(f"no rule for law {law!r}")

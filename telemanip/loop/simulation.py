@@ -225,7 +225,8 @@ class Simulation:
         applied = self.servo.step(tau)
         self._last_command = applied
         if self.estimator is not None:
-            self.estimator.commanded(applied)
+            compensation = self.controller.compensation
+            self.estimator.commanded(applied if compensation is None else applied - compensation)
         self.metrics.update(plant.q, self.reference.at(k + 1), applied, self.servo.last_saturated_any)
 
     def _blended(self, tau: np.ndarray) -> np.ndarray:

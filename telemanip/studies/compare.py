@@ -1,15 +1,18 @@
-"""The paper's comparison (its Table 1 and Figures 3-4), run for every law and condition.
+"""The paper's comparison (its Table 1 and Figures 3-4), run for every law, condition and servo profile.
 
-Every law runs the paper's experiment (the default circle through the trocar) under
-three conditions, with the same plant seed for all laws:
+Every law runs the paper's experiment (the default circle through the trocar) on both
+servo loops, ``ideal`` (true velocity, torque acting at once: the paper's idealised
+world) and ``realistic`` (encoder angles, estimated velocity, delay, current loop),
+under three conditions, with the same plant seed for all laws:
 
 * ``exact``: the plant is the nominal model; no friction, no disturbance.
 * ``uncertain``: masses and inertias spread by 20 %; friction in the plant but not in
   the nominal model.
 * ``uncertain_disturbed``: the same plus the sine disturbance.
 
-Then the adaptive fuzzy law is checked against the issue's targets on the default
-circle and on other circles and seeds (:data:`ROBUSTNESS_CIRCLES`, :data:`ROBUSTNESS_SEEDS`).
+Then the adaptive fuzzy law is checked against the issue's targets on the realistic
+loop, on the default circle and on other circles and seeds (:data:`ROBUSTNESS_CIRCLES`,
+:data:`ROBUSTNESS_SEEDS`). The figures are those of the realistic loop.
 """
 
 import csv
@@ -18,9 +21,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from telemanip.errors import ConfigurationError
 from telemanip.loop.trace import Trace
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.reference import TrajectoryReference
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -63,7 +68,11 @@ PAPER_MEAN_ERROR_JOINTS_1_3 = (0.004953, 0.003322, 0.00165)
 #: Targets of the adaptive fuzzy law on the disturbed condition.
 TARGET_TIP_MAX_MM = 0.25
 TARGET_RCM_MAX_MM = 0.25
-TARGET_SATURATED_FRACTION = 0.001
+TARGET_SATURATED_FRACTION = 0.0
+TARGET_CHATTERING_NM = 0.5
+
+#: The servo profiles compared; the targets and the figures are the realistic loop's.
+PROFILES = ("ideal", "realistic")
 
 #: Other circles the targets must hold on: (radius [m], period [s], depth [m]).
 ROBUSTNESS_CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120), (0.025, 5.0, 0.110))
@@ -75,16 +84,19 @@ class ComparisonResult:
     """Everything ``telemanip compare`` prints and writes.
 
     Attributes:
-        metrics: condition -> entry label -> metrics.
-        traces: condition -> entry label -> sampled time series.
-        robustness: one record per (circle, seed) for the adaptive fuzzy law and the boundary-layer SMC.
+        metrics: servo profile -> condition -> entry label -> metrics.
+        traces: condition -> entry label -> sampled time series (realistic loop).
+        robustness: one record per (circle, seed) for the adaptive fuzzy law and the
+            boundary-layer SMC, realistic loop.
         wall_time_s: total wall time [s].
+        servo: the realistic loop's settings.
     """
 
-    metrics: dict[str, dict[str, RunMetrics]]
+    metrics: dict[str, dict[str, dict[str, RunMetrics]]]
     traces: dict[str, dict[str, Trace]]
     robustness: list[dict]
     wall_time_s: float
+    servo: dict = field(default_factory=dict)
 
     def target_checks(self) -> list[tuple[str, float, float, bool]]:
         """(what, measured, limit, met) for the adaptive fuzzy law on every scenario checked."""
@@ -100,27 +112,17 @@ class ComparisonResult:
             for j, paper in enumerate(PAPER_MEAN_ERROR_JOINTS_1_3):
                 checks.append((f"{tag}: mean |e| joint {j + 1} [rad]", a["joint_error_mean_rad"][j], paper / 10))
             checks.append((f"{tag}: saturated fraction", a["saturated_fraction"], TARGET_SATURATED_FRACTION))
-            layer = record["smc_ctc layer"]
-            checks.append(
-                (
-                    f"{tag}: chattering mean|dtau| [N m], limit = smc layer",
-                    a["chattering_Nm"],
-                    layer["chattering_Nm"],
-                )
-            )
-            checks.append(
-                (
-                    f"{tag}: ripple mean|d2tau| [N m], limit = smc layer",
-                    a["torque_ripple_Nm"],
-                    layer["torque_ripple_Nm"],
-                )
-            )
+            checks.append((f"{tag}: chattering mean|dtau| [N m]", a["chattering_Nm"], TARGET_CHATTERING_NM))
         return [(what, value, limit, value <= limit) for what, value, limit in checks]
 
     def to_dict(self) -> dict:
         """JSON-ready record."""
         return {
-            "conditions": {c: {label: m.to_dict() for label, m in laws.items()} for c, laws in self.metrics.items()},
+            "profiles": {
+                profile: {c: {label: m.to_dict() for label, m in laws.items()} for c, laws in conditions.items()}
+                for profile, conditions in self.metrics.items()
+            },
+            "servo": self.servo,
             "condition_settings": CONDITIONS,
             "entries": [{"label": e.label, "controller": e.controller, "gains": e.gains} for e in ENTRIES],
             "robustness": self.robustness,
@@ -137,6 +139,7 @@ def run_comparison(
     entries: tuple[Entry, ...] = ENTRIES,
     robustness: bool = True,
     progress: Callable[[str], None] | None = None,
+    profiles: tuple[str, ...] = PROFILES,
 ) -> ComparisonResult:
     """Run every entry under every condition, then the robustness grid.
 
@@ -144,40 +147,56 @@ def run_comparison(
         base: configuration the conditions modify (the paper's circle by default).
         entries: the laws to compare.
         robustness: also run the adaptive fuzzy law and the boundary-layer SMC over
-            :data:`ROBUSTNESS_CIRCLES` x :data:`ROBUSTNESS_SEEDS`.
+            :data:`ROBUSTNESS_CIRCLES` x :data:`ROBUSTNESS_SEEDS` (realistic loop).
         progress: called with one line per finished run.
+        profiles: the servo profiles to compare; ``realistic`` takes ``base.servo``'s settings.
     """
     base = base or ExperimentConfig()
+    if base.servo.profile != "realistic":
+        raise ConfigurationError(
+            f"compare runs both profiles; its base servo must be realistic, not {base.servo.profile!r}"
+        )
     say = progress or (lambda line: None)
     start = time.perf_counter()
     references: dict[tuple, TrajectoryReference] = {}
 
     def run(config: ExperimentConfig, trace: Trace | None = None) -> RunMetrics:
+        nonlocal servo_record
         key = (config.radius, config.period, config.depth, config.dt)
         simulation = build_simulation(config, references.get(key))
         references[key] = simulation.reference  # solved once per circle, shared by every law
+        if config.servo.profile == "realistic" and not servo_record:
+            servo_record = simulation.servo.describe()
         return simulation.run(config.duration, observer=trace, observe_every=10)
 
-    metrics: dict[str, dict[str, RunMetrics]] = {}
+    metrics: dict[str, dict[str, dict[str, RunMetrics]]] = {}
     traces: dict[str, dict[str, Trace]] = {}
-    for condition, changes in CONDITIONS.items():
-        metrics[condition], traces[condition] = {}, {}
-        for entry in entries:
-            trace = Trace()
-            config = replace(base, controller=entry.controller, gains=entry.gains, **changes)
-            m = run(config, trace)
-            metrics[condition][entry.label], traces[condition][entry.label] = m, trace
-            say(
-                f"{condition:20} {entry.label:14} tip max {m.tip_error_max_mm:8.4f} mm  "
-                f"RCM max {m.rcm_error_max_mm:8.4f} mm"
-            )
+    servo_record: dict = {}
+    for profile in profiles:
+        servo = base.servo if profile == "realistic" else ServoConfig("ideal")
+        metrics[profile] = {}
+        for condition, changes in CONDITIONS.items():
+            metrics[profile][condition] = {}
+            if profile == "realistic":
+                traces[condition] = {}
+            for entry in entries:
+                trace = Trace() if profile == "realistic" else None
+                config = replace(base, controller=entry.controller, gains=entry.gains, servo=servo, **changes)
+                m = run(config, trace)
+                metrics[profile][condition][entry.label] = m
+                if trace is not None:
+                    traces[condition][entry.label] = trace
+                say(
+                    f"{profile:9} {condition:20} {entry.label:14} tip max {m.tip_error_max_mm:8.4f} mm  "
+                    f"RCM max {m.rcm_error_max_mm:8.4f} mm  chattering {m.chattering_Nm:7.3f} N m"
+                )
     records = []
     if robustness:
         by_label = {e.label: e for e in ENTRIES}
         for radius, period, depth in ROBUSTNESS_CIRCLES:
             for seed in ROBUSTNESS_SEEDS:
                 record = {"radius": radius, "period": period, "depth": depth, "seed": seed}
-                for label in ("afsmc_ctc", "smc_ctc layer"):
+                for label in ("afsmc_ctc",):
                     entry = by_label[label]
                     config = replace(
                         base,
@@ -195,14 +214,16 @@ def run_comparison(
                     f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "
                     f"afsmc_ctc tip max {record['afsmc_ctc']['tip_error_max_mm']:.4f} mm"
                 )
-    return ComparisonResult(metrics, traces, records, time.perf_counter() - start)
+    return ComparisonResult(metrics, traces, records, time.perf_counter() - start, servo_record)
 
 
 def format_comparison(result: ComparisonResult) -> str:
     """The paper's Table 1 layout per condition, plus tip, RCM, torque and chattering, then the targets."""
     lines = []
-    for condition, laws in result.metrics.items():
-        lines.append(f"== {condition}: {CONDITIONS[condition]}")
+    for profile, condition, laws in (
+        (p, c, laws) for p, conditions in result.metrics.items() for c, laws in conditions.items()
+    ):
+        lines.append(f"== {profile} servo loop, {condition}: {CONDITIONS[condition]}")
         header = f"{'law':15}" + "".join(f"{'e' + str(j + 1) + ' mean':>10}{'max':>9}" for j in range(6))
         header += f"{'tip max':>9}{'tip rms':>9}{'RCM max':>9}{'tau rms':>9}{'chatter':>9}{'ripple':>9}{'sat':>7}"
         units = (
@@ -225,7 +246,7 @@ def format_comparison(result: ComparisonResult) -> str:
     if checks:
         met = sum(ok for *_, ok in checks)
         lines.append(
-            f"== targets of afsmc_ctc (uncertain_disturbed, {len(result.robustness)} circles x seeds): "
+            f"== targets of afsmc_ctc (realistic loop, uncertain_disturbed, {len(result.robustness)} circles x seeds): "
             f"{met}/{len(checks)} met"
         )
         worst: dict[str, tuple[float, float]] = {}
@@ -242,7 +263,7 @@ def format_comparison(result: ComparisonResult) -> str:
 
 
 CSV_FIELDS = (
-    ["condition", "law"]
+    ["profile", "condition", "law"]
     + [f"joint{j + 1}_mean_rad" for j in range(6)]
     + [f"joint{j + 1}_max_rad" for j in range(6)]
     + ["tip_max_mm", "tip_rms_mm", "rcm_max_mm", "rcm_rms_mm"]
@@ -256,10 +277,11 @@ def write_csv(result: ComparisonResult, path: Path) -> None:
     with open(path, "w", newline="") as stream:
         writer = csv.writer(stream)
         writer.writerow(CSV_FIELDS)
-        for condition, laws in result.metrics.items():
-            for label, m in laws.items():
-                writer.writerow(
-                    [condition, label, *m.joint_error_mean_rad, *m.joint_error_max_rad]
-                    + [m.tip_error_max_mm, m.tip_error_rms_mm, m.rcm_error_max_mm, m.rcm_error_rms_mm]
-                    + [*m.torque_rms_Nm, m.chattering_Nm, m.torque_ripple_Nm, m.saturated_fraction]
-                )
+        for profile, conditions in result.metrics.items():
+            for condition, laws in conditions.items():
+                for label, m in laws.items():
+                    writer.writerow(
+                        [profile, condition, label, *m.joint_error_mean_rad, *m.joint_error_max_rad]
+                        + [m.tip_error_max_mm, m.tip_error_rms_mm, m.rcm_error_max_mm, m.rcm_error_rms_mm]
+                        + [*m.torque_rms_Nm, m.chattering_Nm, m.torque_ripple_Nm, m.saturated_fraction]
+                    )

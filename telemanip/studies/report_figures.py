@@ -65,3 +65,32 @@ def write_figures(result: ComparisonResult, directory: Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
     return written
+
+
+def write_frontier_figure(rows: list[dict], path: Path) -> Path:
+    """Max tip error against chattering, one curve per law (bandwidth rising along each), log-log."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for law in dict.fromkeys(row["law"] for row in rows):
+        points = [
+            (r["chattering_Nm"], r["tip_max_mm"], r["omega_rad_s"])
+            for r in rows
+            if r["law"] == law and r["tip_max_mm"] < float("inf")
+        ]
+        if not points:
+            continue
+        chat, tip, omega = zip(*points, strict=True)
+        ax.loglog(chat, tip, "o-", lw=1.2, ms=4, label=law)
+        ax.annotate(f"{omega[0]:g}", (chat[0], tip[0]), fontsize=6, alpha=0.7)
+        ax.annotate(f"{omega[-1]:g} rad/s", (chat[-1], tip[-1]), fontsize=6, alpha=0.7)
+    ax.axvline(0.5, color="k", ls=":", lw=1.0, label="chattering budget 0.5 N m")
+    ax.axhline(0.25, color="r", ls=":", lw=1.0, label="tip target 0.25 mm")
+    ax.set_xlabel("chattering, mean |delta tau| over steps and joints [N m per step]")
+    ax.set_ylabel("max tip error [mm]")
+    ax.set_title("Tip error vs torque chattering over the bandwidth (realistic servo loop, paper's circle)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

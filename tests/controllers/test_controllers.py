@@ -9,7 +9,10 @@ import pytest
 from telemanip.controllers import CONTROLLERS, make_controller, tuning
 from telemanip.errors import ConfigurationError
 from telemanip.model.signals import JointReference, Measurement
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+IDEAL = ServoConfig("ideal")
 
 
 def _random_configuration(robot, rng):
@@ -110,16 +113,19 @@ def test_afsmc_lyapunov_function_decreases_outside_the_boundary_layer():
 
     The plant differs from the nominal model by 10 % in masses and inertias and by a constant
     unknown torque d. A constant is exactly representable by the normalised basis (it sums to 1),
-    so the ideal weights are theta* = -d on every set. While every joint is outside its boundary
-    layer, V must not increase from one step to the next.
+    so the ideal weights are theta* = -d on every set and the ideal Coulomb levels c* = 0. While
+    every joint is outside its boundary layer, V must not increase from one step to the next.
+    The proof assumes the true state and a torque acting at once: the ideal servo loop.
     """
     d = np.array([6.0, -5.0, 3.0, 0.4, -0.3, 0.2])
-    config = ExperimentConfig(controller="afsmc_ctc", uncertainty=0.1, friction=False, disturbance="none", duration=0.3)
+    config = ExperimentConfig(
+        controller="afsmc_ctc", uncertainty=0.1, friction=False, disturbance="none", duration=0.3, servo=IDEAL
+    )
     simulation = build_simulation(config)
     simulation.hooks.append(_ConstantTorque(d))
     plant, law = simulation.plant, simulation.controller
     plant.reset(plant.q + np.array([0.004, -0.003, 0.004, 0.004, -0.004, 0.004]))
-    gamma, phi = law.gains["Gamma"], law.gains["phi"]
+    gamma, gamma_c, phi = law.gains["Gamma"], law.gains["gamma_coulomb"], law.gains["phi"]
     theta_star = -d[:, None] * np.ones_like(law.theta)
 
     def lyapunov():
@@ -129,7 +135,7 @@ def test_afsmc_lyapunov_function_decreases_outside_the_boundary_layer():
         s = e_dot + law.gains["lambda"] * e
         M = plant.robot.mass_matrix(plant.q)
         tilde = law.theta - theta_star
-        return 0.5 * s @ M @ s + 0.5 * np.sum(tilde**2 / gamma[:, None]), s
+        return 0.5 * s @ M @ s + 0.5 * np.sum(tilde**2 / gamma[:, None]) + 0.5 * np.sum(law.coulomb**2 / gamma_c), s
 
     v_previous, s = lyapunov()
     v_start, checked = v_previous, 0
@@ -171,7 +177,8 @@ def test_slotine_li_regressor_identities(robot, rng):
 
 
 def _run_and_switch(first, switch_at=800):
-    config = ExperimentConfig(controller=first, duration=1.5)
+    # the ideal loop: the torque a law computes is the one the plant applies in the same step
+    config = ExperimentConfig(controller=first, duration=1.5, servo=IDEAL)
     simulation = build_simulation(config)
     torques = []
     for _ in range(switch_at):
@@ -224,13 +231,16 @@ def test_adaptive_state_is_kept_across_a_switch_and_reset_on_request():
 
 @pytest.mark.parametrize(("radius", "period", "depth", "seed"), [(0.020, 4.0, 0.100, 0), (0.030, 3.0, 0.080, 3)])
 def test_afsmc_meets_the_targets(radius, period, depth, seed):
-    """The issue's targets under 20 % uncertainty, unmodelled friction and the sine disturbance."""
+    """The issue's targets on the realistic servo loop (encoder angles, observer, one-sample delay,
+    0.5 ms current loop) under 20 % uncertainty, unmodelled friction and the sine disturbance."""
     config = ExperimentConfig(controller="afsmc_ctc", radius=radius, period=period, depth=depth, seed=seed)
+    assert config.servo.profile == "realistic"
     m = build_simulation(config).run(config.duration)
     assert m.tip_error_max_mm <= 0.25
     assert m.rcm_error_max_mm <= 0.25
     assert np.all(np.array(m.joint_error_mean_rad[:3]) <= np.array([0.004953, 0.003322, 0.00165]) / 10)
-    assert m.saturated_fraction <= 0.001
+    assert m.saturated_fraction == 0.0
+    assert m.chattering_Nm <= 0.5
 
 
 def test_pure_switching_law_chatters_and_the_boundary_layer_does_not():

@@ -10,12 +10,29 @@ import pytest
 from telemanip.cli import main
 from telemanip.errors import ConfigurationError
 from telemanip.teleop.realtime import RealTimeRunner
-from telemanip.teleop.session import TeleopSession
+from telemanip.teleop.session import PlantSettings, TeleopSession
 
 
 @pytest.fixture
 def session():
     return TeleopSession(controller="afsmc_ctc")
+
+
+@pytest.fixture
+def ideal_session():
+    """The ideal servo loop: the torque a law computes acts in the same step and the angles are exact,
+    so the blend and a held tip can be checked to the last N m and micrometre."""
+    return TeleopSession(controller="afsmc_ctc", plant=PlantSettings(servo="ideal"))
+
+
+def test_the_session_runs_the_realistic_servo_loop_by_default(session):
+    assert session.plant_settings.servo == "realistic"
+    assert session.simulation.servo.config.profile == "realistic" and session.simulation.estimator is not None
+    session.set_plant(servo="ideal")
+    session.advance(5)
+    assert session.simulation.servo.config.profile == "ideal" and session.simulation.estimator is None
+    with pytest.raises(ConfigurationError, match="'perfect'"):
+        session.set_plant(servo="perfect")
 
 
 def _drag(session, offset, steps=10, settle=1500):
@@ -36,7 +53,8 @@ def test_a_drag_moves_the_tip_by_the_scaled_handle_motion_through_the_trocar(ses
     assert snap.rcm_error < 1e-3 and snap.tip_error < 2e-4  # m
 
 
-def test_clutch_holds_the_tip(session):
+def test_clutch_holds_the_tip(ideal_session):
+    session = ideal_session
     session.set_clutch(True)
     before = session.latest.snapshot.tip.copy()
     _drag(session, [0.1, 0.0, 0.0], settle=500)
@@ -55,7 +73,8 @@ def test_scale_is_applied(session):
     np.testing.assert_allclose(moved, [0.01, 0.0, 0.0], atol=2e-4)
 
 
-def test_controller_switch_mid_motion_is_live_and_keeps_state(session):
+def test_controller_switch_mid_motion_is_live_and_keeps_state(ideal_session):
+    session = ideal_session
     start = session.handle_position.copy()
     for i in range(20):
         session.move_handle(start + [0.0, 0.002 * i, 0.0])

@@ -96,6 +96,11 @@ class VelocityEstimator(ABC):
         """The torque the controller sent this period [N m] (after saturation)."""
 
     @property
+    def disturbance(self) -> np.ndarray | None:
+        """Estimated acceleration the nominal model lacks [rad/s^2], or None if the estimator has no model."""
+        return None
+
+    @property
     def signals(self) -> dict[str, np.ndarray]:
         """Internal estimates for plots and laws, by name."""
         return {}

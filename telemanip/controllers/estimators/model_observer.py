@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.controllers.estimators.base import EstimatorParameter, VelocityEstimator
+from telemanip.controllers.tuning import OBSERVER_BANDWIDTH
 from telemanip.model.robot import Robot
 from telemanip.model.signals import Measurement
 
@@ -58,7 +59,9 @@ class ModelObserver(VelocityEstimator):
     """
 
     name = "observer"
-    params_spec = (EstimatorParameter("bandwidth", 150.0, 1.0, 3000.0, "rad/s", "observer bandwidth (triple pole)"),)
+    params_spec = (
+        EstimatorParameter("bandwidth", OBSERVER_BANDWIDTH, 1.0, 3000.0, "rad/s", "observer bandwidth (triple pole)"),
+    )
 
     def __init__(
         self,
@@ -99,6 +102,10 @@ class ModelObserver(VelocityEstimator):
         self._v = v_predicted + l1 * innovation
         self._d = self._d + l2 * innovation
         return Measurement(t, self._q, self._v)
+
+    @property
+    def disturbance(self) -> np.ndarray | None:
+        return self._d
 
     @property
     def signals(self) -> dict[str, np.ndarray]:

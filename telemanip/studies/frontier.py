@@ -1,0 +1,105 @@
+"""The comparison at equal torque noise: every law over a range of bandwidths, tip error against chattering.
+
+On the realistic servo loop every feedback gain multiplies the encoder's quantisation
+noise, so a law can always buy accuracy with torque chattering. The fair comparison
+puts each law on the same bandwidth rule (``controllers/tuning.py``,
+``rule_gains(law, omega)`` with the observer at ``OBSERVER_RATIO * omega``), sweeps
+omega, and draws the max tip error against the chattering (mean |delta tau| over
+steps and joints): one curve per law, and a law is better where its curve lies below.
+The scenario is the paper's circle with 20 % uncertainty, friction the model lacks and
+the sine disturbance.
+"""
+
+import csv
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+from telemanip.controllers import CONTROLLERS, tuning
+from telemanip.errors import PlantDivergenceError
+from telemanip.sim.reference import TrajectoryReference
+from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+#: Bandwidths swept [rad/s].
+FRONTIER_OMEGAS = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
+
+FIELDS = (
+    "law",
+    "omega_rad_s",
+    "observer_bandwidth_rad_s",
+    "tip_max_mm",
+    "rcm_max_mm",
+    "chattering_Nm",
+    "saturated_fraction",
+)
+
+
+def run_frontier(
+    base: ExperimentConfig | None = None,
+    omegas: tuple[float, ...] = FRONTIER_OMEGAS,
+    laws: tuple[str, ...] = tuple(CONTROLLERS),
+    progress: Callable[[str], None] | None = None,
+) -> list[dict]:
+    """One row per law and bandwidth; a diverged run is recorded with infinite errors.
+
+    Args:
+        base: the scenario and servo loop (the realistic loop on the paper's circle by default).
+        omegas: s-loop bandwidths [rad/s].
+        laws: registered laws.
+        progress: called with one line per run.
+    """
+    base = base or ExperimentConfig()
+    say = progress or (lambda line: None)
+    reference: TrajectoryReference | None = None
+    rows = []
+    start = time.perf_counter()
+    for law in laws:
+        for omega in omegas:
+            observer = tuning.OBSERVER_RATIO * omega
+            params = dict(base.servo.estimator_params)
+            params["bandwidth"] = observer
+            servo = replace(base.servo, estimator_params=tuple(sorted(params.items())))
+            if servo.velocity_estimator not in (None, "observer"):
+                servo = replace(servo, estimator_params=base.servo.estimator_params)
+            config = replace(base, controller=law, gains=tuning.rule_gains(law, omega), servo=servo)
+            simulation = build_simulation(config, reference)
+            reference = simulation.reference
+            try:
+                m = simulation.run(config.duration)
+                values = (m.tip_error_max_mm, m.rcm_error_max_mm, m.chattering_Nm, m.saturated_fraction)
+            except PlantDivergenceError:
+                values = (float("inf"), float("inf"), float("inf"), 1.0)
+            rows.append(dict(zip(FIELDS, (law, omega, observer, *values), strict=True)))
+            say(
+                f"frontier {law:14} omega {omega:5.0f} rad/s: tip max {values[0]:9.4f} mm, "
+                f"chattering {values[2]:8.3f} N m"
+            )
+    say(f"frontier: {len(rows)} runs in {time.perf_counter() - start:.0f} s")
+    return rows
+
+
+def write_frontier_csv(rows: list[dict], path: Path) -> None:
+    """The rows with units in the column names."""
+    with open(path, "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def format_frontier(rows: list[dict]) -> str:
+    """Per law, the best tip error within the 0.5 N m chattering budget (no saturated step)."""
+    lines = [
+        "== frontier (realistic loop, paper's circle): best max tip error with chattering <= 0.5 N m, no saturation"
+    ]
+    for law in dict.fromkeys(row["law"] for row in rows):
+        fitting = [r for r in rows if r["law"] == law and r["chattering_Nm"] <= 0.5 and r["saturated_fraction"] == 0.0]
+        if fitting:
+            best = min(fitting, key=lambda r: r["tip_max_mm"])
+            lines.append(
+                f"  {law:16} tip max {best['tip_max_mm']:8.4f} mm at omega {best['omega_rad_s']:5.0f} rad/s, "
+                f"chattering {best['chattering_Nm']:.3f} N m"
+            )
+        else:
+            lines.append(f"  {law:16} no bandwidth within the budget")
+    return "\n".join(lines)
