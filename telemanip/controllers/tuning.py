@@ -8,12 +8,13 @@ multiplies the observer's quantisation noise, so the bandwidth is set by a
 torque-smoothness budget: chattering (mean |delta tau| over steps and joints) at most
 0.5 N m per step and no saturated step, for every law, on the paper's circle.
 
-* s-loop bandwidth ``OMEGA`` = 80 rad/s: the largest of the swept bandwidths at which
-  every law stays inside that budget (``tools/tune_gains.py``; at 150 rad/s, the
-  ideal loop's choice, the observer's noise gives 1.3-3.6 N m per step).
-* observer bandwidth ``OBSERVER_BANDWIDTH = 1.25 OMEGA`` = 100 rad/s (triple pole of
-  the extended-state observer): below about 1.2 OMEGA the observer's lag plus the
-  servo delay makes the adaptive laws oscillate, above it the noise grows as its cube.
+* s-loop bandwidth ``OMEGA`` = 60 rad/s: the largest of the swept bandwidths (50, 60,
+  70, 80 rad/s) at which every law stays inside that budget (``tools/tune_gains.py``:
+  at 70 rad/s fuzzy_smc_ctc chatters 0.60 N m per step; at 150 rad/s, the ideal loop's
+  choice, the laws chatter 1.3-3.6 N m per step).
+* observer bandwidth ``OBSERVER_BANDWIDTH = 1.5 OMEGA`` (triple pole of the
+  extended-state observer): at 1.25 OMEGA or below the observer's lag plus the servo
+  delay makes the adaptive laws oscillate on some circles; faster, its noise grows.
 * sliding-surface slope ``LAMBDA = OMEGA / 2``, so the surface is slower than the loop
   that drives s to it.
 * damping ``K_D_j = 2 OMEGA M_jj`` [N m s/rad] with ``M_jj`` the diagonal of the
@@ -21,9 +22,12 @@ torque-smoothness budget: chattering (mean |delta tau| over steps and joints) at
   2 OMEGA on every joint.
 * PD equivalents of that loop (s = e' + lambda e, M s' + K_D s = 0): poles at
   -LAMBDA and -2 OMEGA, i.e. Kv = 2 OMEGA + LAMBDA [1/s], Kp = 2 OMEGA LAMBDA [1/s^2].
-* adaptation ``Gamma_j = 2 OMEGA^2 M_jj``: with the adaptive term as an integral on s,
-  M s'' + K_D s' + Gamma |xi|^2 s = 0 is critically damped at OMEGA for |xi|^2 = 1/2
-  (the typical value for a normalised basis with two or three active sets).
+* adaptation ``Gamma_j = OMEGA^2 M_jj``: with the adaptive term as an integral on s,
+  M s'' + K_D s' + Gamma |xi|^2 s = 0 is critically damped at OMEGA for |xi|^2 = 1 (one
+  set active, the worst case) and overdamped otherwise. The ideal loop's rule
+  (2 OMEGA^2 M_jj, critical at |xi|^2 = 1/2) leaves the realistic loop, with its delay and
+  the observer's lag, ringing on the faster circles (3 s period: 1.8 mm instead of 0.46 mm
+  at OMEGA = 80 rad/s).
 * learned Coulomb level (adaptive laws): rate ``Gamma_c_j = OMEGA^2 M_jj / 2``, the same
   integral action on s through the one regressor tanh(qd_d / eps), whose square is
   about 1 away from reversals.
@@ -43,7 +47,7 @@ import numpy as np
 DT = 1e-3
 
 #: s-loop bandwidth [rad/s] (the realistic loop's torque-smoothness budget, tools/tune_gains.py).
-OMEGA = 80.0
+OMEGA = 60.0
 
 #: Bandwidth of the model-based velocity observer relative to OMEGA [-].
 OBSERVER_RATIO = 1.5
@@ -79,7 +83,7 @@ def damping_gain(omega: float = OMEGA) -> tuple[float, ...]:
 
 
 def adaptation_gain(omega: float = OMEGA) -> tuple[float, ...]:
-    """Gamma per joint [N m/rad] of the fuzzy adaptation: integral action on s, critically damped with one set active."""
+    """Gamma per joint [N m/rad] of the fuzzy adaptation: integral action on s, critically damped, one set active."""
     return _rounded(omega**2 * NOMINAL_INERTIA_AT_HOME)
 
 

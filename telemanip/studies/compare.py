@@ -249,13 +249,14 @@ def format_comparison(result: ComparisonResult) -> str:
             f"== targets of afsmc_ctc (realistic loop, uncertain_disturbed, {len(result.robustness)} circles x seeds): "
             f"{met}/{len(checks)} met"
         )
-        worst: dict[str, tuple[float, float]] = {}
+        worst: dict[str, tuple[float, float, float]] = {}
         for what, value, limit, _ in checks:
             kind = what.split(": ", 1)[1]
-            ratio = value / limit if limit > 0 else float("inf")
-            if kind not in worst or ratio > worst[kind][0] / worst[kind][1]:
-                worst[kind] = (value, limit)
-        for kind, (value, limit) in worst.items():
+            # the share of the limit used; a limit of 0 is met only by 0
+            ratio = value / limit if limit > 0 else (float("inf") if value > 0 else 0.0)
+            if kind not in worst or ratio > worst[kind][2]:
+                worst[kind] = (value, limit, ratio)
+        for kind, (value, limit, _) in worst.items():
             verdict = "met" if value <= limit else "MISSED"
             lines.append(f"  worst {kind:48} {value:10.4g}  limit {limit:10.4g}  {verdict}")
     lines.append(f"({result.wall_time_s:.0f} s wall time)")

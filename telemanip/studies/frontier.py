@@ -22,7 +22,7 @@ from telemanip.sim.reference import TrajectoryReference
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 #: Bandwidths swept [rad/s].
-FRONTIER_OMEGAS = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 120.0)
+FRONTIER_OMEGAS = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 100.0)
 
 FIELDS = (
     "law",
