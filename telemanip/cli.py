@@ -13,9 +13,11 @@ import tempfile
 from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS
+from telemanip.controllers.estimators import ESTIMATORS
 from telemanip.errors import TelemanipError
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, parse_amplitude
 from telemanip.sim.metrics import RunMetrics
+from telemanip.sim.servo import PROFILES, ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -54,6 +56,54 @@ def _seed(text: str) -> int:
     return value
 
 
+def _add_servo_arguments(parser: argparse.ArgumentParser) -> None:
+    """The servo-loop options every simulating command shares."""
+    parser.add_argument(
+        "--servo", default="realistic", help=f"servo loop between law and plant: {' | '.join(PROFILES)} (realistic)"
+    )
+    parser.add_argument("--delay-steps", type=_int, default=None, help="torque delay [samples] (realistic: 1)")
+    parser.add_argument(
+        "--current-loop-ms", type=_float, default=None, help="current-loop time constant [ms] (realistic: 0.5)"
+    )
+    parser.add_argument(
+        "--velocity-estimator",
+        default=None,
+        help=f"none (true velocity) | {' | '.join(ESTIMATORS)} (realistic: the law's default)",
+    )
+    parser.add_argument(
+        "--estimator-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a parameter of the velocity estimator (repeatable)",
+    )
+
+
+def servo_from(args: argparse.Namespace, substeps: int | None = None) -> ServoConfig:
+    """The :class:`ServoConfig` of the servo options (validated: bad values raise ConfigurationError)."""
+    params = []
+    for item in args.estimator_param:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if not sep or not name.strip() or value is None:
+            raise _UsageError(f"--estimator-param {item!r} must read NAME=NUMBER")
+        params.append((name.strip(), value))
+    tau = None if args.current_loop_ms is None else args.current_loop_ms * 1e-3
+    if tau is not None and not math.isfinite(tau):
+        raise _UsageError(f"--current-loop-ms {args.current_loop_ms!r} must be a finite number")
+    return ServoConfig(
+        profile=args.servo,
+        delay_steps=args.delay_steps,
+        current_loop_tau=tau,
+        substeps=substeps,
+        velocity_estimator=args.velocity_estimator,
+        estimator_params=tuple(params),
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``telemanip`` command."""
     parser = _Parser(prog="telemanip", description="PUMA 560 endoscope telemanipulator simulator")
@@ -78,7 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-friction", action="store_true", help="leave friction out of the plant")
     run.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise")
     run.add_argument("--payload", type=_float, default=0.0, help="unknown tip payload [kg] (default 0)")
-    run.add_argument("--substeps", type=_int, default=1, help="plant sub-steps per 1 ms control period")
+    run.add_argument(
+        "--substeps", type=_int, default=None, help="plant sub-steps per 1 ms control period (ideal 1, realistic 4)"
+    )
     run.add_argument("--integrator", default="semi_implicit_euler", help="semi_implicit_euler | rk4")
     run.add_argument(
         "--gain",
@@ -90,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay of a path replay [ms]")
     run.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
     run.add_argument("--loss", type=_float, default=0.0, help="fraction of 1 kHz master packets lost (0-1)")
+    _add_servo_arguments(run)
     run.add_argument("--json", dest="json_out", default=None, help="write metrics and configuration to FILE, or -")
     run.add_argument("--log", default=None, metavar="FILE.mcap", help="write an MCAP session log (Foxglove opens it)")
     run.add_argument("--quiet", action="store_true", help="no table, no progress")
@@ -115,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--steps", type=_int, default=2000, help="steps per timed repeat (default 2000)")
     bench.add_argument("--repeats", type=_int, default=7, help="timed repeats per law (default 7)")
     bench.add_argument("--profile", default=None, metavar="LAW", help="also print where LAW's step spends its time")
+    _add_servo_arguments(bench)
 
     sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
     sweep.add_argument("--laws", default="pd_ctc,afsmc_ctc", help="comma-separated laws (default pd_ctc,afsmc_ctc)")
@@ -127,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--backend", default="local", help="local | ray (default local)")
     sweep.add_argument("--address", default=None, help="Ray cluster address to join (default: a local Ray)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_servo_arguments(sweep)
 
     serve = commands.add_parser("serve", help="start the browser teleoperation app")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
@@ -138,6 +193,12 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--no-robustness", action="store_true", help="skip the other circles and seeds")
     compare.add_argument("--no-figures", action="store_true", help="write no PNG files")
     compare.add_argument("--quiet", action="store_true", help="no progress lines")
+    compare.add_argument(
+        "--frontier",
+        action="store_true",
+        help="also run every law over a range of bandwidths (tip error vs chattering)",
+    )
+    _add_servo_arguments(compare)
     return parser
 
 
@@ -175,21 +236,36 @@ def _config_from(args: argparse.Namespace) -> ExperimentConfig:
         friction=not args.no_friction,
         sensor_noise=args.sensor_noise,
         payload_mass=args.payload,
-        substeps=args.substeps,
         integrator=args.integrator,
         gains=parse_gains(args.gain),
         latency_ms=args.latency_ms,
         jitter_ms=args.jitter_ms,
         loss=args.loss,
+        servo=servo_from(args, args.substeps),
     )
 
 
-def format_table(metrics: RunMetrics, config: ExperimentConfig) -> str:
+def servo_line(record: dict) -> str:
+    """One line saying what the servo loop was, from :meth:`ServoLoop.describe`."""
+    if record["velocity_estimator"] == "none":
+        velocity = "true velocity"
+    else:
+        params = ", ".join(f"{k} {v:g}" for k, v in record["estimator_params"].items())
+        velocity = f"velocity from {record['velocity_estimator']}" + (f" ({params})" if params else "")
+    encoders = "encoder angles" if record["quantize"] else "true angles"
+    return (
+        f"servo {record['profile']}: delay {record['delay_steps']} samples, current loop "
+        f"{1e3 * record['current_loop_tau']:g} ms, {record['substeps']} plant sub-steps, {encoders}, {velocity}"
+    )
+
+
+def format_table(metrics: RunMetrics, config: ExperimentConfig, servo: dict | None = None) -> str:
     """A readable summary of a run, every number with its unit."""
     joints = "".join(f"{'joint ' + str(j + 1):>11}" for j in range(6))
     lines = [
         f"controller {config.controller}, scenario {config.scenario}, {metrics.sim_time_s:g} s simulated, "
         f"uncertainty {config.uncertainty:g}, disturbance {config.disturbance}, seed {config.seed}",
+        *([servo_line(servo)] if servo else []),
         f"{'':26}{joints}",
         f"{'mean |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_mean_rad),
         f"{'max |e| [rad]':26}" + "".join(f"{v:11.2e}" for v in metrics.joint_error_max_rad),
@@ -305,6 +381,7 @@ def run_command(args: argparse.Namespace) -> int:
     """``telemanip run``: build, run, print, write."""
     config = _config_from(args)
     simulation = build_simulation(config)
+    servo_record = simulation.servo.describe()
 
     def progress(line: str) -> None:
         if not args.quiet:
@@ -312,15 +389,15 @@ def run_command(args: argparse.Namespace) -> int:
 
     recorder = _session_recorder(simulation, config, args.log) if args.log else None
     metrics = simulation.run(config.duration, progress=progress)
-    payload = _finite({**metrics.to_dict(), "configuration": config.to_dict()})
     if recorder is not None:
         recorder.event(simulation.t, "info", "end", f"max tip error {metrics.tip_error_max_mm:.4f} mm")
         _write_atomically(Path(args.log), recorder.to_bytes())
+    payload = _finite({**metrics.to_dict(), "configuration": config.to_dict(), "servo": servo_record})
     if not args.quiet and args.json_out != "-":
-        print(format_table(metrics, config))
+        print(format_table(metrics, config, servo_record))
     if args.json_out == "-":
         if not args.quiet:
-            print(format_table(metrics, config), file=sys.stderr)
+            print(format_table(metrics, config, servo_record), file=sys.stderr)
         json.dump(payload, sys.stdout, indent=2)
         sys.stdout.write("\n")
     elif args.json_out:
@@ -350,10 +427,13 @@ def bench_command(args: argparse.Namespace) -> int:
         raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
     if args.profile is not None and args.profile not in CONTROLLERS:
         raise _UsageError(f"unknown controller {args.profile!r}; known: {', '.join(CONTROLLERS)}")
-    result = run_bench(steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr))
+    servo = servo_from(args)
+    result = run_bench(
+        steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), servo=servo
+    )
     print(format_bench(result))
     if args.profile:
-        print(profile_law(args.profile))
+        print(profile_law(args.profile, servo=servo))
     if args.json_out:
         _write_json_atomically(Path(args.json_out), _finite(result))
     return 0
@@ -376,6 +456,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         _list(args.amplitude, float, "--amplitude"),
         args.seeds,
         args.duration,
+        servo_from(args),
     )
     out = Path(args.out)
 
@@ -415,18 +496,33 @@ def compare_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
-    base = ExperimentConfig(duration=args.duration)
+    if args.servo != "realistic":
+        raise _UsageError(f"--servo {args.servo!r}: compare runs both profiles; its options set the realistic one")
+    base = ExperimentConfig(duration=args.duration, servo=servo_from(args))
     base.validate()
     result = run_comparison(base, robustness=not args.no_robustness, progress=progress)
     print(format_comparison(result))
+    frontier = None
+    if args.frontier:
+        from telemanip.studies.frontier import format_frontier, run_frontier
+
+        frontier = run_frontier(base, progress=progress)
+        print(format_frontier(frontier))
     if out is not None:
         _write_json_atomically(out / "comparison.json", _finite(result.to_dict()))
         write_csv(result, out / "comparison.csv")
         written = [out / "comparison.json", out / "comparison.csv"]
+        if frontier is not None:
+            from telemanip.studies.frontier import write_frontier_csv
+
+            write_frontier_csv(frontier, out / "frontier.csv")
+            written.append(out / "frontier.csv")
         if not args.no_figures:
-            from telemanip.studies.report_figures import write_figures
+            from telemanip.studies.report_figures import write_figures, write_frontier_figure
 
             written += write_figures(result, out)
+            if frontier is not None:
+                written.append(write_frontier_figure(frontier, out / "frontier.png"))
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 

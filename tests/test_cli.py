@@ -120,7 +120,10 @@ def test_run_works_for_every_law(name, capsys):
     assert main(["run", "--controller", name, "--duration", "0.5", "--quiet", "--json", "-"]) == 0
     record = json.loads(capsys.readouterr().out)
     assert record["configuration"]["controller"] == name
-    assert record["tip_error_max_mm"] < 1.0
+    # a tracking law, not a diverging one: under a tenth of the 20 mm circle's radius (the accuracy
+    # targets are in tests/controllers; pd_ctc and pd_gravity reach 1.2-1.4 mm in this first 0.5 s
+    # at the realistic loop's 60 rad/s gains)
+    assert record["tip_error_max_mm"] < 0.1 * 1e3 * record["configuration"]["radius"]
 
 
 def test_gain_flag_reaches_the_law(capsys):
@@ -148,18 +151,21 @@ def test_gains_lists_every_law_with_units(capsys):
     assert "[N m s/rad]" in out and "[N m/rad]" in out
 
 
-def test_compare_prints_the_table_and_writes_json_csv_and_figures(tmp_path, capsys):
+def test_compare_prints_both_profiles_and_writes_json_csv_and_figures(tmp_path, capsys):
     out = tmp_path / "cmp"
-    assert main(["compare", "--duration", "1.0", "--no-robustness", "--out", str(out), "--quiet"]) == 0
+    assert main(["compare", "--duration", "0.2", "--no-robustness", "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
     for label in ("pd_ctc", "smc_ctc sign", "smc_ctc layer", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
         assert label in text
     assert (out / "comparison.json").stat().st_mode & 0o777 == (out / "comparison.csv").stat().st_mode & 0o777
+    assert "== ideal servo loop" in text and "== realistic servo loop" in text
     record = json.loads((out / "comparison.json").read_text())
-    assert set(record["conditions"]) == {"exact", "uncertain", "uncertain_disturbed"}
-    assert len(record["conditions"]["uncertain"]) == 7
+    assert set(record["profiles"]) == {"ideal", "realistic"}
+    assert set(record["profiles"]["realistic"]) == {"exact", "uncertain", "uncertain_disturbed"}
+    assert len(record["profiles"]["ideal"]["uncertain"]) == 7
+    assert record["servo"]["profile"] == "realistic" and record["servo"]["delay_steps"] == 1
     rows = (out / "comparison.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * 7 and rows[0].startswith("condition,law,joint1_mean_rad")
+    assert len(rows) == 1 + 2 * 3 * 7 and rows[0].startswith("profile,condition,law,joint1_mean_rad")
     for condition in ("exact", "uncertain", "uncertain_disturbed"):
         for stem in ("tip_xyz", "errors"):
             png = out / f"{stem}_{condition}.png"
@@ -186,3 +192,44 @@ def test_a_divergence_is_one_line_with_plain_numbers_and_no_file(tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "nan N m at joint 1" in err and "np.float64" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_compare_refuses_an_ideal_base_in_one_line(tmp_path, capsys):
+    assert main(["compare", "--servo", "ideal", "--out", str(tmp_path / "cmp")]) == 2
+    assert "'ideal'" in capsys.readouterr().err
+
+
+def test_run_json_records_the_whole_servo_configuration(capsys):
+    argv = ["run", "--duration", "0.2", "--json", "-", "--delay-steps", "2", "--current-loop-ms", "0.25"]
+    argv += ["--velocity-estimator", "levant", "--estimator-param", "L=8"]
+    assert main(argv) == 0
+    servo = json.loads(capsys.readouterr().out)["servo"]
+    assert servo["profile"] == "realistic" and servo["delay_steps"] == 2 and servo["substeps"] == 4
+    assert servo["current_loop_tau"] == pytest.approx(0.25e-3) and servo["quantize"] is True
+    assert servo["velocity_estimator"] == "levant" and servo["estimator_params"] == {"L": 8.0}
+    assert servo["encoder_counts_per_joint_degree"] == pytest.approx([173.92, 239.59, 149.18, 211.21, 199.79, 106.51])
+
+
+def test_run_json_of_the_ideal_profile_says_no_estimator_runs(capsys):
+    assert main(["run", "--duration", "0.1", "--json", "-", "--servo", "ideal"]) == 0
+    servo = json.loads(capsys.readouterr().out)["servo"]
+    assert servo["profile"] == "ideal" and servo["velocity_estimator"] == "none" and servo["delay_steps"] == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--servo", "perfect"], "'perfect'"),
+        (["--delay-steps", "-1"], "-1"),
+        (["--current-loop-ms", "nan"], "nan"),
+        (["--velocity-estimator", "kalman"], "'kalman'"),
+        (["--estimator-param", "bandwidth=fast"], "bandwidth=fast"),
+        (["--estimator-param", "gain=3"], "'gain'"),
+    ],
+)
+def test_bad_servo_options_give_one_line_exit_2_and_no_file(tmp_path, capsys, args, named):
+    out = tmp_path / "run.json"
+    assert main(["run", "--duration", "0.1", "--json", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and named in err
+    assert not out.exists()

@@ -132,22 +132,26 @@ def afsmc_ctc_torque(
     gains: dict[str, np.ndarray],
     slope: np.ndarray,
     theta: np.ndarray,
+    coulomb: np.ndarray,
     basis: tuple[np.ndarray, np.ndarray],
     dt: float,
 ) -> tuple[np.ndarray, BatchSurface, np.ndarray]:
-    """Adaptive fuzzy sliding computed torque; adapts ``theta`` in place over the step that follows.
+    """Adaptive fuzzy sliding computed torque; adapts ``theta`` and ``coulomb`` in place over the step that follows.
 
-    tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat, F_hat_j = theta_j^T xi(qd_d_j),
-    theta' = Gamma s xi, projected onto |theta| <= theta_max.
+    tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat,
+    F_hat_j = theta_j^T xi(qd_d_j) + c_j tanh(qd_d_j / eps), theta' = Gamma s xi projected onto
+    |theta| <= theta_max, c' = Gamma_c s tanh(qd_d / eps) projected onto [0, theta_max].
 
     Args:
         rnea: the nominal model's batched inverse dynamics.
         q: (6, N) measured joint angles [rad].
         qd: (6, N) measured joint velocities [rad/s].
         reference: the references.
-        gains: (6, N) arrays ``lambda``, ``K_D``, ``W``, ``Gamma``, ``theta_max``.
+        gains: (6, N) arrays ``lambda``, ``K_D``, ``W``, ``Gamma``, ``theta_max``, ``gamma_coulomb``,
+            ``coulomb_smoothing``.
         slope: (6, N) 1 / phi of the boundary layers [s/rad].
         theta: (terms, 6, N) fuzzy weights [N m], updated in place.
+        coulomb: (6, N) learned Coulomb levels [N m], updated in place.
         basis: (centres, 1 / (2 sigma^2)) of the velocity partition, (terms, 6, 1) each.
         dt: control period [s].
 
@@ -156,11 +160,15 @@ def afsmc_ctc_torque(
     """
     sv = sliding_surface(q, qd, reference, gains["lambda"])
     xi = normalised_gaussian_basis(reference.qd, *basis)
-    f_hat = (theta * xi).sum(axis=0)
+    direction = np.tanh(reference.qd / gains["coulomb_smoothing"])
+    f_hat = (theta * xi).sum(axis=0) + coulomb * direction
     tau = rnea(q, qd, sv.qdd_r) + gains["K_D"] * sv.s
     tau += gains["W"] * saturation(sv.s, slope) + f_hat
     theta += (dt * gains["Gamma"] * sv.s) * xi
+    coulomb += dt * gains["gamma_coulomb"] * sv.s * direction
     bound = gains["theta_max"]
+    np.minimum(coulomb, bound, out=coulomb)
+    np.maximum(coulomb, 0.0, out=coulomb)
     np.minimum(theta, bound, out=theta)
     np.maximum(theta, -bound, out=theta)
     return tau, sv, f_hat
@@ -320,9 +328,10 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
         return {"basis": (basis.centres[0].T[:, :, None].copy(), (0.5 / basis.sigmas[0] ** 2).T[:, :, None].copy())}
 
     def reset(self) -> None:
-        """Forget the learned fuzzy weights (theta = 0)."""
+        """Forget the learned fuzzy weights and Coulomb levels (both 0)."""
         self._slope = saturation_slope(self.gains["phi"])
         self.theta = np.zeros((self.basis[0].shape[0], 6, self.size))
+        self.coulomb = np.zeros((6, self.size))
         self._last_s = np.zeros((6, self.size))
         self._last_f = np.zeros((6, self.size))
 
@@ -335,6 +344,7 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
             self.gains,
             self._slope,
             self.theta,
+            self.coulomb,
             self.basis,
             self.dt,
         )

@@ -29,9 +29,13 @@ from dataclasses import replace
 
 import numpy as np
 
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.batch_experiment import build_batch_simulation, reference_key
 from telemanip.studies.bench import time_law
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+#: The batched loop runs the ideal servo profile (its batched servo stages are not built yet).
+IDEAL_TEMPLATE = ExperimentConfig(servo=ServoConfig("ideal"))
 
 SIZES = (1, 16, 64, 256)
 LAWS = ("pd_ctc", "afsmc_ctc")
@@ -73,7 +77,7 @@ def time_batched(
         work can go below.
     """
     duration = (repeats + 2) * steps * 1e-3 + 0.5
-    config = replace(template or ExperimentConfig(), controller=law, duration=duration)
+    config = replace(template or IDEAL_TEMPLATE, controller=law, duration=duration)
     simulation = build_batch_simulation([config] * size, references)
     simulation.reference.prepare(int(round(duration / simulation.dt)) + 1)
     step = simulation.step
@@ -86,7 +90,7 @@ def time_batched(
     timing["us_per_trial_step"] = timing["median_us"]
     plant, law_dynamics = simulation.plant, simulation.law.dynamics
     q, v, a = plant.q, plant.v, np.zeros((6, size), order="F")
-    aba_calls = config.substeps * (1 if config.integrator == "semi_implicit_euler" else 4)
+    aba_calls = simulation.plant.configs[0].substeps * (1 if config.integrator == "semi_implicit_euler" else 4)
 
     def pinocchio_only(n: int) -> None:
         for _ in range(n):
@@ -103,7 +107,7 @@ def time_single(law: str, steps: int, repeats: int, reference, template: Experim
 
     On the default run ``us_per_step`` is ``telemanip bench``'s own figure (:func:`time_law`).
     """
-    template = template or ExperimentConfig()
+    template = template or IDEAL_TEMPLATE
     config = replace(template, controller=law, duration=(repeats + 2) * steps * 1e-3 + 1.0)
     simulation = build_simulation(config, reference)
     simulation.reference.prepare(int(config.duration / config.dt) + 2)
@@ -114,8 +118,8 @@ def time_single(law: str, steps: int, repeats: int, reference, template: Experim
             step()
 
     timing = _timed(run_steps, steps, repeats, 1)
-    if template == ExperimentConfig():
-        bench = time_law(law, steps, repeats, reference)
+    if template == IDEAL_TEMPLATE:
+        bench = time_law(law, steps, repeats, reference, servo=IDEAL_TEMPLATE.servo)
         timing.update(median_us=bench.median_us, min_us=bench.min_us, max_us=bench.max_us)
     timing["us_per_step"] = timing["median_us"]
     return timing
@@ -124,7 +128,7 @@ def time_single(law: str, steps: int, repeats: int, reference, template: Experim
 def profile_batched(law: str, size: int, steps: int = 1000, top: int = 16) -> str:
     """Where a batched step spends its time: cProfile's table, sorted by own time."""
     duration = steps * 1e-3 + 0.5
-    simulation = build_batch_simulation([ExperimentConfig(controller=law, duration=duration)] * size)
+    simulation = build_batch_simulation([replace(IDEAL_TEMPLATE, controller=law, duration=duration)] * size)
     simulation.reference.prepare(steps + 2)
     profiler = cProfile.Profile()
     profiler.enable()
@@ -161,7 +165,7 @@ def run_batch_bench(
     """
     say = progress or (lambda line: None)
     references: dict = {}
-    template = template or ExperimentConfig()
+    template = template or IDEAL_TEMPLATE
     reference = build_simulation(template).reference
     reference.prepare((repeats + 2) * single_steps + 1000)
     references[reference_key(template)] = reference
@@ -237,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"--- {law}, N = 64 ---")
             print(profile_batched(law, 64))
         return 0
-    template = ExperimentConfig(substeps=args.substeps, sensor_noise=args.sensor_noise)
+    template = ExperimentConfig(servo=ServoConfig("ideal", substeps=args.substeps), sensor_noise=args.sensor_noise)
     result = run_batch_bench(
         laws, sizes, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), template=template
     )

@@ -34,12 +34,12 @@ def robot_key(config: ExperimentConfig) -> tuple:
 
 
 def batch_key(config: ExperimentConfig) -> tuple:
-    """What every trial of a batch must share: law, true robot, integration settings, duration [s]."""
+    """What every trial of a batch must share: law, true robot, servo loop, integration settings, duration [s]."""
     return (
         config.controller,
         robot_key(config),
         config.dt,
-        config.substeps,
+        config.servo,
         config.integrator,
         config.friction,
         config.duration,
@@ -100,6 +100,12 @@ def build_batch_simulation(
                 f"a batch with run 0 ({configs[0].controller}, uncertainty {configs[0].uncertainty}, "
                 f"seed {configs[0].seed}): different law, true robot, integration or duration"
             )
+    if servo is None and configs[0].servo.profile != "ideal":
+        # the batched servo stages (quantiser, estimators, delay, current loop) are not built yet
+        raise ConfigurationError(
+            f"the batched loop runs the ideal servo profile only, not {configs[0].servo.profile!r}: "
+            "run these trials one by one, or set servo=ServoConfig('ideal')"
+        )
     references = {} if references is None else references
     singles = []
     for config in configs:

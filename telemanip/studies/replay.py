@@ -20,6 +20,7 @@ import numpy as np
 
 from telemanip.errors import ConfigurationError
 from telemanip.loop.session_log import SessionLog, SessionRecorder, read_session_log
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 #: Name of the attachment that carries the master path of a headless run.
@@ -76,6 +77,8 @@ def _config(log: SessionLog, path: str) -> ExperimentConfig:
     values = {k: v for k, v in log.configuration.items() if k in known}
     if "disturbance_amplitude" in values:
         values["disturbance_amplitude"] = tuple(values["disturbance_amplitude"])
+    if "servo" in values:
+        values["servo"] = ServoConfig.from_dict(values["servo"])
     values.update(scenario="path", path=path)
     times = log.times("/joint_states")
     if len(times):
