@@ -22,7 +22,7 @@ from app.number_field import NumberField
 from app.session_log_download import HINT as SESSION_LOG_HINT
 from app.session_log_download import LABEL as SESSION_LOG_LABEL
 from telemanip.controllers import CONTROLLERS
-from telemanip.sim import DISTURBANCE_KINDS
+from telemanip.sim import DISTURBANCE_KINDS, SERVO_PROFILES
 from telemanip.teleop import SCENARIOS
 
 if TYPE_CHECKING:
@@ -132,6 +132,16 @@ class ConsolePanel:
             self.gain_folder = gui.add_folder("Gains (Enter applies)")
             self.build_gain_fields(values["law"], gains)
         with tabs.add_tab("Plant"):
+            self._input(
+                "servo",
+                gui.add_dropdown(
+                    "Servo loop",
+                    SERVO_PROFILES,
+                    initial_value=values["servo"],
+                    hint="realistic: the controller reads encoder counts, estimates velocity, and its torque "
+                    "acts one sample later through a 0.5 ms current loop; ideal: true state, instant torque",
+                ),
+            )
             self.number_fields["uncertainty"] = NumberField(
                 gui,
                 "Uncertainty [-]",

@@ -39,6 +39,17 @@ def _wxyz(pose: np.ndarray) -> np.ndarray:
     return pin.Quaternion(pose[:3, :3]).coeffs()[[3, 0, 1, 2]]
 
 
+#: Smallest joint motion that is sent to the pages [rad]. At rest the realistic servo loop hunts
+#: by a fraction of an encoder count (up to 1.5e-5 rad on joint 4 over 3 s); each new pose makes
+#: every page redraw (0.3-0.5 s a frame in software WebGL with the anatomy: the page dropped from
+#: 41 to 2-3 frames/s). 2e-5 rad moves a point of the arm (reach under 1 m) by at most 20 um, far
+#: below a pixel of the room view.
+POSE_DEADBAND_RAD = 2e-5
+
+#: Tip travel that adds a point to the trail [m] (the hunting at rest is tens of um).
+TRAIL_STEP_M = 1e-4
+
+
 class ArmScene:
     """Everything in the 3D view, updated from the session's published state.
 
@@ -118,7 +129,7 @@ class ArmScene:
 
     def set_robot(self, q: np.ndarray) -> None:
         """Pose every part for joints ``q`` [rad] (nothing is sent if the arm has not moved)."""
-        if self._last_q is not None and np.abs(q - self._last_q).max() < 1e-7:
+        if self._last_q is not None and np.abs(q - self._last_q).max() < POSE_DEADBAND_RAD:
             return
         self._last_q = np.array(q, float)
         for frame, pose in zip(self.frames, self.visuals.poses(q), strict=True):
@@ -159,8 +170,8 @@ class ArmScene:
 
     def add_trail_point(self, tip_world: np.ndarray) -> None:
         """Append the actual tip (world) to the trail; older points fade into the background."""
-        if len(self._trail) and np.abs(self._trail[-1] - tip_world).max() < 1e-6:
-            return  # the tip rests: the trail stays as it is
+        if len(self._trail) and np.abs(self._trail[-1] - tip_world).max() < TRAIL_STEP_M:
+            return  # the tip rests (or hunts by an encoder count): the trail stays as it is
         self._trail = np.vstack([self._trail, tip_world])[-TRAIL_POINTS:]
         self._trail_changed = True
 

@@ -66,7 +66,19 @@ PLANT_KEYS: dict[str, Callable[[object], dict]] = {
     "amplitude": lambda v: {"disturbance_amplitude": tuple(float(v) * a for a in DEFAULT_AMPLITUDE)},
     "friction": lambda v: {"friction": bool(v)},
     "noise": lambda v: {"sensor_noise": bool(v)},
+    "servo": lambda v: {"servo": str(v)},
 }
+
+#: Smallest change of the tip pose that moves the scope's light and cameras (entries of the 4x4
+#: pose, [m] and rotation-matrix units): 20 um is a quarter of a pixel of the endoscope view at
+#: 50 mm (70 deg over 800 px), 2e-5 rad a hundredth of one.
+SCOPE_DEADBAND = 2e-5
+
+#: Display frames between chart updates (about 6 Hz: the display draws each engine state, 36 a
+#: second). Every update redraws all five charts in every page; with the realistic loop's noisy
+#: signals a software-rendered page spent its whole main thread on them at 12 Hz (2-3 frames/s,
+#: 0.5 s to answer a click).
+PLOT_EVERY_FRAMES = 6
 
 #: One press of a roll button [deg].
 ROLL_STEP_DEG = 15.0
@@ -159,6 +171,7 @@ class TelemanipApp:
             "amplitude": float(plant.disturbance_amplitude[0] / DEFAULT_AMPLITUDE[0]),
             "friction": bool(plant.friction),
             "noise": bool(plant.sensor_noise),
+            "servo": str(plant.servo),
             "scenario": "teleoperation",
             "camera_frame": False,
             "fixture": True,
@@ -675,13 +688,16 @@ class TelemanipApp:
                 self._stop.wait(period)
             try:
                 self._check_engine()
-                self.draw(slow=frame % 3 == 0)
+                self.draw(slow=frame % 3 == 0, plots=frame % PLOT_EVERY_FRAMES == 0)
             except Exception as error:  # noqa: BLE001 - the display must never take the control loop down
                 self._log("warning", "display", f"{type(error).__name__}: {error}")
             frame += 1
 
-    def draw(self, slow: bool = True) -> None:
-        """Update the scene (and, if ``slow``, the plots, trail, status and event log) from the session."""
+    def draw(self, slow: bool = True, plots: bool | None = None) -> None:
+        """Update the scene (and, if ``slow``, the trail, status and event log) from the session.
+
+        ``plots`` (default: ``slow``) also pushes the charts' new window.
+        """
         latest = self.session.latest
         self.task.update(latest)  # scored on the robot as it is; the page sees it through the display link
         state = self.display.delayed(latest)
@@ -698,7 +714,7 @@ class TelemanipApp:
             # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
             optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())))
             moved = self._scope_drawn is None or optics_key != self._scope_drawn[1]
-            moved = moved or not np.array_equal(tip_pose, self._scope_drawn[0])
+            moved = moved or np.abs(tip_pose - self._scope_drawn[0]).max() >= SCOPE_DEADBAND
             if moved:
                 self._scope_drawn = (tip_pose, optics_key)
                 self.anatomy.follow_scope(tip_pose, optics_key[0])
@@ -717,7 +733,8 @@ class TelemanipApp:
             self._motion_probe = None
         if slow:
             self.scene.draw_trail()
-            self.plots.update(self.session.history)
+            if slow if plots is None else plots:
+                self.plots.update(self.session.history)
             self.status.content = self._status_html(state)
             self._sync_from_state(state)
             if self.task.text != self._task_text:
@@ -757,7 +774,8 @@ class TelemanipApp:
         held += "" if stats.running else " · <b>PAUSED</b>"
         alarm = " · <b style='color:#c00'>RCM alarm</b>" if state.rcm_alarm else ""
         lines = [
-            f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)}{held}"
+            f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)} · "
+            f"{html.escape(str(self.values['servo']))} servo{held}"
             + (" · recording" if state.recording else "")
             + (" · <b>clutch on</b>" if self.values["clutch"] else ""),
             f"tip error <b>{1e3 * snap.tip_error:.3f} mm</b> · RCM error <b>{1e3 * snap.rcm_error:.3f} mm</b>{alarm}",

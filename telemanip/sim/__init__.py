@@ -26,12 +26,16 @@ from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
 from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import ReferenceSource, StreamingTrajectoryReference, TrajectoryReference
+from telemanip.sim.servo import PROFILES as SERVO_PROFILES
+from telemanip.sim.servo import ServoConfig
 from telemanip.sim.trajectory import CircleTrajectory, MinimumJerkTrajectory, PathTrajectory, TipTrajectory
 
 __all__ = [
     "DEFAULT_AMPLITUDE",
     "DISTURBANCE_KINDS",
     "INTEGRATORS",
+    "SERVO_PROFILES",
+    "ServoConfig",
     "BatchDisturbance",
     "BatchMetricsAccumulator",
     "BatchPlant",

@@ -158,7 +158,9 @@ def test_only_the_holders_drag_moves_the_arm(app):
     tip0 = app.session.latest.snapshot.tip.copy()
     drag(app, [0.05, 0.0, 0.0], WATCHER)
     app.session.advance(500)
-    np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-6)
+    # an obeyed drag would move the tip 10 mm; at rest on the realistic servo loop the tip hunts by
+    # tens of um (an encoder count of joint 1 is 1e-4 rad, 50 um at the tip), so 0.1 mm tells them apart
+    np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-4)
     np.testing.assert_allclose(app.scene.handle.position, app.session.handle_position)  # snapped back
     drag(app, [0.05, 0.0, 0.0], HOLDER)
     app.session.advance(1500)
@@ -175,7 +177,7 @@ def test_clutch_holds_the_tip_is_shown_in_the_scene_and_scale_is_applied(app):
     tip0 = app.session.latest.snapshot.tip.copy()
     drag(app, [0.05, 0.0, 0.0], HOLDER)
     app.session.advance(500)
-    np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-5)
+    np.testing.assert_allclose(app.session.latest.snapshot.tip, tip0, atol=1e-4)  # 10 mm if obeyed; see above
     fire(app.panels[HOLDER].inputs["clutch"], False, HOLDER)
     type_and_enter(app.panels[HOLDER].number_fields["scale"], "0.5", HOLDER)
     drag(app, [0.0, 0.02, 0.0], HOLDER)
@@ -398,3 +400,29 @@ def test_roll_task_and_session_log_are_the_holders_and_the_log_is_an_mcap_downlo
     ((name, data),) = app.pages[HOLDER].downloads
     log = read_session_log(data)
     assert name.endswith(".mcap") and len(log.times("/joint_states")) >= 200  # 2 s at 100 Hz
+
+
+def test_the_servo_dropdown_switches_the_loop_shows_it_and_is_the_holders():
+    application = TelemanipApp(session=PatientSession(), port=0)
+    try:
+        pages = {cid: FakePage(cid, application.server.gui) for cid in (HOLDER, WATCHER)}
+        for page in pages.values():
+            application._on_connect(page)
+        take(application, HOLDER)
+        session = application.session
+        assert session.plant_settings.servo == "realistic"  # the default, the app too
+        assert session.simulation.servo.describe()["profile"] == "realistic"
+        fire(application.panels[WATCHER].inputs["servo"], "ideal", WATCHER)
+        session.advance(2)
+        assert session.plant_settings.servo == "realistic"
+        assert application.panels[WATCHER].inputs["servo"].value == "realistic"  # snapped back
+        fire(application.panels[HOLDER].inputs["servo"], "ideal", HOLDER)
+        session.advance(2)
+        assert session.plant_settings.servo == "ideal"
+        record = session.simulation.servo.describe()
+        assert record["profile"] == "ideal" and record["delay_steps"] == 0
+        assert application.panels[WATCHER].inputs["servo"].value == "ideal"
+        application.draw(slow=True)
+        assert "ideal servo" in application.status.content
+    finally:
+        application.server.stop()

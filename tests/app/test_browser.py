@@ -104,6 +104,24 @@ def _steps_per_second(app, seconds=1.5):
     return (app.session.latest.stats.steps - before) / (time.monotonic() - t0)
 
 
+# the status is redrawn 10 times a second, so a locator's node can vanish between finding and measuring it:
+# find the text and measure its element in one script run
+_MEASURE_TEXT = """(text) => {
+    const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+    for (let node = walker.nextNode(); node; node = walker.nextNode()) {
+        if (!node.textContent.includes(text)) continue;
+        const r = node.parentElement.getBoundingClientRect();
+        if (r.width > 0 && r.height > 0) return {x: r.x, y: r.y, width: r.width, height: r.height};
+    }
+    return null;
+}"""
+
+
+def _text_box_in_page(page, text):
+    """Bounding box of the first visible element showing ``text`` [px], or None."""
+    return page.evaluate(_MEASURE_TEXT, text)
+
+
 def _inside(box, width=1280, height=800):
     return (
         box is not None
@@ -128,12 +146,10 @@ def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
     assert pixels.std() > 20.0  # not a blank canvas
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 30  # a lit scene, many shades
-    # the status is redrawn 10 times a second (its nodes come and go): ask until a box is returned
     plot = page.locator(".uplot >> visible=true").first
     assert wait_until(lambda: _inside(plot.bounding_box())), plot.bounding_box()  # the tip/RCM chart, no scrolling
     for text in ("tip error", "real-time factor", "late steps"):
-        status = page.locator(f"text={text} >> visible=true").first
-        assert wait_until(lambda status=status: _inside(status.bounding_box())), text
+        assert wait_until(lambda text=text: _inside(_text_box_in_page(page, text))), text
     _release(page, app)
     page.close()
 
@@ -160,17 +176,19 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     _take(page, app)
     _click(page, "tab", "Law")
     box = _text_box(page, "lambda [1/s]")
+    in_use = box.input_value()
+    assert float(in_use) > 0.0
     box.fill("0")
     box.press("Enter")
     page.get_by_text("must be positive").first.wait_for(timeout=10_000)
-    assert wait_until(lambda: box.input_value() == "75")  # snapped back to the value in use
+    assert wait_until(lambda: box.input_value() == in_use)  # snapped back to the value in use
     box.fill("9e1")
     time.sleep(1.0)
     assert app.gains.get(app.values["law"], {}).get("lambda") is None  # typed, not applied
     box.press("Enter")
     assert wait_until(lambda: "lambda" in app.gains.get(app.values["law"], {}))
     np.testing.assert_allclose(app.gains[app.values["law"]]["lambda"], 90.0)
-    box.fill("75")
+    box.fill(in_use)
     box.press("Enter")
     _release(page, app)
     page.close()
