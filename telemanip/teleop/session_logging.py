@@ -9,6 +9,7 @@ show on ``/controller``; with a master link on, ``/master`` is what the master s
 """
 
 from telemanip.loop.session_log import SessionRecorder
+from telemanip.sim.servo import ServoConfig
 from telemanip.teleop.session import TeleopSession
 
 
@@ -25,6 +26,7 @@ def attach_session_recorder(session: TeleopSession, rate_hz: float = 100.0) -> S
         "friction": settings.friction,
         "sensor_noise": settings.sensor_noise,
         "dt": session.dt,
+        "servo": ServoConfig(settings.servo).to_dict(),  # replay runs the loop the session ran
     }
     reference = session.teleop_reference
     return SessionRecorder(

@@ -36,6 +36,18 @@ def app():
     application.stop()
 
 
+@pytest.fixture()
+def fresh_app():
+    """An app of its own: its session log holds this test's minute, not the whole module's run."""
+    from app.telemanip_app import TelemanipApp
+    from telemanip.teleop.engine_process import RemoteSession
+
+    application = TelemanipApp(session=RemoteSession(), port=0)
+    application.start()
+    yield application
+    application.stop()
+
+
 @pytest.fixture(scope="module")
 def browser():
     with playwright_api.sync_playwright() as playwright:
@@ -343,9 +355,15 @@ def _canvas_pixels(page):
     return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
 
 
-def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_downloads(browser, app):
-    """As a person would: reset, start the task, tick Endoscope view, look; then download the log."""
+def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_downloads(browser, fresh_app):
+    """As a person would: reset, start the task, tick Endoscope view, look; then download the log.
+
+    On the module's app the log held the whole module's run (about 20 MB after 5 minutes), whose
+    download did not always reach the software-rendered page within the minute allowed.
+    """
     from mcap.reader import make_reader
+
+    app = fresh_app
 
     page = _open(browser, app)
     _take(page, app)

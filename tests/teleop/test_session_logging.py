@@ -26,6 +26,7 @@ def test_live_session_log_has_master_input_events_and_law_switches():
     names = [m["name"] for _, m in log.messages["/events"]]
     assert "fixture" in names
     assert log.configuration["scenario"] == "teleoperation"
+    assert log.configuration["servo"]["profile"] == "realistic"  # the loop the session ran, for the replay
     # the fixture held the desired tip short of the bowel target, 5 mm from tissue
     assert log.column("/tip", "tip_desired")[-1][2] < target[2] - 0.005
 
