@@ -13,7 +13,7 @@ import numpy as np
 
 from telemanip.model.batch_signals import BatchJointReference
 from telemanip.sim.batch_kinematics import BatchTipKinematics
-from telemanip.sim.metrics import CHUNK, RunMetrics
+from telemanip.sim.metrics import CHUNK, RunMetrics, fold_torque_chunk
 
 
 class BatchMetricsAccumulator:
@@ -89,17 +89,7 @@ class BatchMetricsAccumulator:
         self._rcm_sq_sum += (rcm * rcm).sum(axis=0)
         np.maximum(self._rcm_max, rcm.max(axis=0), out=self._rcm_max)
         self._saturated_steps += self._saturated[:n].sum(axis=0)
-        fresh = self._torques[2 : n + 2]
-        self._tau_sq_sum += (fresh * fresh).sum(axis=0)
-        # the same windows as MetricsAccumulator: every difference counted once across chunk boundaries
-        one_back = self._torques[2 - min(self._carried, 1) : n + 2]
-        if len(one_back) > 1:
-            self._dtau_abs_sum += np.abs(np.diff(one_back, axis=0)).sum(axis=0)
-        two_back = self._torques[2 - self._carried : n + 2]
-        if len(two_back) > 2:
-            self._ripple_abs_sum += np.abs(np.diff(two_back, n=2, axis=0)).sum(axis=0)
-        self._torques[:2] = self._torques[n : n + 2]
-        self._carried = min(2, self._carried + n)
+        self._carried = fold_torque_chunk(self, n)
         self._fill = 0
 
     def summary(self, sim_time: float, wall_time: float) -> list[RunMetrics]:

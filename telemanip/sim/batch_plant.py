@@ -24,7 +24,7 @@ from telemanip.model.batch_signals import BatchMeasurement
 from telemanip.model.robot import Robot
 from telemanip.sim.batch_disturbance import BatchDisturbance
 from telemanip.sim.normal_streams import NormalStreams
-from telemanip.sim.plant import PlantConfig
+from telemanip.sim.plant import PlantConfig, integrate_substeps
 
 #: PlantConfig fields every trial of a batch must share (they fix the integration, not the trial).
 SHARED_FIELDS = (
@@ -214,21 +214,7 @@ class BatchPlant:
         disturbance = self.disturbance.torque(self.t)
         tau_total = tau if disturbance is None else tau + disturbance
         q, v, h = self.q, self.v, self._h
-        if self._semi_implicit:
-            for _ in range(self._substeps):
-                v = v + h * self._acceleration(q, v, tau_total)
-                q = q + h * v
-        else:
-            for _ in range(self._substeps):
-                a1 = self._acceleration(q, v, tau_total)
-                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-                a2 = self._acceleration(q2, v2, tau_total)
-                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-                a3 = self._acceleration(q3, v3, tau_total)
-                q4, v4 = q + h * v3, v + h * a3
-                a4 = self._acceleration(q4, v4, tau_total)
-                q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        q, v = integrate_substeps(self._acceleration, q, v, h, [tau_total] * self._substeps, self._semi_implicit)
         self.steps += 1
         self.t = self.steps * self._dt
         # one test catches NaN, inf and runaway speed in every trial (see Plant.step)

@@ -9,6 +9,31 @@ from telemanip.model.signals import JointReference
 from telemanip.model.trocar import TrocarKinematics
 
 
+def fold_torque_chunk(accumulator, n: int) -> int:
+    """Add a chunk of ``n`` buffered torques to the accumulator's torque sums, keep the last two.
+
+    Shared by :class:`MetricsAccumulator` and the batched one: ``accumulator._torques`` holds two
+    carried-over rows and then the chunk along axis 0 (rows of (6,) or (6, N)); its
+    ``_tau_sq_sum``, ``_dtau_abs_sum`` and ``_ripple_abs_sum`` grow in place.
+
+    Returns:
+        How many rows are carried into the next chunk (at most 2).
+    """
+    torques, carried = accumulator._torques, accumulator._carried
+    fresh = torques[2 : n + 2]
+    accumulator._tau_sq_sum += (fresh * fresh).sum(axis=0)
+    # each new step's dtau needs one torque before it, its d2tau two: windows that count every
+    # difference exactly once across chunk boundaries
+    one_back = torques[2 - min(carried, 1) : n + 2]
+    if len(one_back) > 1:
+        accumulator._dtau_abs_sum += np.abs(np.diff(one_back, axis=0)).sum(axis=0)
+    two_back = torques[2 - carried : n + 2]
+    if len(two_back) > 2:
+        accumulator._ripple_abs_sum += np.abs(np.diff(two_back, n=2, axis=0)).sum(axis=0)
+    torques[:2] = torques[n : n + 2]
+    return min(2, carried + n)
+
+
 @dataclass(frozen=True)
 class RunMetrics:
     """Summary of a run. Joint errors are the paper's Table 1 (mean and max |e| per joint).
@@ -136,18 +161,7 @@ class MetricsAccumulator:
         errors = np.abs(self._errors[:n])
         self._abs_error_sum += errors.sum(axis=0)
         np.maximum(self._abs_error_max, errors.max(axis=0), out=self._abs_error_max)
-        fresh = self._torques[2 : n + 2]
-        self._tau_sq_sum += (fresh * fresh).sum(axis=0)
-        # each new step's dtau needs one torque before it, its d2tau two: windows that count every
-        # difference exactly once across chunk boundaries
-        one_back = self._torques[2 - min(self._carried, 1) : n + 2]
-        if len(one_back) > 1:
-            self._dtau_abs_sum += np.abs(np.diff(one_back, axis=0)).sum(axis=0)
-        two_back = self._torques[2 - self._carried : n + 2]
-        if len(two_back) > 2:
-            self._ripple_abs_sum += np.abs(np.diff(two_back, n=2, axis=0)).sum(axis=0)
-        self._torques[:2] = self._torques[n : n + 2]
-        self._carried = min(2, self._carried + n)
+        self._carried = fold_torque_chunk(self, n)
         self._fill = 0
 
     def summary(self, sim_time: float, wall_time: float) -> RunMetrics:

@@ -31,6 +31,33 @@ from telemanip.sim.disturbance import Disturbance
 INTEGRATORS = ("semi_implicit_euler", "rk4")
 
 
+def integrate_substeps(acceleration, q: np.ndarray, v: np.ndarray, h: float, tau_totals, semi_implicit: bool):
+    """Integrate sub-steps of length ``h`` [s], sub-step i under the total torque ``tau_totals[i]`` [N m].
+
+    Shared by :class:`Plant` and the batched plant: ``q``, ``v`` and the torques may be (6,) or
+    (6, N) arrays, ``acceleration(q, v, tau)`` returns the same shape.
+
+    Returns:
+        The new (q, v): semi-implicit Euler (velocity first) or classic RK4 per sub-step.
+    """
+    if semi_implicit:
+        for tau_total in tau_totals:
+            v = v + h * acceleration(q, v, tau_total)
+            q = q + h * v
+        return q, v
+    for tau_total in tau_totals:
+        a1 = acceleration(q, v, tau_total)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = acceleration(q2, v2, tau_total)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = acceleration(q3, v3, tau_total)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = acceleration(q4, v4, tau_total)
+        q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q, v
+
+
 @dataclass(frozen=True)
 class SensorModel:
     """What the joint sensors add to the true state.
@@ -259,21 +286,7 @@ class Plant:
     def _integrate(self, tau_totals: list[np.ndarray]) -> None:
         """Integrate one control period, sub-step i under the total joint torque ``tau_totals[i]`` [N m]."""
         q, v, h = self.q, self.v, self._h
-        if self._semi_implicit:
-            for tau_total in tau_totals:
-                v = v + h * self._acceleration(q, v, tau_total)
-                q = q + h * v
-        else:
-            for tau_total in tau_totals:
-                a1 = self._acceleration(q, v, tau_total)
-                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-                a2 = self._acceleration(q2, v2, tau_total)
-                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-                a3 = self._acceleration(q3, v3, tau_total)
-                q4, v4 = q + h * v3, v + h * a3
-                a4 = self._acceleration(q4, v4, tau_total)
-                q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        q, v = integrate_substeps(self._acceleration, q, v, h, tau_totals, self._semi_implicit)
         self.steps += 1
         self.t = self.steps * self._dt
         # NaN fails every comparison, so this one test catches NaN, inf and runaway speed (the
