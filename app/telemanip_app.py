@@ -557,7 +557,12 @@ class TelemanipApp:
             for other in list(self.panels.values()):
                 other.buttons["task"].label = "Restart task"
         elif key == "session_log":
-            data = session.session_log()
+            # a long session takes seconds to write (about 1 s a minute of session): say so at once
+            writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
+            try:
+                data = session.session_log()
+            finally:
+                writing.remove()
             name = send_session_log(panel.client, data)
             self._log("info", "session_log", f"{len(data) / 1e6:.2f} MB sent to client {panel.client_id} as {name}")
 

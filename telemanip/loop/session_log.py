@@ -3,8 +3,12 @@
 A :class:`SessionRecorder` is a supervisor hook of the :class:`Simulation` (it returns
 the torque unchanged), so it sees exactly what the law saw: the measurement, the
 reference and the commanded torque. Every ``decimation``-th control step it keeps one
-row in memory (numpy arrays); :meth:`SessionRecorder.to_mcap` writes the whole session
-as MCAP into any binary stream (a file, or a ``BytesIO`` for a browser download).
+row in a :class:`~telemanip.loop.row_spool.RowSpool` (flat memory). :meth:`SessionRecorder.record`
+returns the session as a :class:`SessionRecord` (plain arrays, picklable), and
+:func:`write_session_mcap` writes one as MCAP into any binary stream (a file, or a ``BytesIO``
+for a browser download), in whichever process holds the record: the app builds its
+downloads in the viewer's process, so that building a long log never takes the control
+loop's time.
 
 Topics (JSON messages, times are simulated time since the start [ns], positions [m],
 angles [rad], torques [N m]):
@@ -34,7 +38,9 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from telemanip.errors import ConfigurationError
+from telemanip.loop.row_spool import RowSpool
 from telemanip.model.signals import JointReference, Measurement
+from telemanip.model.trocar import TrocarKinematics
 
 #: Foxglove Log levels by our event severities.
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "fault": 4, "error": 4, "fatal": 5}
@@ -114,21 +120,53 @@ def _vector(v: np.ndarray) -> dict:
 
 
 @dataclass
-class _Rows:
-    """Columns of the recorded samples."""
+class SessionRecord:
+    """A recorded session, ready to be written as MCAP (picklable: it crosses the engine's pipe).
 
-    t: list = field(default_factory=list)
-    q: list = field(default_factory=list)
-    qd_true: list = field(default_factory=list)
-    qd_estimated: list = field(default_factory=list)
-    tau: list = field(default_factory=list)
-    q_reference: list = field(default_factory=list)
-    tip_desired: list = field(default_factory=list)
-    master: list = field(default_factory=list)
+    Attributes:
+        t: sample times, simulated [s], shape (n,).
+        q: true joint angles [rad], (n, nq).
+        qd_true: true joint velocities [rad/s], (n, nq).
+        qd_estimated: the velocities the law saw [rad/s], (n, nq).
+        tau: commanded torques, before the plant's saturation [N m], (n, nq).
+        q_reference: reference joint angles [rad], (n, nq).
+        tip_desired: desired tip, trocar frame [m], (n, 3).
+        master: the master's tip target, trocar frame [m], (n, 3).
+        controllers: (time [s], law, gains) at the start and on every change.
+        events: (time [s], severity, kind, message).
+        configuration: the run's configuration (the log's metadata).
+        attachments: file name -> bytes.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd_true: np.ndarray
+    qd_estimated: np.ndarray
+    tau: np.ndarray
+    q_reference: np.ndarray
+    tip_desired: np.ndarray
+    master: np.ndarray
+    controllers: list[tuple[float, str, dict]] = field(default_factory=list)
+    events: list[tuple[float, str, str, str]] = field(default_factory=list)
+    configuration: dict = field(default_factory=dict)
+    attachments: dict[str, bytes] = field(default_factory=dict)
+
+    @staticmethod
+    def columns(nq: int) -> dict[str, slice]:
+        """Where each field sits in a recorded row of ``1 + 5 nq + 6`` numbers."""
+        names = ("q", "qd_true", "qd_estimated", "tau", "q_reference")
+        spans = {"t": slice(0, 1)}
+        spans.update({name: slice(1 + i * nq, 1 + (i + 1) * nq) for i, name in enumerate(names)})
+        spans["tip_desired"] = slice(1 + 5 * nq, 4 + 5 * nq)
+        spans["master"] = slice(4 + 5 * nq, 7 + 5 * nq)
+        return spans
 
 
 class SessionRecorder:
     """Records a running simulation for an MCAP session log (install with :meth:`attach`).
+
+    The rows go to a :class:`~telemanip.loop.row_spool.RowSpool`: the process's memory stays
+    flat however long the session runs.
 
     Args:
         simulation: the simulation to record (its plant, law, kinematics).
@@ -150,18 +188,19 @@ class SessionRecorder:
         dt = simulation.dt
         if not (np.isfinite(rate_hz) and 0.0 < rate_hz <= 1.0 / dt):
             raise ConfigurationError(f"log rate {rate_hz!r} Hz must lie in (0, {1.0 / dt:g}] Hz")
+        if not (np.isfinite(max_seconds) and max_seconds > 0.0):
+            raise ConfigurationError(f"longest log {max_seconds!r} s must be a positive number of seconds")
         self.simulation = simulation
         self.decimation = max(1, int(round(1.0 / (rate_hz * dt))))
         self.master = master
         self.configuration = dict(configuration or {})
-        self.max_rows = int(max_seconds * rate_hz)
-        self.rows = _Rows()
+        nq = simulation.plant.robot.nq
+        self._columns = SessionRecord.columns(nq)
+        self._row = np.empty(7 + 5 * nq)  # filled in place each sample: no allocation in the loop
+        self.spool = RowSpool(len(self._row), max_rows=int(max_seconds * rate_hz))
         self.events: list[tuple[float, str, str, str]] = []
         self.controllers: list[tuple[float, str, dict]] = []
         self.attachments: dict[str, bytes] = {}
-        self._model = simulation.plant.robot.model
-        self._data = self._model.createData()  # our own workspace: the plant's is in use
-        self._tip_frame = self._model.getFrameId("tip")
         self._last_law: tuple | None = None
 
     def attach(self) -> "SessionRecorder":
@@ -175,127 +214,157 @@ class SessionRecorder:
 
     def __call__(self, measurement: Measurement, reference: JointReference, tau: np.ndarray) -> np.ndarray:
         plant = self.simulation.plant
-        if plant.steps % self.decimation or len(self.rows.t) >= self.max_rows:
+        if plant.steps % self.decimation or self.spool.full:
             return tau
         controller = self.simulation.controller
         law = (controller.name, tuple((k, tuple(np.atleast_1d(v))) for k, v in controller.gains.items()))
         if law != self._last_law:
             self._last_law = law
             self.controllers.append((plant.t, controller.name, {k: np.atleast_1d(v).tolist() for k, v in law[1]}))
-        rows = self.rows
-        rows.t.append(plant.t)
-        rows.q.append(plant.q.copy())
-        rows.qd_true.append(plant.v.copy())
-        rows.qd_estimated.append(np.array(measurement.qd, float))
-        rows.tau.append(np.array(tau, float))
-        rows.q_reference.append(reference.q.copy())
-        rows.tip_desired.append(reference.tip.copy())
-        rows.master.append(reference.tip.copy() if self.master is None else np.array(self.master(plant.t), float))
+        row, c = self._row, self._columns
+        row[0] = plant.t
+        row[c["q"]] = plant.q
+        row[c["qd_true"]] = plant.v
+        row[c["qd_estimated"]] = measurement.qd
+        row[c["tau"]] = tau
+        row[c["q_reference"]] = reference.q
+        row[c["tip_desired"]] = reference.tip
+        row[c["master"]] = reference.tip if self.master is None else self.master(plant.t)
+        self.spool.append(row)
         return tau
 
-    # ---- writing ------------------------------------------------------------------------
-
-    def _transforms(self, q: np.ndarray) -> list[tuple[str, str, pin.SE3]]:
-        model, data = self._model, self._data
-        pin.forwardKinematics(model, data, q)
-        transforms = [("base" if i == 1 else f"link{i - 1}", f"link{i}", data.liMi[i]) for i in range(1, model.njoints)]
-        tip = model.frames[self._tip_frame]
-        transforms.append((f"link{tip.parentJoint}", "tip", tip.placement))
-        return transforms
-
-    def to_mcap(self, stream: BinaryIO, trocar_pose: np.ndarray | None = None) -> None:
-        """Write the session to ``stream`` as MCAP (zstd-compressed chunks)."""
-        kinematics = self.simulation.kinematics
-        writer = Writer(stream, compression=CompressionType.ZSTD)
-        writer.start(profile="", library="telemanip")
-        channels = {}
-        for topic, schema_name in TOPICS.items():
-            schema = writer.register_schema(schema_name, "jsonschema", json.dumps(SCHEMAS[schema_name]).encode())
-            channels[topic] = writer.register_channel(topic, "json", schema)
-
-        def put(topic: str, t: float, message: dict) -> None:
-            ns = int(round(t * 1e9))
-            writer.add_message(channels[topic], log_time=ns, publish_time=ns, data=json.dumps(message).encode())
-
-        trocar = kinematics.trocar.pose if trocar_pose is None else trocar_pose
-        rotation = pin.Quaternion(trocar[:3, :3])
-        put(
-            "/tf",
-            0.0,
-            {
-                "timestamp": _stamp(0.0),
-                "parent_frame_id": "base",
-                "child_frame_id": "trocar",
-                "translation": _vector(trocar[:3, 3]),
-                "rotation": {"x": rotation.x, "y": rotation.y, "z": rotation.z, "w": rotation.w},
-            },
+    def record(self) -> SessionRecord:
+        """The session so far (a copy: the recorder goes on)."""
+        rows = self.spool.array()
+        c = self._columns
+        return SessionRecord(
+            t=rows[:, 0].copy(),
+            **{name: rows[:, span].copy() for name, span in c.items() if name != "t"},
+            controllers=list(self.controllers),
+            events=list(self.events),
+            configuration=dict(self.configuration),
+            attachments=dict(self.attachments),
         )
-        for t, law, gains in self.controllers:
-            put("/controller", t, {"timestamp": _stamp(t), "law": law, "gains": gains})
-        rows = self.rows
-        for i, t in enumerate(rows.t):
-            stamp = _stamp(t)
-            put(
-                "/joint_states",
-                t,
-                {
-                    "timestamp": stamp,
-                    "q": rows.q[i].tolist(),
-                    "qd_true": rows.qd_true[i].tolist(),
-                    "qd_estimated": rows.qd_estimated[i].tolist(),
-                    "tau": rows.tau[i].tolist(),
-                    "q_reference": rows.q_reference[i].tolist(),
-                },
-            )
-            tip, rcm = kinematics.tip_and_rcm(rows.q[i], self._data)
-            put(
-                "/tip",
-                t,
-                {
-                    "timestamp": stamp,
-                    "tip": _vector(tip),
-                    "tip_desired": _vector(rows.tip_desired[i]),
-                    "tip_error_mm": 1e3 * float(np.linalg.norm(tip - rows.tip_desired[i])),
-                    "rcm_error_mm": 1e3 * rcm,
-                },
-            )
-            put("/master", t, {"timestamp": stamp, "target": _vector(rows.master[i])})
-            for parent, child, placement in self._transforms(rows.q[i]):
-                quaternion = pin.Quaternion(placement.rotation)
-                put(
-                    "/tf",
-                    t,
-                    {
-                        "timestamp": stamp,
-                        "parent_frame_id": parent,
-                        "child_frame_id": child,
-                        "translation": _vector(placement.translation),
-                        "rotation": {"x": quaternion.x, "y": quaternion.y, "z": quaternion.z, "w": quaternion.w},
-                    },
-                )
-        for t, severity, kind, message in self.events:
-            put(
-                "/events",
-                t,
-                {
-                    "timestamp": _stamp(t),
-                    "level": LOG_LEVELS.get(severity, 2),
-                    "message": message,
-                    "name": kind,
-                    "file": "",
-                    "line": 0,
-                },
-            )
-        writer.add_metadata("telemanip", {"configuration": json.dumps(self.configuration)})
-        for name, data in self.attachments.items():
-            writer.add_attachment(0, 0, name, "text/csv", data)
-        writer.finish()
+
+    def to_mcap(self, stream: BinaryIO) -> None:
+        """Write the session to ``stream`` as MCAP (zstd-compressed chunks)."""
+        write_session_mcap(self.record(), stream, self.simulation.kinematics)
 
     def to_bytes(self) -> bytes:
         """The MCAP file in memory (for a download from the browser app)."""
-        buffer = io.BytesIO()
-        self.to_mcap(buffer)
-        return buffer.getvalue()
+        return session_mcap_bytes(self.record(), self.simulation.kinematics)
+
+
+def _transforms(model: pin.Model, data: pin.Data, tip_frame: int) -> list[tuple[str, str, pin.SE3]]:
+    """Parent, child and placement of each link and the tip, from ``data`` after forward kinematics."""
+    transforms = [("base" if i == 1 else f"link{i - 1}", f"link{i}", data.liMi[i]) for i in range(1, model.njoints)]
+    tip = model.frames[tip_frame]
+    transforms.append((f"link{tip.parentJoint}", "tip", tip.placement))
+    return transforms
+
+
+def write_session_mcap(record: SessionRecord, stream: BinaryIO, kinematics: TrocarKinematics) -> None:
+    """Write ``record`` to ``stream`` as MCAP (zstd-compressed chunks).
+
+    Args:
+        record: the session.
+        stream: a binary stream open for writing.
+        kinematics: the robot and trocar the session ran (the tip, the RCM error and the frame
+            transforms are computed from the logged joint angles).
+    """
+    model = kinematics.robot.model
+    data = model.createData()  # our own workspace: the caller's may be in use
+    tip_frame = model.getFrameId("tip")
+    writer = Writer(stream, compression=CompressionType.ZSTD)
+    writer.start(profile="", library="telemanip")
+    channels = {}
+    for topic, schema_name in TOPICS.items():
+        schema = writer.register_schema(schema_name, "jsonschema", json.dumps(SCHEMAS[schema_name]).encode())
+        channels[topic] = writer.register_channel(topic, "json", schema)
+
+    def put(topic: str, t: float, message: dict) -> None:
+        ns = int(round(t * 1e9))
+        writer.add_message(channels[topic], log_time=ns, publish_time=ns, data=json.dumps(message).encode())
+
+    trocar = kinematics.trocar.pose
+    rotation = pin.Quaternion(trocar[:3, :3])
+    put(
+        "/tf",
+        0.0,
+        {
+            "timestamp": _stamp(0.0),
+            "parent_frame_id": "base",
+            "child_frame_id": "trocar",
+            "translation": _vector(trocar[:3, 3]),
+            "rotation": {"x": rotation.x, "y": rotation.y, "z": rotation.z, "w": rotation.w},
+        },
+    )
+    for t, law, gains in record.controllers:
+        put("/controller", t, {"timestamp": _stamp(t), "law": law, "gains": gains})
+    for i, t in enumerate(record.t.tolist()):
+        stamp = _stamp(t)
+        put(
+            "/joint_states",
+            t,
+            {
+                "timestamp": stamp,
+                "q": record.q[i].tolist(),
+                "qd_true": record.qd_true[i].tolist(),
+                "qd_estimated": record.qd_estimated[i].tolist(),
+                "tau": record.tau[i].tolist(),
+                "q_reference": record.q_reference[i].tolist(),
+            },
+        )
+        tip, rcm = kinematics.tip_and_rcm(record.q[i], data)  # forward kinematics into `data`
+        put(
+            "/tip",
+            t,
+            {
+                "timestamp": stamp,
+                "tip": _vector(tip),
+                "tip_desired": _vector(record.tip_desired[i]),
+                "tip_error_mm": 1e3 * float(np.linalg.norm(tip - record.tip_desired[i])),
+                "rcm_error_mm": 1e3 * rcm,
+            },
+        )
+        put("/master", t, {"timestamp": stamp, "target": _vector(record.master[i])})
+        for parent, child, placement in _transforms(model, data, tip_frame):
+            quaternion = pin.Quaternion(placement.rotation)
+            put(
+                "/tf",
+                t,
+                {
+                    "timestamp": stamp,
+                    "parent_frame_id": parent,
+                    "child_frame_id": child,
+                    "translation": _vector(placement.translation),
+                    "rotation": {"x": quaternion.x, "y": quaternion.y, "z": quaternion.z, "w": quaternion.w},
+                },
+            )
+    for t, severity, kind, message in record.events:
+        put(
+            "/events",
+            t,
+            {
+                "timestamp": _stamp(t),
+                "level": LOG_LEVELS.get(severity, 2),
+                "message": message,
+                "name": kind,
+                "file": "",
+                "line": 0,
+            },
+        )
+    writer.add_metadata("telemanip", {"configuration": json.dumps(record.configuration)})
+    for name, content in record.attachments.items():
+        writer.add_attachment(0, 0, name, "text/csv", content)
+    writer.finish()
+
+
+def session_mcap_bytes(record: SessionRecord, kinematics: TrocarKinematics) -> bytes:
+    """``record`` as an MCAP file in memory (for a browser download)."""
+    buffer = io.BytesIO()
+    write_session_mcap(record, buffer, kinematics)
+    return buffer.getvalue()
 
 
 @dataclass(frozen=True)

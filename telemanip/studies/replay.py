@@ -104,18 +104,19 @@ def replay(source: str | bytes) -> ReplayComparison:
         rate = 1.0 / float(np.median(np.diff(logged_t))) if len(logged_t) > 1 else 100.0
         recorder = SessionRecorder(simulation, rate_hz=min(rate, 1.0 / config.dt)).attach()
         simulation.run(config.duration)
-    replay_t = np.array(recorder.rows.t)
+    replay = recorder.record()
+    replay_t = replay.t
     index = np.searchsorted(replay_t, logged_t - 1e-9)
     keep = index < len(replay_t)
     matched = index[keep]
     if not np.allclose(replay_t[matched], logged_t[keep], atol=1e-9):
         raise ConfigurationError("the replay's sample times do not meet the log's (a different control period?)")
     logged_q = log.column("/joint_states", "q")[keep]
-    replay_q = np.array(recorder.rows.q)[matched]
+    replay_q = replay.q[matched]
     logged_tip = log.column("/tip", "tip")[keep]
     kinematics = simulation.kinematics
     replay_tip = np.array([kinematics.tip_and_rcm(q)[0] for q in replay_q])
-    replay_error = np.linalg.norm(replay_tip - np.array(recorder.rows.tip_desired)[matched], axis=1)
+    replay_error = np.linalg.norm(replay_tip - replay.tip_desired[matched], axis=1)
     return ReplayComparison(
         samples=int(keep.sum()),
         joint_difference_max_rad=float(np.abs(replay_q - logged_q).max()),

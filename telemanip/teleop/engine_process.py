@@ -35,8 +35,9 @@ from typing import Any
 import numpy as np
 
 from telemanip.errors import ConfigurationError, TelemanipError
+from telemanip.loop.session_log import SessionRecord, session_mcap_bytes
 from telemanip.model.robot import puma560
-from telemanip.model.trocar import default_trocar
+from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.history import History
 from telemanip.teleop.fixture import DEFAULT_MARGIN
 from telemanip.teleop.patient_session import PatientSession
@@ -69,7 +70,7 @@ ALLOWED = frozenset(
         "set_master_link",
         "add_roll",
         "set_camera_frame",
-        "session_log",
+        "session_record",
     }
 )
 
@@ -227,6 +228,7 @@ class RemoteSession:
     ) -> None:
         self.nominal = puma560()
         self.trocar = default_trocar()
+        self._kinematics: TrocarKinematics | None = None  # built on the first session log
         plant = plant or PlantSettings()
         plant.validate()
         self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
@@ -298,9 +300,11 @@ class RemoteSession:
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(2.0)
-        self._connection.close()
+        # the receiver sees the pipe's EOF and ends; closing the pipe under a recv() in progress
+        # would make it raise from inside multiprocessing instead
         if self._receiver is not None:
             self._receiver.join(2.0)
+        self._connection.close()
 
     def _receive(self, connection) -> None:
         while True:
@@ -485,6 +489,16 @@ class RemoteSession:
     def set_camera_frame(self, optics_deg: float | None) -> None:
         self._call("set_camera_frame", optics_deg)
 
+    def session_record(self) -> SessionRecord:
+        """The engine's session so far, as arrays (1.8 MB a minute of session cross the pipe)."""
+        return self._call("session_record", timeout=60.0)
+
     def session_log(self) -> bytes:
-        """The engine's MCAP session log so far [bytes] (built over there; a long session takes seconds)."""
-        return self._call("session_log", timeout=60.0)
+        """The session so far as an MCAP file [bytes].
+
+        Built here, in the viewer's process, from the engine's record: the engine only copies its
+        rows, so a long log (seconds to build) never takes the control loop's time.
+        """
+        if self._kinematics is None:
+            self._kinematics = TrocarKinematics(self.nominal, self.trocar)
+        return session_mcap_bytes(self.session_record(), self._kinematics)

@@ -2,13 +2,14 @@
 
 :func:`attach_session_recorder` adds a :class:`SessionRecorder` to a session's
 simulation, with the master's unfiltered target as the master input; call it before
-the session starts or through ``session.submit``. :func:`session_log_bytes` copies the
-session's event log into the recorder and returns the MCAP file in memory, for
+the session starts or through ``session.submit``. :func:`session_record` returns the session
+so far with its event log as a :class:`SessionRecord` (arrays: what the engine process sends
+the viewer), :func:`session_log_bytes` the MCAP file in memory, for
 ``client.send_file_download`` (no server paths). The laws switched during the session
 show on ``/controller``; with a master link on, ``/master`` is what the master sent.
 """
 
-from telemanip.loop.session_log import SessionRecorder
+from telemanip.loop.session_log import SessionRecord, SessionRecorder, session_mcap_bytes
 from telemanip.sim.servo import ServoConfig
 from telemanip.teleop.session import TeleopSession
 
@@ -34,7 +35,13 @@ def attach_session_recorder(session: TeleopSession, rate_hz: float = 100.0) -> S
     ).attach()
 
 
+def session_record(session: TeleopSession, recorder: SessionRecorder) -> SessionRecord:
+    """The session so far, with its event log."""
+    record = recorder.record()
+    record.events = [(e.sim_time, e.severity, e.kind, e.message) for e in session.events]
+    return record
+
+
 def session_log_bytes(session: TeleopSession, recorder: SessionRecorder) -> bytes:
     """The session so far as an MCAP file in memory, with its event log."""
-    recorder.events = [(e.sim_time, e.severity, e.kind, e.message) for e in session.events]
-    return recorder.to_bytes()
+    return session_mcap_bytes(session_record(session, recorder), session.kinematics)

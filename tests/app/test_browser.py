@@ -24,6 +24,11 @@ from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium, send_dr
 
 REPO = Path(__file__).resolve().parents[2]
 
+#: How long a state the server has already set may take to show on the page [ms]: software WebGL
+#: on a loaded 2-core machine draws about one frame a second (0.9 frames/s measured in CI), and the
+#: page handles the server's messages between frames. A wait for it fails the test when it runs out.
+SHOWS_WITHIN_MS = 60_000
+
 
 @pytest.fixture(scope="module")
 def app():
@@ -86,13 +91,15 @@ def _open(browser, app, viewport=(1280, 800)):
 def _click(page, role, name):
     """A real mouse click on the control; with the anatomy drawn, software WebGL on a loaded machine draws
     about one frame a second, so Playwright's wait for two equal animation frames ("stable") is skipped."""
-    page.get_by_role(role, name=name).first.click(force=True, timeout=60_000)
+    control = page.get_by_role(role, name=name).first
+    control.wait_for(state="visible", timeout=SHOWS_WITHIN_MS)  # a tab just clicked may not be drawn yet
+    control.click(force=True, timeout=SHOWS_WITHIN_MS)
 
 
 def _take(page, app):
     _click(page, "button", "Take control")
     assert wait_until(lambda: app.lock.holder is not None)
-    page.get_by_text("You hold control").wait_for(timeout=10_000)
+    page.get_by_text("You hold control").wait_for(timeout=SHOWS_WITHIN_MS)
 
 
 def _release(page, app):
@@ -145,7 +152,6 @@ def _inside(box, width=1280, height=800):
 
 
 def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit_the_window(browser, app):
-    from PIL import Image
 
     page = _open(browser, app)
     page.get_by_text("New here?").wait_for()
@@ -154,8 +160,7 @@ def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit
     page.wait_for_timeout(2500)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "console.png"))  # committed as docs/console.png
-    shot = page.locator("canvas").first.screenshot()
-    pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
+    pixels, _ = _canvas_pixels(page)
     assert pixels.std() > 20.0  # not a blank canvas
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 30  # a lit scene, many shades
     plot = page.locator(".uplot >> visible=true").first
@@ -192,7 +197,7 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     assert float(in_use) > 0.0
     box.fill("0")
     box.press("Enter")
-    page.get_by_text("must be positive").first.wait_for(timeout=10_000)
+    page.get_by_text("must be positive").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == in_use)  # snapped back to the value in use
     box.fill("9e1")
     time.sleep(1.0)
@@ -209,8 +214,9 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
 def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_told(browser, app):
     holder, watcher = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
     _take(holder, app)
-    watcher.get_by_text("you are watching").wait_for(timeout=10_000)
-    assert not watcher.get_by_role("button", name="Take control").is_visible()
+    watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
+    # the status and the button are two updates: the page may draw one a frame before the other
+    assert wait_until(lambda: not watcher.get_by_role("button", name="Take control").is_visible(), 60.0)
     buttons = {
         "Master": ["Handle to tip"],
         "Law": ["Reset adaptation"],
@@ -247,7 +253,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
         "(uuid) => window.__viserSend({type: 'GuiUpdateMessage', uuid, updates: {value: 'pd_gravity'}})",
         law._impl.uuid,
     )
-    watcher.get_by_text("Not in control").first.wait_for(timeout=10_000)
+    watcher.get_by_text("Not in control").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.snapshot.controller != "pd_gravity"
     # and a watcher's drag does nothing
     tip0 = _tip_world(app)
@@ -323,7 +329,7 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
         _click(page, "button", "Replay a path CSV...")
     chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
     page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
-    page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=10_000)
+    page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.scenario == "teleoperation"
     assert _steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
     assert "IHDR" not in " ".join(e.message for e in app.session.events)
@@ -348,8 +354,10 @@ def _canvas_pixels(page):
     """The canvas's pixels left of the control panel (its left edge measured in the page)."""
     from PIL import Image
 
-    canvas = page.locator("canvas").first
-    shot = canvas.screenshot(timeout=90_000)  # a software-rendered frame can take seconds
+    # a screenshot of the page's region, not of the element: the element's waits for two animation
+    # frames with the same box, which a page drawing a frame a second may not give in minutes
+    box = page.locator("canvas").first.bounding_box()
+    shot = page.screenshot(clip=box, timeout=SHOWS_WITHIN_MS)
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
     panel_left = page.get_by_role("tab", name="Master").bounding_box()["x"] - 20
     return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
@@ -371,8 +379,10 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     _click(page, "button", "Reset to home")
     _click(page, "tab", "Task")
     _click(page, "button", "Start task")
-    page.get_by_text("Target 1", exact=False).first.wait_for(timeout=10_000)
-    page.wait_for_timeout(3000)  # the arm settles at home: target 1 ahead at 53 mm, 22 mm off the axis
+    page.get_by_text("Target 1", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
+    # the arm settles at home (target 1 ahead at 53 mm, 22 mm off the axis); the pictures below are
+    # checked against the pose of their moment, so this only keeps the room picture still
+    wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)  # [rad/s]
     room_fps = page.evaluate(FRAME_COUNTER, 2000)
     room, _ = _canvas_pixels(page)
     ARTIFACTS.mkdir(exist_ok=True)
@@ -380,28 +390,46 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     _click(page, "tab", "View")
     _click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: app.values["camera_frame"])  # the handle now moves the picture
-    page.wait_for_timeout(4000)
+    task = app.task.task
+    assert task.current == 0  # the home pose does not already centre target 1
+
+    def scope_picture():
+        """The canvas, and where the scope's camera model puts target 1 in it (row, column) [px]."""
+        pixels, (h, w, _) = _canvas_pixels(page)
+        tip_pose = app.task._to_trocar @ app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
+        xy, depth = task.camera.image_coordinates(task.camera.pose(tip_pose), task.targets[0].position)
+        return pixels, h, w, xy, depth, (h / 2 - xy[0, 1] * h / 2, w / 2 + xy[0, 0] * h / 2)
+
+    def tissue(pixels):  # reds dominate inside the patient, unlike the grey room
+        return (pixels[..., 0] > pixels[..., 2] + 25).mean()
+
+    def cyan(pixels):  # the current target: blue above red, which no tissue colour is
+        return (pixels[..., 2] > pixels[..., 0] + 60) & (pixels[..., 1] > 100)
+
+    def shows_the_scope(picture):
+        pixels, h, _, _, _, (row, col) = picture
+        rows, cols = np.nonzero(cyan(pixels))
+        return tissue(pixels) > 0.5 and len(rows) > 20 and abs(rows.mean() - row) + abs(cols.mean() - col) < 0.05 * h
+
+    # the page draws the scope's picture once it has handled the camera's messages (seconds at
+    # 1-3 frames/s): look until it does, then check that one picture
+    deadline = time.monotonic() + SHOWS_WITHIN_MS / 1000
+    picture = scope_picture()
+    while not shows_the_scope(picture) and time.monotonic() < deadline:
+        picture = scope_picture()
+    pixels, h, w, xy, depth, (expected_row, expected_col) = picture
     scope_fps = page.evaluate(FRAME_COUNTER, 2000)
-    pixels, (h, w, _) = _canvas_pixels(page)
     page.screenshot(path=str(ARTIFACTS / "endoscope_view.png"))  # committed as docs/patient/endoscope_view.png
     print(f"\nframes rendered: room view {room_fps:.1f} /s, endoscope view {scope_fps:.1f} /s (1280 x 800)")
     # not a flat image: strong variation and many shades of tissue
     assert pixels.std() > 15.0
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 40
-    # reds dominate inside the patient (tissue), unlike the grey room
-    red = (pixels[..., 0] > pixels[..., 2] + 25).mean()
-    assert red > 0.5 and red > 2 * (room[..., 0] > room[..., 2] + 25).mean()
-    # the current target (cyan: blue above red, which no tissue colour is) is drawn where the scope's
-    # camera model projects it: the page's picture is what the scope sees
-    task = app.task.task
-    assert task.current == 0  # the home pose does not already centre target 1
-    tip_pose = app.task._to_trocar @ app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
-    xy, depth = task.camera.image_coordinates(task.camera.pose(tip_pose), task.targets[0].position)
-    expected_row, expected_col = h / 2 - xy[0, 1] * h / 2, w / 2 + xy[0, 0] * h / 2
+    assert tissue(pixels) > 0.5 and tissue(pixels) > 2 * tissue(room)
+    # the current target is drawn where the scope's camera model projects it: the page's picture is
+    # what the scope sees
     assert depth[0] > 0.0 and 0.2 < np.hypot(*xy[0]) < 0.9, xy  # in the picture, off its centre
-    cyan = (pixels[..., 2] > pixels[..., 0] + 60) & (pixels[..., 1] > 100)
-    assert cyan.sum() > 20
-    rows, cols = np.nonzero(cyan)
+    assert cyan(pixels).sum() > 20
+    rows, cols = np.nonzero(cyan(pixels))
     assert abs(rows.mean() - expected_row) < 0.05 * h and abs(cols.mean() - expected_col) < 0.05 * h, (
         (rows.mean(), cols.mean()),
         (expected_row, expected_col),
@@ -416,8 +444,13 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
 
     _click(page, "tab", "Run")
-    with page.expect_download(timeout=60_000) as download:
+    started = time.monotonic()
+    with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
         _click(page, "button", "Download session log")
+        # the server built the log and sent it: a missing download after this is the page's
+        assert wait_until(lambda: any(e.kind == "session_log" for e in app.session.events), 60.0)
+        built = time.monotonic() - started
+    print(f"session log: built and sent {built:.1f} s, downloaded {time.monotonic() - started:.1f} s after the click")
     assert download.value.suggested_filename.endswith(".mcap")
     with open(download.value.path(), "rb") as stream:
         reader = make_reader(stream)
@@ -448,7 +481,7 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
     before = box.input_value()
     box.fill(text)
     box.press("Enter")
-    page.get_by_text(reason, exact=False).first.wait_for(timeout=10_000)
+    page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
     assert _steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
     assert any(e.kind == "refused" and reason in e.message for e in app.session.events)

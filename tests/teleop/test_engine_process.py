@@ -7,6 +7,8 @@ import pytest
 from waiting import wait_until
 
 from telemanip.errors import ConfigurationError, TelemanipError
+from telemanip.loop.session_log import read_session_log
+from telemanip.model.trocar import TrocarKinematics
 from telemanip.teleop.engine_process import EngineUnavailableError, RemoteSession
 
 
@@ -31,6 +33,14 @@ def test_remote_session_round_trip_and_engine_death():
         assert wait_until(lambda: np.linalg.norm(moved() - [0.0, 0.008, 0.0]) < 3e-4), moved()
         assert wait_until(lambda: len(session.history) > 50)
         assert any(e.kind == "scheduling" for e in session.events)
+        # the engine sends its rows; the log is written here, with the engine's laws and events
+        log = read_session_log(session.session_log())
+        q, t = log.column("/joint_states", "q"), log.times("/joint_states")
+        assert len(t) > 20 and np.allclose(np.diff(t), 0.01, atol=1e-9)  # 100 Hz [s]
+        assert [m["law"] for _, m in log.messages["/controller"]] == ["afsmc_ctc", "smc_ctc"]
+        assert "scheduling" in [m["name"] for _, m in log.messages["/events"]]
+        tip = log.column("/tip", "tip")  # computed here from the logged angles: the engine's own tip
+        np.testing.assert_allclose(tip[-1], TrocarKinematics(session.nominal, session.trocar).tip_position(q[-1]))
         session._process.kill()
         assert wait_until(lambda: not session.alive)
     finally:
@@ -92,7 +102,8 @@ BAD_COMMANDS = [
     ("add_roll", (10.0,), {}),
     ("set_camera_frame", (80.0,), {}),
     ("set_camera_frame", ("picture",), {}),
-    ("session_log", ("x",), {}),
+    ("session_record", ("x",), {}),
+    ("session_log", ("x",), {}),  # no longer an engine command: refused by name
     ("__init__", (), {}),
     ("os.system", ("true",), {}),
 ]

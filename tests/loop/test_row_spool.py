@@ -1,0 +1,66 @@
+"""The row spool: rows read back exactly across blocks, a reader during appends sees a prefix, memory stays flat."""
+
+import threading
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from telemanip.errors import ConfigurationError
+from telemanip.loop.row_spool import RowSpool
+
+
+def test_rows_read_back_exactly_across_blocks_and_the_limit_holds():
+    rows = np.random.default_rng(7).standard_normal((53, 5))
+    spool = RowSpool(5, max_rows=50, block_rows=7)  # 7 blocks on disk and one in memory
+    taken = [spool.append(row) for row in rows]
+    assert taken == [True] * 50 + [False] * 3
+    assert len(spool) == 50 and spool.full
+    np.testing.assert_array_equal(spool.array(), rows[:50])  # bit for bit
+    spool.clear()
+    assert len(spool) == 0 and spool.array().shape == (0, 5)
+    spool.append(rows[0])
+    np.testing.assert_array_equal(spool.array(), rows[:1])
+    spool.close()
+
+
+def test_a_reader_during_appends_always_sees_a_prefix_of_the_rows():
+    spool = RowSpool(3, block_rows=64)
+    count = 20_000
+    seen = []
+
+    def append_all():
+        for k in range(count):
+            spool.append(np.array([k, 2.0 * k, -k]))
+
+    writer = threading.Thread(target=append_all)
+    writer.start()
+    while writer.is_alive():
+        seen.append(spool.array())
+    writer.join()
+    seen.append(spool.array())
+    for rows in seen:
+        k = np.arange(len(rows))
+        np.testing.assert_array_equal(rows, np.column_stack([k, 2.0 * k, -k]))
+    assert len(seen[-1]) == count and len(seen) > 2
+
+
+def test_memory_stays_at_one_block_while_the_rows_grow():
+    spool = RowSpool(37, block_rows=1000)
+    row = np.ones(37)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        for _ in range(50_000):  # 14.8 MB of rows (a 100 Hz session log of 8.3 minutes)
+            spool.append(row)
+        grown = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert len(spool) == 50_000
+    assert grown < 100_000, grown  # [bytes]: under 1 % of the rows
+
+
+@pytest.mark.parametrize(("width", "max_rows", "block_rows"), [(0, None, 10), (3, -1, 10), (3, None, 0)])
+def test_a_bad_shape_is_refused_with_its_values(width, max_rows, block_rows):
+    with pytest.raises(ConfigurationError, match=str(width)):
+        RowSpool(width, max_rows=max_rows, block_rows=block_rows)
