@@ -20,6 +20,8 @@ client in endoscope view, ``look_through_scope(client, tip_pose, optics)``; call
 ``leave_scope(client)`` when its *Endoscope view* box is cleared.
 """
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 import viser
@@ -82,6 +84,7 @@ class AnatomyView:
             self.target_spheres.append(sphere)
         self._room_cameras: dict[int, tuple] = {}
         self._shown_progress = -1
+        self._progress_lock = threading.Lock()
 
     def camera_pose(self, tip_pose: np.ndarray, optics_deg: float) -> np.ndarray:
         """4x4 world pose of the endoscope camera for a 4x4 world tip pose."""
@@ -128,10 +131,14 @@ class AnatomyView:
 
     def show_progress(self, completed: int) -> None:
         """Colour the targets: done, current, pending (``completed`` targets done)."""
-        if completed == self._shown_progress:
-            return
-        self._shown_progress = completed
-        for index, sphere in enumerate(self.target_spheres):
-            sphere.color = (
-                TARGET_DONE if index < completed else TARGET_CURRENT if index == completed else TARGET_PENDING
-            )
+        # the task's start (a page's callback) and its scoring (the display loop) both call this:
+        # one at a time, and the progress counts as shown only once every colour was sent, so a
+        # call that failed half-way is redone by the next
+        with self._progress_lock:
+            if completed == self._shown_progress:
+                return
+            for index, sphere in enumerate(self.target_spheres):
+                sphere.color = (
+                    TARGET_DONE if index < completed else TARGET_CURRENT if index == completed else TARGET_PENDING
+                )
+            self._shown_progress = completed

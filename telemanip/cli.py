@@ -168,6 +168,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--steps", type=_int, default=2000, help="steps per timed repeat (default 2000)")
     bench.add_argument("--repeats", type=_int, default=7, help="timed repeats per law (default 7)")
     bench.add_argument("--profile", default=None, metavar="LAW", help="also print where LAW's step spends its time")
+    bench.add_argument(
+        "--batch-sizes",
+        default="1,16,64,256",
+        metavar="N,N",
+        help="batch sizes of the batched loop's figures (default 1,16,64,256; '' for none)",
+    )
     _add_servo_arguments(bench)
 
     sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
@@ -427,11 +433,29 @@ def bench_command(args: argparse.Namespace) -> int:
         raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
     if args.profile is not None and args.profile not in CONTROLLERS:
         raise _UsageError(f"unknown controller {args.profile!r}; known: {', '.join(CONTROLLERS)}")
+    sizes = _list(args.batch_sizes, int, "--batch-sizes")
+    if any(size < 1 for size in sizes):
+        raise _UsageError(f"--batch-sizes {args.batch_sizes!r} must be integers >= 1")
     servo = servo_from(args)
-    result = run_bench(
-        steps=args.steps, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), servo=servo
-    )
+    say = lambda line: print(line, file=sys.stderr)  # noqa: E731 - progress on stderr, the table on stdout
+    result = run_bench(steps=args.steps, repeats=args.repeats, progress=say, servo=servo)
     print(format_bench(result))
+    if sizes:
+        from telemanip.studies.batch_bench import (
+            combine_with_single_bench,
+            format_batched_beside_toolbox,
+            run_batch_bench,
+        )
+
+        batch = run_batch_bench(
+            sizes=sizes,
+            single_steps=args.steps,
+            trial_steps=20 * args.steps,  # about a batch of 64 runs args.steps / 3 steps a repeat
+            repeats=min(args.repeats, 5),
+            progress=say,
+        )
+        result = combine_with_single_bench(result, batch)
+        print(format_batched_beside_toolbox(result))
     if args.profile:
         print(profile_law(args.profile, servo=servo))
     if args.json_out:

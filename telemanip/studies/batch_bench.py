@@ -214,6 +214,51 @@ def format_batch_bench(result: dict) -> str:
     return "\n".join(lines)
 
 
+def combine_with_single_bench(bench: dict, batch: dict) -> dict:
+    """``telemanip bench``'s JSON: its single-step figures and the batched ones, each beside the toolbox loop.
+
+    Args:
+        bench: :func:`telemanip.studies.bench.run_bench`'s result (the laws on the servo loop chosen).
+        batch: :func:`run_batch_bench`'s result (the batched loop, ideal servo profile).
+
+    Returns:
+        ``bench`` with ``single[law].us_per_step`` (its median step), ``batched[law][N].us_per_trial_step``
+        and ``speedup_vs_roboticstoolbox`` on each, ``batched_servo`` (the batched loop's profile) and
+        ``batched_single`` (the single step on that profile, timed beside the batches).
+    """
+    outside = bench["roboticstoolbox"]["median_us"] if bench.get("roboticstoolbox") else None
+    combined = dict(bench)
+    combined["single"] = {row["name"]: {**row, "us_per_step": row["median_us"]} for row in bench["laws"]}
+    combined["batched"] = {
+        law: {
+            size: {**figures, "speedup_vs_roboticstoolbox": outside / figures["us_per_trial_step"] if outside else None}
+            for size, figures in sizes.items()
+        }
+        for law, sizes in batch["batched"].items()
+    }
+    combined["batched_servo"] = IDEAL_TEMPLATE.servo.to_dict()
+    combined["batched_single"] = batch["single"]
+    return combined
+
+
+def format_batched_beside_toolbox(combined: dict) -> str:
+    """The batched lines of ``telemanip bench``: us per trial-step per N, and the ratio to the toolbox loop."""
+    sizes = sorted({size for law in combined["batched"].values() for size in law})
+    outside = combined.get("roboticstoolbox")
+    lines = [
+        "batched loop (ideal servo profile; the realistic one has no batched form yet), wall clock:",
+        f"{'law':16}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'vs RTB':>10}",
+        f"{'':16}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}",
+    ]
+    for law, by_size in combined["batched"].items():
+        best = min(by_size[n]["us_per_trial_step"] for n in sizes)
+        ratio = outside["median_us"] / best if outside else float("nan")
+        lines.append(
+            f"{law:16}" + "".join(f"{by_size[n]['us_per_trial_step']:10.2f}" for n in sizes) + f"{ratio:10.1f}"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m telemanip.studies.batch_bench", description=__doc__.split("\n")[0])
     parser.add_argument("--laws", default=",".join(LAWS), help="comma-separated laws (pd_ctc,afsmc_ctc)")

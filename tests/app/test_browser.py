@@ -42,15 +42,21 @@ def app():
 
 
 @pytest.fixture()
-def fresh_app():
-    """An app of its own: its session log holds this test's minute, not the whole module's run."""
+def fresh_app(app):
+    """An app of its own: its session log holds this test's minute, not the whole module's run.
+
+    The module's engine is paused meanwhile: two engines take 1.3 of the machine's 2 cores
+    (measured), which left the software-rendered page a frame every few seconds.
+    """
     from app.telemanip_app import TelemanipApp
     from telemanip.teleop.engine_process import RemoteSession
 
+    app.session.pause()
     application = TelemanipApp(session=RemoteSession(), port=0)
     application.start()
     yield application
     application.stop()
+    app.session.resume()
 
 
 @pytest.fixture(scope="module")
@@ -424,7 +430,12 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # not a flat image: strong variation and many shades of tissue
     assert pixels.std() > 15.0
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 40
-    assert tissue(pixels) > 0.5 and tissue(pixels) > 2 * tissue(room)
+    assert tissue(pixels) > 0.5 and tissue(pixels) > 2 * tissue(room), (
+        tissue(pixels),
+        app.values["camera_frame"],
+        app._endoscope_view,
+        [(round(e.sim_time, 2), e.kind, e.message) for e in app.session.events][-12:],
+    )
     # the current target is drawn where the scope's camera model projects it: the page's picture is
     # what the scope sees
     assert depth[0] > 0.0 and 0.2 < np.hypot(*xy[0]) < 0.9, xy  # in the picture, off its centre
@@ -433,6 +444,8 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     assert abs(rows.mean() - expected_row) < 0.05 * h and abs(cols.mean() - expected_col) < 0.05 * h, (
         (rows.mean(), cols.mean()),
         (expected_row, expected_col),
+        [sphere.color for sphere in app.anatomy.target_spheres],
+        [(round(e.sim_time, 2), e.kind, e.message) for e in app.session.events][-12:],
     )
     # a pending target (yellow) shows too
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])

@@ -34,7 +34,7 @@ def test_a_recorded_run_reads_back_with_the_expected_topics_counts_and_values(pa
     summary = reader.get_summary()
     topics = {channel.topic: channel for channel in summary.channels.values()}
     assert set(topics) == {"/joint_states", "/tip", "/master", "/controller", "/events", "/tf"}
-    assert summary.schemas[topics["/tf"].schema_id].name == "foxglove.FrameTransform"
+    assert summary.schemas[topics["/tf"].schema_id].name == "foxglove.FrameTransforms"
     assert summary.schemas[topics["/events"].schema_id].name == "foxglove.Log"
     assert all(channel.message_encoding == "json" for channel in topics.values())
     counts = {topics[name].id: 0 for name in topics}
@@ -46,7 +46,7 @@ def test_a_recorded_run_reads_back_with_the_expected_topics_counts_and_values(pa
         "/master": 100,
         "/controller": 1,
         "/events": 1,
-        "/tf": 1 + 7 * 100,
+        "/tf": 1 + 100,  # the trocar once, then the seven link transforms in one message a sample
     }
 
     log = read_session_log(data)
@@ -65,9 +65,13 @@ def test_a_recorded_run_reads_back_with_the_expected_topics_counts_and_values(pa
     for k in (0, 57, 99):
         t = log.times("/joint_states")[k]
         pose = np.eye(4)
-        for _, message in [
-            m for m in log.messages["/tf"] if abs(m[0] - t) < 1e-12 and m[1]["child_frame_id"] != "trocar"
-        ]:
+        (sample,) = [
+            m
+            for time_, m in log.messages["/tf"]
+            if abs(time_ - t) < 1e-12 and m["transforms"][0]["child_frame_id"] != "trocar"
+        ]
+        assert [m["child_frame_id"] for m in sample["transforms"]] == [f"link{i}" for i in range(1, 7)] + ["tip"]
+        for message in sample["transforms"]:
             r, p = message["rotation"], message["translation"]
             step = pin.SE3(pin.Quaternion(r["w"], r["x"], r["y"], r["z"]).matrix(), np.array([p["x"], p["y"], p["z"]]))
             pose = pose @ step.homogeneous

@@ -17,3 +17,30 @@ def test_the_bench_reports_single_and_batched_figures():
 def test_bad_sizes_exit_2(capsys):
     assert main(["--sizes", "1,x"]) == 2
     assert "--sizes '1,x'" in capsys.readouterr().err
+
+
+def test_telemanip_bench_json_carries_the_single_and_the_batched_keys(tmp_path, capsys):
+    import json
+
+    from telemanip.cli import main as telemanip
+
+    out = tmp_path / "bench.json"
+    code = telemanip(
+        ["bench", "--servo", "ideal", "--steps", "100", "--repeats", "1", "--batch-sizes", "1,2", "--json", str(out)]
+    )
+    assert code == 0
+    figures = json.loads(out.read_text())
+    for law in ("pd_ctc", "afsmc_ctc"):
+        assert figures["single"][law]["us_per_step"] > 0.0
+        for size in ("1", "2"):
+            assert figures["batched"][law][size]["us_per_trial_step"] > 0.0
+    assert figures["batched_servo"]["profile"] == "ideal"
+    printed = capsys.readouterr().out
+    assert "batched loop (ideal servo profile" in printed and "N=2" in printed
+
+
+def test_bad_batch_sizes_exit_2(capsys):
+    from telemanip.cli import main as telemanip
+
+    assert telemanip(["bench", "--batch-sizes", "0"]) == 2
+    assert "--batch-sizes '0'" in capsys.readouterr().err
