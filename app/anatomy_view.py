@@ -23,10 +23,9 @@ client in endoscope view, ``look_through_scope(client, tip_pose, optics)``; call
 import threading
 
 import numpy as np
-import pinocchio as pin
 import viser
 
-from telemanip.model import EndoscopeCamera, Trocar
+from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
 from telemanip.teleop import Patient
 
 #: Target sphere colours: pending, current, done (RGB 0-255).
@@ -39,7 +38,7 @@ SCOPE_LIGHT_INTENSITY = 0.004
 
 
 def _wxyz(rotation: np.ndarray) -> np.ndarray:
-    return pin.Quaternion(rotation).coeffs()[[3, 0, 1, 2]]
+    return quaternion_wxyz(rotation)
 
 
 class AnatomyView:

@@ -11,7 +11,7 @@ import pinocchio as pin
 import viser
 
 from app.environment import operating_room
-from telemanip.model import Robot, RobotVisuals, Trocar
+from telemanip.model import Robot, RobotVisuals, Trocar, quaternion_wxyz
 
 #: Shaft colours as the RCM error passes 1 mm and 2 mm.
 SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED = (60, 190, 90), (240, 170, 30), (220, 50, 40)
@@ -36,7 +36,7 @@ def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
 
 
 def _wxyz(pose: np.ndarray) -> np.ndarray:
-    return pin.Quaternion(pose[:3, :3]).coeffs()[[3, 0, 1, 2]]
+    return quaternion_wxyz(pose[:3, :3])
 
 
 #: Smallest joint motion that is sent to the pages [rad]. At rest the realistic servo loop hunts
@@ -206,4 +206,4 @@ class ArmScene:
         """
         tilt = pin.utils.rotate("x", np.radians(optics_deg))
         rotation = tip_pose[:3, :3] @ tilt
-        return pin.Quaternion(rotation).coeffs()[[3, 0, 1, 2]], tip_pose[:3, 3].copy()
+        return quaternion_wxyz(rotation), tip_pose[:3, 3].copy()

@@ -40,6 +40,7 @@ from mcap.writer import CompressionType, Writer
 
 from telemanip.errors import ConfigurationError
 from telemanip.loop.row_spool import RowSpool
+from telemanip.model.rotations import quaternion_xyzw
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import TrocarKinematics
 
@@ -271,13 +272,13 @@ def _transforms(model: pin.Model, data: pin.Data, tip_frame: int) -> list[tuple[
 
 def _frame_transform(stamp: dict, parent: str, child: str, placement: pin.SE3) -> dict:
     """One ``foxglove.FrameTransform``: ``child``'s pose in ``parent`` [m]."""
-    quaternion = pin.Quaternion(placement.rotation)
+    x, y, z, w = quaternion_xyzw(placement.rotation).tolist()
     return {
         "timestamp": stamp,
         "parent_frame_id": parent,
         "child_frame_id": child,
         "translation": _vector(placement.translation),
-        "rotation": {"x": quaternion.x, "y": quaternion.y, "z": quaternion.z, "w": quaternion.w},
+        "rotation": {"x": x, "y": y, "z": z, "w": w},
     }
 
 

@@ -16,6 +16,7 @@ from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
+from telemanip.model.rotations import quaternion_wxyz, quaternion_xyzw
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import (
     HOME_SEED,
@@ -55,5 +56,7 @@ __all__ = [
     "build_anatomy",
     "default_grid",
     "default_trocar",
+    "quaternion_wxyz",
+    "quaternion_xyzw",
     "puma560",
 ]

@@ -41,6 +41,7 @@ class FakePage:
 
     def add_notification(self, title, body, **_):
         self.notifications.append((title, body))
+        return SimpleNamespace(remove=lambda: self.notifications.remove((title, body)))  # viser's handle
 
     def send_file_download(self, name, content, **_):
         self.downloads.append((name, content))
@@ -398,6 +399,9 @@ def test_roll_task_and_session_log_are_the_holders_and_the_log_is_an_mcap_downlo
     assert holder.task_text.content.startswith("Target **1**") and watcher.task_text.content == holder.task_text.content
     app.on_button(holder, "session_log", event(holder.buttons["session_log"], HOLDER))
     ((name, data),) = app.pages[HOLDER].downloads
+    notes = app.pages[HOLDER].notifications
+    assert ("Session log", "writing the session as MCAP...") not in notes  # shown while writing, then closed
+    assert any(title == "Session log" and body.startswith(name) for title, body in notes)
     log = read_session_log(data)
     assert name.endswith(".mcap") and len(log.times("/joint_states")) >= 200  # 2 s at 100 Hz
 
