@@ -1,7 +1,5 @@
 """Quaternions of rotation matrices: pinocchio's values, the closed-form rotation back, and no leak."""
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 
@@ -24,26 +22,49 @@ def test_the_quaternion_is_pinocchios_and_rebuilds_the_matrix_in_closed_form():
         np.testing.assert_allclose(rebuilt, rotation, atol=1e-12)
 
 
-def _resident_mib() -> float:
+#: Run in a fresh interpreter: in the test process the heap already holds freed memory from
+#: earlier tests, where a leak can hide without RSS growing.
+_GROWTH_SCRIPT = """
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from telemanip.model.rotations import quaternion_xyzw
+
+
+def resident_mib():
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
-    raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def _growth_mib(convert, rotations, calls: int) -> float:
-    for i in range(20_000):  # warm up the allocator's pools
-        convert(rotations[i % len(rotations)])
-    before = _resident_mib()
-    for i in range(calls):
-        convert(rotations[i % len(rotations)])
-    return _resident_mib() - before
+rng = np.random.default_rng(3)
+rotations = [pin.exp3(rng.uniform(-np.pi, np.pi, 3)) for _ in range(100)]
+convert = quaternion_xyzw if sys.argv[1] == "ours" else (lambda r: pin.Quaternion(r).coeffs())
+for i in range(20_000):  # warm up the allocator's pools
+    convert(rotations[i % 100])
+before = resident_mib()
+for i in range(200_000):
+    convert(rotations[i % 100])
+print(resident_mib() - before)
+"""
+
+
+def _growth_mib(which: str) -> float:
+    """RSS growth of a fresh interpreter over 200 000 conversions [MiB]."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _GROWTH_SCRIPT, which], capture_output=True, text=True, timeout=120, check=True
+    )
+    return float(done.stdout.strip())
 
 
 def test_converting_keeps_no_memory_where_pinocchios_quaternion_does():
-    rotations = _random_rotations(100)
-    ours = _growth_mib(quaternion_xyzw, rotations, 200_000)
-    theirs = _growth_mib(lambda r: pin.Quaternion(r).coeffs(), rotations, 200_000)
+    ours, theirs = _growth_mib("ours"), _growth_mib("pinocchio")
     assert ours < 1.0, ours  # [MiB]
     # what the helper avoids (if a pinocchio release fixes it, this line says so and can go)
     assert theirs > 5.0, theirs
