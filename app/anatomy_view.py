@@ -37,10 +37,6 @@ SCOPE_LIGHT_ANGLE = np.radians(60.0)
 SCOPE_LIGHT_INTENSITY = 0.004
 
 
-def _wxyz(rotation: np.ndarray) -> np.ndarray:
-    return quaternion_wxyz(rotation)
-
-
 class AnatomyView:
     """Anatomy meshes, scope light, targets and endoscope cameras in a viser scene.
 
@@ -58,7 +54,7 @@ class AnatomyView:
         self.field_of_view_deg = float(field_of_view_deg)
         scene = server.scene
         scene.add_frame(
-            "/patient", show_axes=False, position=tuple(trocar.origin), wxyz=tuple(_wxyz(trocar.pose[:3, :3]))
+            "/patient", show_axes=False, position=tuple(trocar.origin), wxyz=tuple(quaternion_wxyz(trocar.pose[:3, :3]))
         )
         self.tissues = [
             scene.add_mesh_trimesh(f"/patient/{t.name}", t.mesh, cast_shadow=False, receive_shadow=False)
@@ -93,7 +89,7 @@ class AnatomyView:
         """Move the scope light to the tip, pointing along the view."""
         pose = self.camera_pose(tip_pose, optics_deg)
         self.light.position = tuple(pose[:3, 3])
-        self.light.wxyz = tuple(_wxyz(pose[:3, :3]))
+        self.light.wxyz = tuple(quaternion_wxyz(pose[:3, :3]))
 
     def look_through_scope(self, client: viser.ClientHandle, tip_pose: np.ndarray, optics_deg: float = 0.0) -> None:
         """Put ``client``'s camera at the tip with the scope's optics, field of view and clipping."""
@@ -112,7 +108,7 @@ class AnatomyView:
             camera.near = optics.near
             camera.far = optics.far
         pose = self.camera_pose(tip_pose, optics_deg)
-        camera.wxyz = _wxyz(pose[:3, :3])
+        camera.wxyz = quaternion_wxyz(pose[:3, :3])
         camera.position = pose[:3, 3]
 
     def leave_scope(self, client: viser.ClientHandle) -> None:

@@ -35,10 +35,6 @@ def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
     return SHAFT_RED
 
 
-def _wxyz(pose: np.ndarray) -> np.ndarray:
-    return quaternion_wxyz(pose[:3, :3])
-
-
 #: Smallest joint motion that is sent to the pages [rad]. At rest the realistic servo loop hunts
 #: by a fraction of an encoder count (up to 1.5e-5 rad on joint 4 over 3 s); each new pose makes
 #: every page redraw (0.3-0.5 s a frame in software WebGL with the anatomy: the page dropped from
@@ -134,7 +130,7 @@ class ArmScene:
         self._last_q = np.array(q, float)
         for frame, pose in zip(self.frames, self.visuals.poses(q), strict=True):
             frame.position = pose[:3, 3]
-            frame.wxyz = _wxyz(pose)
+            frame.wxyz = quaternion_wxyz(pose[:3, :3])
 
     def set_link(self, handle_world: np.ndarray, tip_world: np.ndarray) -> None:
         """Draw the line from the handle to the tip (world) [m] (nothing is sent if neither moved)."""

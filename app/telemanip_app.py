@@ -557,7 +557,7 @@ class TelemanipApp:
             for other in list(self.panels.values()):
                 other.buttons["task"].label = "Restart task"
         elif key == "session_log":
-            # a long session takes seconds to write (about 1 s a minute of session): say so at once
+            # a long session takes seconds to write (measured 2.1-2.3 s per 100 s of session): say so at once
             writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
             try:
                 data = session.session_log()

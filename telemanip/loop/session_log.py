@@ -21,7 +21,8 @@ angles [rad], torques [N m]):
 * ``/events`` (``foxglove.Log``): the session's events, for Foxglove's Log panel;
 * ``/tf`` (``foxglove.FrameTransforms``): base -> link1 ... link6 -> tip in one message a
   sample, and base -> trocar at the start, for Foxglove's 3D panel (one message for the seven
-  transforms, not seven: the log is written 2.5 times faster).
+  transforms, not seven: 10 000 rows were written in 2.1-2.3 s instead of 2.6-3.3 s, and took
+  4.7 MB instead of 5.5 MB).
 
 Metadata ``telemanip`` holds the run's configuration (JSON); an attachment
 ``master_path.csv`` may hold the master path itself, for an exact replay.
@@ -201,9 +202,9 @@ class SessionRecorder:
         self.decimation = max(1, int(round(1.0 / (rate_hz * dt))))
         self.master = master
         self.configuration = dict(configuration or {})
-        nq = simulation.plant.robot.nq
-        self._columns = SessionRecord.columns(nq)
-        self._row = np.empty(7 + 5 * nq)  # filled in place each sample: no allocation in the loop
+        self._columns = SessionRecord.columns(simulation.plant.robot.nq)
+        width = max(span.stop for span in self._columns.values())
+        self._row = np.empty(width)  # filled in place each sample: no allocation in the loop
         self.spool = RowSpool(len(self._row), max_rows=int(max_seconds * rate_hz))
         self.events: list[tuple[float, str, str, str]] = []
         self.controllers: list[tuple[float, str, dict]] = []
