@@ -135,7 +135,7 @@ def afsmc_ctc_torque(
     coulomb: np.ndarray,
     basis: tuple[np.ndarray, np.ndarray],
     dt: float,
-) -> tuple[np.ndarray, BatchSurface, np.ndarray]:
+) -> tuple[np.ndarray, BatchSurface, np.ndarray, np.ndarray]:
     """Adaptive fuzzy sliding computed torque; adapts ``theta`` and ``coulomb`` in place over the step that follows.
 
     tau = M_hat qdd_r + N_hat + K_D s + W sat(s / phi) + F_hat,
@@ -156,14 +156,16 @@ def afsmc_ctc_torque(
         dt: control period [s].
 
     Returns:
-        The torque, the sliding variables and the fuzzy torque F_hat.
+        The torque, the sliding variables, the fuzzy torque F_hat, and the compensation
+        W sat(s / phi) + F_hat (the part standing for what the model lacks) [N m].
     """
     sv = sliding_surface(q, qd, reference, gains["lambda"])
     xi = normalised_gaussian_basis(reference.qd, *basis)
     direction = np.tanh(reference.qd / gains["coulomb_smoothing"])
     f_hat = (theta * xi).sum(axis=0) + coulomb * direction
     tau = rnea(q, qd, sv.qdd_r) + gains["K_D"] * sv.s
-    tau += gains["W"] * saturation(sv.s, slope) + f_hat
+    compensation = gains["W"] * saturation(sv.s, slope) + f_hat
+    tau += compensation
     theta += (dt * gains["Gamma"] * sv.s) * xi
     coulomb += dt * gains["gamma_coulomb"] * sv.s * direction
     bound = gains["theta_max"]
@@ -171,7 +173,7 @@ def afsmc_ctc_torque(
     np.maximum(coulomb, 0.0, out=coulomb)
     np.minimum(theta, bound, out=theta)
     np.maximum(theta, -bound, out=theta)
-    return tau, sv, f_hat
+    return tau, sv, f_hat, compensation
 
 
 def fuzzy_smc_ctc_torque(
@@ -268,6 +270,15 @@ class BatchLaw(ABC):
         """Internal signals per trial, (6, N) each."""
         return {}
 
+    @property
+    def compensation(self) -> np.ndarray | None:
+        """(6, N) part of the last command standing for what the model lacks [N m], or None.
+
+        As :attr:`Controller.compensation <telemanip.controllers.base.Controller.compensation>`:
+        the loop takes it out of the torque it feeds a model-based observer.
+        """
+        return None
+
 
 class BatchPDComputedTorque(BatchLaw):
     """:func:`pd_ctc_torque` with per-trial ``Kp``, ``Kv``."""
@@ -334,9 +345,10 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
         self.coulomb = np.zeros((6, self.size))
         self._last_s = np.zeros((6, self.size))
         self._last_f = np.zeros((6, self.size))
+        self._compensation = np.zeros((6, self.size))
 
     def __call__(self, measurement: BatchMeasurement, reference: BatchJointReference) -> np.ndarray:
-        tau, sv, f_hat = afsmc_ctc_torque(
+        tau, sv, f_hat, self._compensation = afsmc_ctc_torque(
             self.dynamics.rnea,
             measurement.q,
             measurement.qd,
@@ -350,6 +362,11 @@ class BatchAdaptiveFuzzySlidingComputedTorque(BatchLaw):
         )
         self._last_s, self._last_f = sv.s, f_hat
         return tau
+
+    @property
+    def compensation(self) -> np.ndarray:
+        """The fuzzy estimate plus the robust term, (6, N) [N m]."""
+        return self._compensation
 
     @property
     def signals(self) -> dict[str, np.ndarray]:

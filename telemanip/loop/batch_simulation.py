@@ -1,68 +1,45 @@
-"""The closed loop for N trials in lockstep: batched plant, batched law, batched metrics.
+"""The closed loop for N trials in lockstep: batched plant, servo loop, estimator, law and metrics.
 
-One :meth:`BatchSimulation.step` is one control period of every trial: the servo's
-measurement, the references, the law on (6, N) arrays, the servo's command path, one
-plant step (``abaInParallel``), the metrics' buffers. It is :class:`~telemanip.loop.
-simulation.Simulation`'s step, column by column, without supervisor hooks or law
-switching (batches are for studies, not the live app).
+One :meth:`BatchSimulation.step` is one control period of every trial, in the order of
+:meth:`Simulation.step <telemanip.loop.simulation.Simulation.step>`: the encoders and
+the velocity estimator (or, in the ideal loop, the plant's sensors), the references,
+the law on (6, N) arrays, the servo loop's saturation, delay and current loop, the
+plant's sub-steps (``abaInParallel``), the estimator's torque, the metrics' buffers.
+There are no supervisor hooks and no law switching (batches are for studies, not the
+live app).
 
-The seam for the servo loop is :class:`BatchServo`: ``measure`` turns the plant's state
-into what the laws see (encoders, velocity estimators) and ``command`` turns the laws'
-torques into what the plant receives (delay, current loop). :class:`IdealServo` passes
-both through, the ideal profile of the single loop today.
+The servo loop and the estimator are the single loop's own classes
+(:class:`~telemanip.sim.servo.ServoLoop`, :mod:`telemanip.controllers.estimators`):
+they work on (6,) and (6, N) arrays alike, so both loops run the same code.
 """
 
 import math
 import time
-from typing import Protocol
 
 import numpy as np
 
 from telemanip.controllers.batch_laws import BatchLaw
+from telemanip.controllers.estimators import VelocityEstimator
 from telemanip.errors import ConfigurationError, PlantDivergenceError
-from telemanip.model.batch_signals import BatchMeasurement
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_metrics import BatchMetricsAccumulator
 from telemanip.sim.batch_plant import BatchPlant
 from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.metrics import RunMetrics
-
-
-class BatchServo(Protocol):
-    """What lies between the laws and the plant, for every trial of a batch."""
-
-    def reset(self) -> None:
-        """Forget internal state (delay lines, filters, estimators)."""
-
-    def measure(self, plant: BatchPlant) -> BatchMeasurement:
-        """What the laws see of the plant this control period."""
-
-    def command(self, tau: np.ndarray) -> np.ndarray:
-        """(6, N) torques the plant receives for the laws' (6, N) commands [N m]."""
-
-
-class IdealServo:
-    """The ideal profile: the laws see the plant's sensors, the plant gets the laws' torques."""
-
-    def reset(self) -> None:
-        """Nothing to forget."""
-
-    def measure(self, plant: BatchPlant) -> BatchMeasurement:
-        return plant.measure()
-
-    def command(self, tau: np.ndarray) -> np.ndarray:
-        return tau
+from telemanip.sim.servo import ServoConfig, ServoLoop
 
 
 class BatchSimulation:
-    """Batched plant + references + law + servo + metrics.
+    """Batched plant + servo loop + estimator + references + law + metrics.
 
     Args:
         plant: the N plants.
         law: the batched law (one column of gains per trial).
         reference: the N references.
         kinematics: vectorised tip kinematics of the nominal robot (for the metrics).
-        servo: the stages between law and plant; :class:`IdealServo` if None.
+        servo: the servo loop around ``plant``; None: the ideal loop (sensors read, torque at once).
+        estimator: the velocity estimator on (6, N) encoder angles; None: the law reads the
+            plant's sensors (the ideal loop).
     """
 
     def __init__(
@@ -71,16 +48,22 @@ class BatchSimulation:
         law: BatchLaw,
         reference: BatchReference,
         kinematics: BatchTipKinematics,
-        servo: BatchServo | None = None,
+        servo: ServoLoop | None = None,
+        estimator: VelocityEstimator | None = None,
     ) -> None:
         if not (law.size == plant.size == reference.size):
             raise ConfigurationError(
                 f"batch sizes differ: plant {plant.size}, law {law.size}, reference {reference.size} trials"
             )
+        self.servo = servo or ServoLoop(
+            plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive)
+        )
+        if self.servo.plant is not plant:
+            raise ConfigurationError("the servo loop drives another plant than the batch's")
         self.plant = plant
         self.law = law
         self.reference = reference
-        self.servo = servo if servo is not None else IdealServo()
+        self.estimator = estimator
         self.metrics = BatchMetricsAccumulator(kinematics, plant.size)
         self._wall_time = 0.0
 
@@ -92,21 +75,28 @@ class BatchSimulation:
     @property
     def dt(self) -> float:
         """Control period [s]."""
-        return self.plant.configs[0].dt
+        return self.plant.config.dt
 
     def step(self) -> None:
         """One control period of every trial."""
-        k = self.plant.steps
-        measurement = self.servo.measure(self.plant)
-        tau = self.servo.command(self.law(measurement, self.reference.at(k)))
+        plant, servo, estimator = self.plant, self.servo, self.estimator
+        k = plant.steps
+        if estimator is None:
+            measurement = plant.measure()
+        else:
+            measurement = estimator.update(plant.t, servo.angles())
+        tau = self.law(measurement, self.reference.at(k))
         if not math.isfinite(tau.sum()):
             j, n = np.unravel_index(int(np.argmax(~np.isfinite(tau.T))), tau.shape, order="F")
             raise PlantDivergenceError(
                 f"controller {self.law.name} commanded {float(tau[j, n])!r} N m at joint {j + 1} of trial {n}, "
-                f"t = {self.plant.t:.4f} s; the plant was not stepped"
+                f"t = {plant.t:.4f} s; the plant was not stepped"
             )
-        applied = self.plant.step(tau)
-        self.metrics.update(self.plant.q, self.reference.at(k + 1), applied, self.plant.last_saturated_any)
+        applied = servo.step(tau)
+        if estimator is not None:
+            compensation = self.law.compensation
+            estimator.commanded(applied if compensation is None else applied - compensation)
+        self.metrics.update(plant.q, self.reference.at(k + 1), applied, servo.last_saturated_any)
 
     def run(self, duration: float) -> list[RunMetrics]:
         """Run every trial for ``duration`` seconds of simulated time as fast as possible.

@@ -2,7 +2,9 @@
 
 Batches are (6, N) arrays, one column per trial. pinocchio reads them without a copy
 when they are column-major (Fortran order: each trial's 6-vector contiguous); a
-row-major array is copied first, 1.5-8x slower (DESIGN.md section 7). A
+row-major array is copied first, 1.5-8x slower (DESIGN.md section 7). Their own return
+value is row-major, so results are written into fresh column-major arrays instead: states
+integrated from them stay column-major step after step. A
 ``pin.ModelPool`` holds one model and workspace per *thread*, not per trial, so every
 trial of a batch shares this one robot: the nominal model of the controllers, or one
 true robot (one uncertainty draw) of the plants.
@@ -53,8 +55,8 @@ class BatchDynamics:
             a: (6, N) joint accelerations [rad/s^2].
             out: (6, N) column-major array to write into; a new one if None.
         """
-        if out is None:
-            return _as_batch(pin.rneaInParallel(self.threads, self.pool, q, v, a), q)
+        if out is None:  # a fresh column-major result: pinocchio's own return is row-major
+            out = np.empty(q.shape, order="F")
         pin.rneaInParallel(self.threads, self.pool, q, v, a, out)
         return out
 
@@ -67,8 +69,8 @@ class BatchDynamics:
             tau: (6, N) joint torques [N m].
             out: (6, N) column-major array to write into; a new one if None.
         """
-        if out is None:
-            return _as_batch(pin.abaInParallel(self.threads, self.pool, q, v, tau), q)
+        if out is None:  # a fresh column-major result, so the states integrated from it stay column-major
+            out = np.empty(q.shape, order="F")
         pin.abaInParallel(self.threads, self.pool, q, v, tau, out)
         return out
 

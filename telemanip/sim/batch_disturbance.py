@@ -6,8 +6,8 @@ gives in a single run (the noise from the same seeded generator, drawn ahead by
 a batch: every kind present is evaluated for the whole batch with the amplitudes of
 the other kinds' trials set to zero, and adding zero leaves a torque unchanged.
 
-A sine can also be shifted per trial by a ``phase`` [rad] (A sin(2 pi f t + phase)),
-so that trials of one batch do not all push at once; phase 0 is the single run's sine.
+A sine is shifted per trial by its disturbance's ``phase`` [rad] (A sin(2 pi f t + phase)),
+so that trials of one batch need not all push at once.
 """
 
 import math
@@ -30,7 +30,7 @@ class BatchDisturbance:
     Args:
         disturbances: one disturbance per trial (only their parameters are read; they are not advanced).
         dt: control period [s] (the noise filter's step).
-        phases: per-trial phase of the sine [rad]; zeros if None.
+        phases: per-trial phase of the sine [rad]; the disturbances' own if None.
     """
 
     def __init__(self, disturbances: Sequence[Disturbance], dt: float, phases: Sequence[float] | None = None) -> None:
@@ -38,7 +38,7 @@ class BatchDisturbance:
         n = len(self.disturbances)
         if n == 0:
             raise ConfigurationError("a batch needs at least one trial's disturbance")
-        self.phases = np.zeros(n) if phases is None else np.asarray(phases, float)
+        self.phases = np.array([d.phase for d in self.disturbances]) if phases is None else np.asarray(phases, float)
         if self.phases.shape != (n,) or not np.all(np.isfinite(self.phases)):
             raise ConfigurationError(f"disturbance phases must be {n} finite numbers [rad], got {phases!r}")
         self.dt = dt

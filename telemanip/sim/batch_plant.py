@@ -44,6 +44,16 @@ def _column(values: np.ndarray) -> np.ndarray:
     return np.asarray(values, float).reshape(-1, 1).copy()
 
 
+def _per_trial(values: np.ndarray, size: int) -> np.ndarray:
+    """A per-joint constant repeated for every trial, a column-major (6, N) array.
+
+    Elementwise operations between two column-major (6, N) arrays run 2-4 times faster
+    than against a broadcast (6, 1) column (measured: 0.9 against 2-4.5 us at N = 64),
+    and the plant's friction and stop terms run four times a control period.
+    """
+    return np.asfortranarray(np.repeat(_column(values), size, axis=1))
+
+
 def friction_smoothing(robot: Robot, config: PlantConfig) -> np.ndarray:
     """Coulomb smoothing speed per joint [rad/s], derived and checked as :class:`Plant` does.
 
@@ -73,7 +83,7 @@ class BatchPlant:
         configs: one plant configuration per trial; the :data:`SHARED_FIELDS` must agree.
         q0: (6, N) initial joint angles [rad].
         v0: (6, N) initial joint velocities [rad/s]; zero if None.
-        phases: per-trial phase of a sine disturbance [rad]; zero if None.
+        phases: per-trial phase of a sine disturbance [rad]; the configs' disturbances' own if None.
         threads: pinocchio threads (1: one core).
 
     Raises:
@@ -114,16 +124,16 @@ class BatchPlant:
         self._joint_stops = first.joint_stops
         self._saturate = first.torque_saturation
         self.friction_smoothing = friction_smoothing(robot, first)
-        self._eps = _column(self.friction_smoothing)
-        self._viscous = _column(drive.viscous)
-        self._coulomb_positive = _column(drive.coulomb_positive)
-        self._coulomb_negative_level = _column(-drive.coulomb_negative)
-        self._stop_stiffness = _column(0.25 * drive.armature / h**2)
-        self._stop_damping = _column(0.5 * drive.armature / h)
-        self._lower = _column(robot.joint_lower)
-        self._upper = _column(robot.joint_upper)
-        self._torque_limit = _column(drive.torque_limit)
-        self._negative_limit = _column(-drive.torque_limit)
+        self._eps = _per_trial(self.friction_smoothing, self.size)
+        self._viscous = _per_trial(drive.viscous, self.size)
+        self._coulomb_positive = _per_trial(drive.coulomb_positive, self.size)
+        self._coulomb_negative_level = _per_trial(-drive.coulomb_negative, self.size)
+        self._stop_stiffness = _per_trial(0.25 * drive.armature / h**2, self.size)
+        self._stop_damping = _per_trial(0.5 * drive.armature / h, self.size)
+        self._lower = _per_trial(robot.joint_lower, self.size)
+        self._upper = _per_trial(robot.joint_upper, self.size)
+        self._torque_limit = _per_trial(drive.torque_limit, self.size)
+        self._negative_limit = _per_trial(-drive.torque_limit, self.size)
         self._runaway = _column(first.runaway_factor * drive.velocity_limit)
         self._inverse_runaway = 1.0 / self._runaway
         self._runaway_floor = float(self._runaway.min())
@@ -213,8 +223,48 @@ class BatchPlant:
         self.last_torque = tau
         disturbance = self.disturbance.torque(self.t)
         tau_total = tau if disturbance is None else tau + disturbance
-        q, v, h = self.q, self.v, self._h
-        q, v = integrate_substeps(self._acceleration, q, v, h, [tau_total] * self._substeps, self._semi_implicit)
+        self._integrate([tau_total] * self._substeps)
+        return tau
+
+    def step_substeps(self, torques: np.ndarray) -> np.ndarray:
+        """Advance every trial one control period under torques that change at every sub-step.
+
+        The batched :meth:`Plant.step_substeps <telemanip.sim.plant.Plant.step_substeps>`: how
+        the servo loop drives the plants through its current loop. No saturation here: the
+        servo loop clips the commands before its current loop.
+
+        Args:
+            torques: (substeps, 6, N) joint torques the drives deliver, one slab per sub-step [N m].
+
+        Returns:
+            Their (6, N) mean over the period [N m].
+
+        Raises:
+            PlantDivergenceError: a torque is not finite (no trial is stepped), or a state
+                became non-finite or ran away (named by trial and joint).
+        """
+        if torques.shape != (self._substeps, 6, self.size):
+            raise ConfigurationError(
+                f"sub-step torques must have shape ({self._substeps}, 6, {self.size}), got {torques.shape}"
+            )
+        if not math.isfinite(torques.sum()):
+            i, j, n = np.argwhere(~np.isfinite(torques))[0]
+            raise PlantDivergenceError(
+                f"non-finite torque {torques[i, j, n]!r} at joint {j + 1} of trial {n}, t = {self.t:.4f} s; "
+                "plant not stepped"
+            )
+        self.last_torque = torques.mean(axis=0)
+        self.last_saturated = np.zeros((6, self.size), bool, order="F")
+        self.last_saturated_any = np.zeros(self.size, bool)
+        disturbance = self.disturbance.torque(self.t)
+        if disturbance is not None:
+            torques = torques + disturbance
+        self._integrate([np.asfortranarray(tau) for tau in torques])  # no copy if the slabs are column-major
+        return self.last_torque
+
+    def _integrate(self, tau_totals: list[np.ndarray]) -> None:
+        """Integrate one control period, sub-step i under the (6, N) total torques ``tau_totals[i]`` [N m]."""
+        q, v = integrate_substeps(self._acceleration, self.q, self.v, self._h, tau_totals, self._semi_implicit)
         self.steps += 1
         self.t = self.steps * self._dt
         # one test catches NaN, inf and runaway speed in every trial (see Plant.step)
@@ -228,7 +278,11 @@ class BatchPlant:
                 f"v = {float(v[j, n])!r} rad/s (runaway above {self._runaway[j, 0]:.3g} rad/s)"
             )
         self.q, self.v = q, v
-        return tau
+
+    @property
+    def config(self) -> PlantConfig:
+        """Trial 0's configuration, whose :data:`SHARED_FIELDS` (dt, sub-steps, saturation...) every trial has."""
+        return self.configs[0]
 
     def measure(self) -> BatchMeasurement:
         """Every trial's sensor reading of its current state (one noise draw per call, as ``Plant.measure``)."""

@@ -40,13 +40,14 @@ class Disturbance:
     """A disturbance torque, evaluated once per control period and held over it.
 
     Attributes:
-        kind: ``"none"``, ``"sine"`` (A sin 2 pi f t), ``"step"`` (A from ``step_time`` on)
+        kind: ``"none"``, ``"sine"`` (A sin(2 pi f t + phase)), ``"step"`` (A from ``step_time`` on)
             or ``"noise"`` (Gaussian, first-order low-pass of bandwidth ``frequency``,
             standard deviation A).
         amplitude: per-joint amplitude A [N m].
         frequency: sine frequency, or noise bandwidth [Hz].
         step_time: time the step starts [s].
         seed: seed of the noise.
+        phase: phase of the sine [rad] (0: the paper's sine, zero at t = 0).
     """
 
     kind: str = "none"
@@ -54,6 +55,7 @@ class Disturbance:
     frequency: float = 1.0
     step_time: float = 1.0
     seed: int = 0
+    phase: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -61,6 +63,8 @@ class Disturbance:
         object.__setattr__(self, "amplitude", parse_amplitude(self.amplitude))
         if not (np.isfinite(self.frequency) and self.frequency > 0.0):
             raise ConfigurationError(f"disturbance frequency {self.frequency!r} Hz must be positive")
+        if not np.isfinite(self.phase):
+            raise ConfigurationError(f"disturbance phase {self.phase!r} rad must be finite")
         self.reset()
 
     def reset(self) -> None:
@@ -79,7 +83,7 @@ class Disturbance:
         if self.kind == "none":
             return np.zeros(6)
         if self.kind == "sine":
-            return self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
+            return self.amplitude * math.sin(2.0 * math.pi * self.frequency * t + self.phase)
         if self.kind == "step":
             return self.amplitude if t >= self.step_time else np.zeros(6)
         # Unit-variance AR(1): x' = a x + sqrt(1 - a^2) w keeps the variance at 1.
@@ -95,5 +99,6 @@ class Disturbance:
             "amplitude_Nm": self.amplitude.tolist(),
             "frequency_Hz": self.frequency,
             "step_time_s": self.step_time,
+            "phase_rad": self.phase,
             "seed": self.seed,
         }

@@ -25,18 +25,24 @@ The ``ideal`` profile is the loop of the earlier releases: true velocity, torque
 at once, no lag, one plant step per control period. Joint elasticity (a two-mass
 model) is not modelled.
 
-The delay line, the lag and the quantiser work on arrays whose first axis is the joint
-and that may carry a trailing axis of trials, (6,) or (6, N).
+The delay line, the lag, the quantiser and :class:`ServoLoop` itself work on arrays whose
+first axis is the joint and that may carry a trailing axis of trials, (6,) or (6, N):
+the same loop drives one :class:`~telemanip.sim.plant.Plant` or a
+:class:`~telemanip.sim.batch_plant.BatchPlant` of N trials in lockstep.
 """
 
 from collections import deque
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from telemanip.errors import ConfigurationError
 from telemanip.model.drive import DriveData
 from telemanip.sim.plant import Plant
+
+if TYPE_CHECKING:
+    from telemanip.sim.batch_plant import BatchPlant
 
 PROFILES = ("ideal", "realistic")
 
@@ -226,7 +232,10 @@ class CurrentLoop:
             An array (substeps, *command.shape); the state moves to the period's end.
         """
         y = command if self.output is None else self.output
-        means = np.empty((self.substeps, *command.shape))
+        if command.ndim == 2:  # a batch: each sub-step's (6, N) slab column-major, as abaInParallel reads it
+            means = np.empty((self.substeps, command.shape[1], command.shape[0])).transpose(0, 2, 1)
+        else:
+            means = np.empty((self.substeps, *command.shape))
         for i in range(self.substeps):
             offset = y - command
             means[i] = command + self._mean_fraction * offset
@@ -236,14 +245,15 @@ class CurrentLoop:
 
 
 class ServoLoop:
-    """Encoder, delay, saturation and current loop around a plant.
+    """Encoder, delay, saturation and current loop around a plant, or around N plants in lockstep.
 
     Args:
-        plant: the true robot; its sub-steps must equal ``config.substeps``.
+        plant: the true robot, a :class:`Plant` or a ``BatchPlant`` (whose trials share
+            the integration settings); its sub-steps must equal ``config.substeps``.
         config: a resolved :class:`ServoConfig` (no None left).
     """
 
-    def __init__(self, plant: Plant, config: ServoConfig) -> None:
+    def __init__(self, plant: "Plant | BatchPlant", config: ServoConfig) -> None:
         if config.substeps != plant.config.substeps:
             raise ConfigurationError(
                 f"servo substeps {config.substeps!r} differ from the plant's {plant.config.substeps!r}"
@@ -255,18 +265,30 @@ class ServoLoop:
         self.encoder = Encoder(drive.encoder_resolution)
         self.delay = DelayLine(config.delay_steps)
         self.current_loop = CurrentLoop(config.current_loop_tau, plant.config.substep, config.substeps)
-        self._limit = drive.torque_limit
-        self._negative_limit = -drive.torque_limit
+        # a batch's torques are (6, N): the per-joint limits as a column that broadcasts over trials
+        self._trials = getattr(plant, "size", None)
+        limit = drive.torque_limit
+        if self._trials is not None:  # (6, N) column-major: 2-4x faster than a broadcast (6, 1) column
+            limit = np.asfortranarray(np.repeat(limit.reshape(6, 1), self._trials, axis=1))
+        self._limit = limit
+        self._negative_limit = -limit
         self._saturate = plant.config.torque_saturation
-        self.last_saturated = np.zeros(6, bool)
-        self.last_saturated_any = False
+        self.reset_saturation()
 
     def reset(self) -> None:
         """Empty the delay line and the lag (call after the plant was reset)."""
         self.delay.reset()
         self.current_loop.reset()
-        self.last_saturated = np.zeros(6, bool)
-        self.last_saturated_any = False
+        self.reset_saturation()
+
+    def reset_saturation(self) -> None:
+        """No joint saturated yet: (6,) and False, or (6, N) and (N,) for a batch."""
+        if self._trials is None:
+            self.last_saturated = np.zeros(6, bool)
+            self.last_saturated_any = False
+        else:
+            self.last_saturated = np.zeros((6, self._trials), bool)
+            self.last_saturated_any = np.zeros(self._trials, bool)
 
     def angles(self) -> np.ndarray:
         """The angles the controller reads [rad]: the sensors' reading, quantised in the realistic loop."""
@@ -275,6 +297,9 @@ class ServoLoop:
 
     def step(self, tau_command: np.ndarray) -> np.ndarray:
         """Send one control period's command through the drives and advance the plant.
+
+        Args:
+            tau_command: the law's torque [N m], (6,) or (6, N) for a batch.
 
         Returns:
             The command after saturation [N m] (what the metrics count as the law's torque).
@@ -287,7 +312,10 @@ class ServoLoop:
         if self._saturate:
             clipped = np.minimum(np.maximum(tau_command, self._negative_limit), self._limit)
             self.last_saturated = clipped != tau_command
-            self.last_saturated_any = bool(self.last_saturated.any())
+            if self._trials is None:
+                self.last_saturated_any = bool(self.last_saturated.any())
+            else:
+                self.last_saturated_any = self.last_saturated.any(axis=0)
         else:
             clipped = tau_command
         self.plant.step_substeps(self.current_loop.substep_torques(self.delay(clipped)))

@@ -1,49 +1,64 @@
 """Batches of experiments: which runs can share a batch, and how to build and run one.
 
 A batch shares one true robot (pinocchio's ``ModelPool`` holds a model per thread, not
-per trial), one law, the plant's integration settings and the duration. Inside a batch
-the circles, the seeds of noise and disturbance, the sensor models, the disturbances
-and the gains may all differ.
+per trial), one law, the servo loop (profile, delay, current loop, estimator kind), the
+plant's integration settings and the duration. Inside a batch the circles, the seeds
+and phases of the disturbance, the sensor models, the gains and the estimator's
+parameters (e.g. the observer's bandwidth) may all differ.
 
 :func:`build_batch_simulation` builds each trial with :func:`build_simulation` (so a
 batched trial is configured exactly as its single run) and joins them: the trials'
-plant configurations, controllers and references go into the batched plant, law and
-reference.
+plant configurations, controllers, references and estimator parameters go into the
+batched plant, law, reference and estimator, around one servo loop.
 
-Note that :class:`ExperimentConfig` draws the true robot from ``seed`` as well as the
-noise: with ``uncertainty > 0`` every seed is its own robot, so a seed sweep only
-batches at ``uncertainty = 0``, or once the robot draw gets a seed of its own.
+The true robot is drawn from :attr:`ExperimentConfig.robot_seed` (``seed`` when it is
+None): runs that differ only in ``seed`` share a robot, and so a batch, once they give
+the same ``robot_seed``.
 """
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
 
-from telemanip.controllers.batch_laws import batch_law
-from telemanip.errors import ConfigurationError
-from telemanip.loop.batch_simulation import BatchServo, BatchSimulation
+import numpy as np
+
+from telemanip.controllers.batch_laws import BATCH_LAWS, batch_law
+from telemanip.controllers.estimators import make_estimator
+from telemanip.errors import ConfigurationError, PlantDivergenceError
+from telemanip.loop.batch_simulation import BatchSimulation
 from telemanip.model.batch_dynamics import BatchDynamics
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_plant import BatchPlant
 from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.metrics import RunMetrics
+from telemanip.sim.servo import ServoLoop
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
 def robot_key(config: ExperimentConfig) -> tuple:
     """What fixes the true robot: uncertainty, its draw's seed (irrelevant at 0) and the payload [kg]."""
-    return (config.uncertainty, config.seed if config.uncertainty > 0.0 else None, config.payload_mass)
+    return (config.uncertainty, config.robot_draw_seed if config.uncertainty > 0.0 else None, config.payload_mass)
 
 
 def batch_key(config: ExperimentConfig) -> tuple:
-    """What every trial of a batch must share: law, true robot, servo loop, integration settings, duration [s]."""
+    """What every trial of a batch must share: law, true robot, servo loop, integration settings, duration [s].
+
+    The servo loop's estimator parameters are not in it: each trial of a batch keeps its own.
+    """
     return (
         config.controller,
         robot_key(config),
         config.dt,
-        config.servo,
+        replace(config.servo, estimator_params=()),
         config.integrator,
         config.friction,
         config.duration,
     )
+
+
+def batchable(config: ExperimentConfig) -> bool:
+    """Whether the run's law has a batched form (the others run one by one)."""
+    return config.controller in BATCH_LAWS
 
 
 def reference_key(config: ExperimentConfig) -> tuple:
@@ -73,21 +88,17 @@ def group_into_batches(configs: Sequence[ExperimentConfig], max_size: int = 64) 
 
 
 def build_batch_simulation(
-    configs: Sequence[ExperimentConfig],
-    references: dict | None = None,
-    servo: BatchServo | None = None,
-    threads: int = 1,
+    configs: Sequence[ExperimentConfig], references: dict | None = None, threads: int = 1
 ) -> BatchSimulation:
     """One batched simulation of runs that share a :func:`batch_key`.
 
     Args:
         configs: the runs of the batch.
         references: cache of solved joint references by :func:`reference_key`, filled as it goes.
-        servo: the stages between laws and plant; the ideal profile if None.
         threads: pinocchio threads (1: one core).
 
     Raises:
-        ConfigurationError: no runs, or runs that cannot share a batch.
+        ConfigurationError: no runs, runs that cannot share a batch, or a law without a batched form.
     """
     configs = list(configs)
     if not configs:
@@ -98,14 +109,8 @@ def build_batch_simulation(
             raise ConfigurationError(
                 f"run {n} ({config.controller}, uncertainty {config.uncertainty}, seed {config.seed}) cannot share "
                 f"a batch with run 0 ({configs[0].controller}, uncertainty {configs[0].uncertainty}, "
-                f"seed {configs[0].seed}): different law, true robot, integration or duration"
+                f"seed {configs[0].seed}): different law, true robot, servo loop, integration or duration"
             )
-    if servo is None and configs[0].servo.profile != "ideal":
-        # the batched servo stages (quantiser, estimators, delay, current loop) are not built yet
-        raise ConfigurationError(
-            f"the batched loop runs the ideal servo profile only, not {configs[0].servo.profile!r}: "
-            "run these trials one by one, or set servo=ServoConfig('ideal')"
-        )
     references = {} if references is None else references
     singles = []
     for config in configs:
@@ -114,25 +119,111 @@ def build_batch_simulation(
         singles.append(simulation)
     first = singles[0]
     nominal, true_robot = first.controller.model, first.plant.robot
+    dynamics = BatchDynamics(nominal, threads)
     reference = BatchReference([s.reference for s in singles])
     plant = BatchPlant(true_robot, [s.plant.config for s in singles], reference.initial_q, threads=threads)
-    law = batch_law([s.controller for s in singles], BatchDynamics(nominal, threads))
-    return BatchSimulation(plant, law, reference, BatchTipKinematics(nominal, first.kinematics.trocar), servo)
+    law = batch_law([s.controller for s in singles], dynamics)
+    servo_config = first.servo.config
+    servo = ServoLoop(plant, replace(servo_config, estimator_params=()))
+    estimator = None
+    if first.estimator is not None:
+        params = {}
+        for name in first.estimator.params:
+            values = np.array([s.estimator.params[name] for s in singles])
+            params[name] = float(values[0]) if np.all(values == values[0]) else values
+        estimator = make_estimator(
+            servo_config.velocity_estimator, nominal, first.dt, servo_config.delay_steps, dynamics.aba, **params
+        )
+    kinematics = BatchTipKinematics(nominal, first.kinematics.trocar)
+    return BatchSimulation(plant, law, reference, kinematics, servo, estimator)
 
 
-def run_batch(configs: Sequence[ExperimentConfig], references: dict | None = None) -> list[RunMetrics]:
-    """Run a batch of runs (sharing a :func:`batch_key`) and return each run's metrics."""
-    simulation = build_batch_simulation(configs, references)
-    return simulation.run(configs[0].duration)
+_REFERENCES: dict = {}  # per process: solved joint references by reference_key, shared by every batch run here
+
+
+def run_batch(
+    configs: Sequence[ExperimentConfig], references: dict | None = None, tolerate_divergence: bool = False
+) -> list[RunMetrics | None]:
+    """Run a batch of runs (sharing a :func:`batch_key`) and return each run's metrics.
+
+    A law without a batched form (:func:`batchable`) runs its trials one by one instead.
+
+    Args:
+        configs: the runs.
+        references: cache of solved joint references (this process's own if None).
+        tolerate_divergence: if a trial diverges, run the batch's trials one by one and give
+            None for each that diverged (a batch stops as a whole at a divergence); if False
+            the PlantDivergenceError propagates.
+    """
+    configs = list(configs)
+    references = _REFERENCES if references is None else references
+    if batchable(configs[0]):
+        try:
+            return build_batch_simulation(configs, references).run(configs[0].duration)
+        except PlantDivergenceError:
+            if not tolerate_divergence:
+                raise
+    results: list[RunMetrics | None] = []
+    for config in configs:
+        simulation = build_simulation(config, references.get(reference_key(config)))
+        references[reference_key(config)] = simulation.reference
+        try:
+            results.append(simulation.run(config.duration))
+        except PlantDivergenceError:
+            if not tolerate_divergence:
+                raise
+            results.append(None)
+    return results
+
+
+def _run_batch_tolerant(configs: list[ExperimentConfig]) -> list[RunMetrics | None]:
+    return run_batch(configs, tolerate_divergence=True)
+
+
+def _run_batch_strict(configs: list[ExperimentConfig]) -> list[RunMetrics | None]:
+    return run_batch(configs)
 
 
 def run_all(
-    configs: Sequence[ExperimentConfig], max_size: int = 64, references: dict | None = None
-) -> list[RunMetrics]:
-    """Run any list of runs in batches (:func:`group_into_batches`); metrics in the order of ``configs``."""
-    references = {} if references is None else references
+    configs: Sequence[ExperimentConfig],
+    max_size: int = 64,
+    references: dict | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    workers: int = 1,
+    tolerate_divergence: bool = False,
+) -> list[RunMetrics | None]:
+    """Run any list of runs in batches (:func:`group_into_batches`); metrics in the order of ``configs``.
+
+    Args:
+        configs: the runs.
+        max_size: most trials per batch.
+        references: cache of solved joint references, filled as it goes (one process only).
+        progress: called with (runs done, runs in all) after each batch.
+        workers: processes the batches are spread over (1: this one).
+        tolerate_divergence: None for a run that diverged instead of raising (:func:`run_batch`).
+    """
+    configs = list(configs)
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ConfigurationError(f"workers {workers!r} must be a positive integer")
     results: list[RunMetrics | None] = [None] * len(configs)
-    for members in group_into_batches(configs, max_size):
-        for index, metrics in zip(members, run_batch([configs[i] for i in members], references), strict=True):
-            results[index] = metrics
-    return results  # type: ignore[return-value]
+    batches = group_into_batches(configs, max_size)
+    done = 0
+
+    def collect(members: list[int], metrics: list[RunMetrics | None]) -> None:
+        nonlocal done
+        for index, m in zip(members, metrics, strict=True):
+            results[index] = m
+        done += len(members)
+        if progress is not None:
+            progress(done, len(configs))
+
+    if workers == 1:
+        for members in batches:
+            collect(members, run_batch([configs[i] for i in members], references, tolerate_divergence))
+        return results
+    runner = _run_batch_tolerant if tolerate_divergence else _run_batch_strict
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(runner, [configs[i] for i in members]): members for members in batches}
+        for future in as_completed(futures):
+            collect(futures[future], future.result())
+    return results

@@ -35,7 +35,10 @@ class ExperimentConfig:
         disturbance: ``none``, ``sine``, ``step`` or ``noise``.
         disturbance_amplitude: per-joint amplitude [N m].
         disturbance_frequency: sine frequency or noise bandwidth [Hz].
-        seed: seed of the perturbation, noise and disturbance.
+        seed: seed of the noise and the disturbance, and of the perturbation unless ``robot_seed`` is given.
+        robot_seed: seed of the true robot's draw (the perturbation); None: ``seed``. Runs
+            that share it (and the uncertainty) share the true robot, and so can share a batch.
+        disturbance_phase: phase of the sine disturbance [rad], A sin(2 pi f t + phase).
         path: CSV file of the path scenario.
         friction: include friction in the plant.
         sensor_noise: add encoder quantisation and sensor noise.
@@ -61,6 +64,8 @@ class ExperimentConfig:
     disturbance_amplitude: tuple[float, ...] = DEFAULT_AMPLITUDE
     disturbance_frequency: float = 1.0
     seed: int = 0
+    robot_seed: int | None = None
+    disturbance_phase: float = 0.0
     path: str | None = None
     friction: bool = True
     sensor_noise: bool = False
@@ -79,8 +84,21 @@ class ExperimentConfig:
             latency=1e-3 * self.latency_ms, jitter=1e-3 * self.jitter_ms, loss=self.loss, seed=self.seed
         )
 
+    @property
+    def robot_draw_seed(self) -> int:
+        """The seed the true robot is drawn from: ``robot_seed``, or ``seed`` when that is None."""
+        return self.seed if self.robot_seed is None else self.robot_seed
+
     def validate(self) -> None:
         """Raise ConfigurationError naming the first bad value."""
+        for name in ("seed", "robot_seed"):
+            value = getattr(self, name)
+            if value is None and name == "robot_seed":
+                continue
+            if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0):
+                raise ConfigurationError(f"{name.replace('_', ' ')} {value!r} must be an integer >= 0")
+        if not np.isfinite(self.disturbance_phase):
+            raise ConfigurationError(f"disturbance phase {self.disturbance_phase!r} rad must be finite")
         if self.controller not in CONTROLLERS:
             raise ConfigurationError(f"unknown controller {self.controller!r}; known: {', '.join(CONTROLLERS)}")
         if self.scenario not in SCENARIOS:
@@ -140,7 +158,7 @@ def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | 
     """
     config.validate()
     nominal = puma560()
-    true_robot = nominal.perturbed(config.uncertainty, seed=config.seed, payload_mass=config.payload_mass)
+    true_robot = nominal.perturbed(config.uncertainty, seed=config.robot_draw_seed, payload_mass=config.payload_mass)
     kinematics = TrocarKinematics(nominal, default_trocar())
     if reference is None:
         reference = TrajectoryReference(kinematics, make_trajectory(config), config.dt)
@@ -158,6 +176,7 @@ def build_simulation(config: ExperimentConfig, reference: TrajectoryReference | 
             kind=config.disturbance,
             amplitude=parse_amplitude(config.disturbance_amplitude),
             frequency=config.disturbance_frequency,
+            phase=config.disturbance_phase,
             seed=config.seed,
         ),
         seed=config.seed,

@@ -1,14 +1,18 @@
 """Grouping runs into batches, and batched experiments equal to their single runs."""
 
+from dataclasses import replace
+
 import pytest
 from metrics_equality import assert_same_metrics
 
+from telemanip.controllers import make_controller
 from telemanip.errors import ConfigurationError
+from telemanip.model.robot import puma560
 from telemanip.sim.servo import ServoConfig
 from telemanip.studies.batch_experiment import batch_key, build_batch_simulation, group_into_batches, run_all
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
-IDEAL = ServoConfig("ideal")  # the batched loop runs the ideal servo profile only
+IDEAL = ServoConfig("ideal")
 
 
 def test_grouping_keeps_a_true_robot_and_a_law_per_batch():
@@ -43,9 +47,67 @@ def test_runs_that_cannot_share_a_batch_are_refused():
         build_batch_simulation([ExperimentConfig(seed=1, servo=IDEAL), ExperimentConfig(seed=2, servo=IDEAL)])
 
 
-def test_a_realistic_servo_batch_is_refused_with_the_profile_named():
-    with pytest.raises(ConfigurationError, match="ideal servo profile only, not 'realistic'"):
-        build_batch_simulation([ExperimentConfig(), ExperimentConfig()])
+def test_runs_with_one_robot_seed_share_a_batch_whatever_their_seeds():
+    configs = [ExperimentConfig(uncertainty=0.2, seed=seed, robot_seed=7) for seed in range(5)]
+    configs.append(ExperimentConfig(uncertainty=0.2, seed=0, robot_seed=8))
+    assert group_into_batches(configs) == [[0, 1, 2, 3, 4], [5]]
+    # the observer's bandwidth may differ inside a batch; the estimator's kind may not
+    observer = [ExperimentConfig(servo=ServoConfig(estimator_params=(("bandwidth", w),))) for w in (60.0, 90.0)]
+    levant = ExperimentConfig(servo=ServoConfig(velocity_estimator="levant"))
+    assert group_into_batches([*observer, levant]) == [[0, 1], [2]]
+
+
+REALISTIC_CASES = [
+    # law, servo loop of the batch, and per trial: (seed, disturbance phase [rad], circle radius [m], gain scale)
+    ("pd_ctc", ServoConfig(), ((0, 0.0, 0.02, 1.0), (1, 1.3, 0.015, 0.8), (2, 4.0, 0.02, 1.2))),
+    ("afsmc_ctc", ServoConfig(), ((0, 0.0, 0.02, 1.0), (5, 2.1, 0.02, 1.0), (6, 0.4, 0.012, 0.7))),
+    ("smc_ctc", ServoConfig(delay_steps=2, current_loop_tau=1e-3), ((0, 0.0, 0.02, 1.0), (3, 3.0, 0.018, 1.3))),
+    ("fuzzy_smc_ctc", ServoConfig(), ((0, 0.0, 0.02, 1.0), (4, 5.5, 0.016, 0.9))),
+    ("pd_gravity", ServoConfig(delay_steps=0), ((0, 0.0, 0.02, 1.0), (7, 1.0, 0.02, 1.1))),
+    ("pd_ctc", ServoConfig(velocity_estimator="backward_difference"), ((0, 0.0, 0.02, 1.0), (1, 2.0, 0.014, 0.9))),
+    ("smc_ctc", ServoConfig(velocity_estimator="levant"), ((0, 0.0, 0.02, 1.0), (2, 0.7, 0.02, 0.8))),
+]
+
+
+@pytest.mark.parametrize(("law", "servo", "variants"), REALISTIC_CASES)
+def test_realistic_batches_equal_their_single_runs(law, servo, variants):
+    """Encoders, estimator, delay and current loop batched: every trial equals its single run to 1e-9.
+
+    One true robot per batch (robot seed 9, 20 % uncertainty); seeds, sine phases, circles
+    and gains differ inside it, and so do the observer's bandwidths (they follow the gain scale).
+    """
+    configs = []
+    for seed, phase, radius, scale in variants:
+        gains = {name: scale * value for name, value in make_controller(law, puma560()).gains.items()}
+        trial_servo = servo
+        if servo.velocity_estimator in (None, "observer"):
+            trial_servo = replace(servo, estimator_params=(("bandwidth", 90.0 * scale),))
+        configs.append(
+            ExperimentConfig(
+                controller=law,
+                seed=seed,
+                robot_seed=9,
+                disturbance_phase=phase,
+                radius=radius,
+                gains=gains,
+                servo=trial_servo,
+                duration=0.6,
+            )
+        )
+    assert len(group_into_batches(configs)) == 1
+    batched = run_all(configs)
+    for n, (config, metrics) in enumerate(zip(configs, batched, strict=True)):
+        single = build_simulation(config).run(config.duration)
+        assert_same_metrics(metrics, single, label=f"{law} run {n}")
+    assert len({round(m.tip_error_max_mm, 9) for m in batched}) == len(batched)  # the trials really differ
+
+
+def test_a_law_without_a_batched_form_runs_one_by_one_with_its_own_numbers():
+    configs = [ExperimentConfig(controller="slotine_li", seed=s, robot_seed=1, duration=0.3) for s in (0, 1)]
+    with pytest.raises(ConfigurationError, match="slotine_li"):
+        build_batch_simulation(configs)
+    for config, metrics in zip(configs, run_all(configs), strict=True):
+        assert_same_metrics(metrics, build_simulation(config).run(config.duration), label="slotine_li")
 
 
 def test_batched_experiments_equal_their_single_runs():

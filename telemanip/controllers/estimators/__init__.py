@@ -1,5 +1,9 @@
 """Velocity estimators by name: what the realistic servo loop's controller uses instead of a tachometer."""
 
+from collections.abc import Callable
+
+import numpy as np
+
 from telemanip.controllers.estimators.backward_difference import BackwardDifference
 from telemanip.controllers.estimators.base import EstimatorParameter, VelocityEstimator
 from telemanip.controllers.estimators.levant import LevantDifferentiator
@@ -13,8 +17,24 @@ ESTIMATORS: dict[str, type[VelocityEstimator]] = {
 }
 
 
-def make_estimator(name: str, model: Robot, dt: float, torque_delay: int = 0, **params: float) -> VelocityEstimator:
+def make_estimator(
+    name: str,
+    model: Robot,
+    dt: float,
+    torque_delay: int = 0,
+    dynamics: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None,
+    **params: float,
+) -> VelocityEstimator:
     """Build a registered estimator on the controller's nominal model.
+
+    Args:
+        name: registered estimator.
+        model: the controller's nominal model.
+        dt: control period [s].
+        torque_delay: the servo's delay [samples].
+        dynamics: forward dynamics (q, v, tau) -> acceleration for a model-based estimator
+            (a batch passes its batched ABA); None: ``pin.aba`` on ``model``. Others ignore it.
+        **params: the estimator's parameters (floats, or (N,) arrays for a batch).
 
     Raises:
         ConfigurationError: unknown name or a bad parameter.
@@ -23,6 +43,8 @@ def make_estimator(name: str, model: Robot, dt: float, torque_delay: int = 0, **
         cls = ESTIMATORS[name]
     except KeyError:
         raise ConfigurationError(f"unknown velocity estimator {name!r}; known: {', '.join(ESTIMATORS)}") from None
+    if cls is ModelObserver:
+        return ModelObserver(model, dt, torque_delay, dynamics=dynamics, **params)
     return cls(model, dt, torque_delay, **params)
 
 

@@ -42,8 +42,14 @@ class EstimatorParameter:
     unit: str
     description: str
 
-    def validate(self, value: float) -> float:
-        """The value as a float, or a ConfigurationError naming it."""
+    def validate(self, value: "float | np.ndarray") -> "float | np.ndarray":
+        """The value as a float, or as an (N,) array (one value per trial of a batch).
+
+        Raises:
+            ConfigurationError: not a number, or outside [low, high]; the bad value is named.
+        """
+        if isinstance(value, np.ndarray) and value.ndim == 1:
+            return np.array([self.validate(v) for v in value])
         try:
             number = float(value)
         except (TypeError, ValueError):
@@ -63,7 +69,9 @@ class VelocityEstimator(ABC):
         dt: control period [s].
         torque_delay: samples between a command and its action (the servo's d); model-based
             estimators use it to pair each interval with the torque that acted in it.
-        **params: values for :attr:`params_spec`; omitted ones take their default.
+        **params: values for :attr:`params_spec`; omitted ones take their default. For a
+            batch of N trials (angles of shape (6, N)) a parameter may be an (N,) array, one
+            value per trial.
     """
 
     name: ClassVar[str] = ""

@@ -31,13 +31,15 @@ from telemanip.model.robot import Robot
 from telemanip.model.signals import Measurement
 
 
-def observer_gain(omega: float, dt: float) -> np.ndarray:
+def observer_gain(omega: "float | np.ndarray", dt: float) -> np.ndarray:
     """Correction gain l (3,) placing the poles of (I - l H) F at exp(-omega dt) (triple).
 
     Args:
-        omega: observer bandwidth [rad/s].
+        omega: observer bandwidth [rad/s]; an (N,) array gives the (3, N) gains of N trials.
         dt: sample period [s].
     """
+    if np.ndim(omega) == 1:
+        return np.stack([observer_gain(float(w), dt) for w in omega], axis=-1)
     F = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     C = F[:1]  # H F with H = [1, 0, 0]: the prediction's angle
     observability = np.vstack([C, C @ F, C @ F @ F])
@@ -55,7 +57,8 @@ class ModelObserver(VelocityEstimator):
         dt: control period [s].
         torque_delay: the servo's delay [samples].
         dynamics: forward dynamics (q, v, tau) -> acceleration; None: ``pin.aba`` on the model.
-        **params: ``bandwidth`` [rad/s].
+            A batch of N trials passes the nominal model's batched ABA, on (6, N) columns.
+        **params: ``bandwidth`` [rad/s] (an (N,) array: one per trial of a batch).
     """
 
     name = "observer"
