@@ -180,7 +180,15 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--laws", default="pd_ctc,afsmc_ctc", help="comma-separated laws (default pd_ctc,afsmc_ctc)")
     sweep.add_argument("--uncertainty", default="0,0.2", help="comma-separated uncertainty levels (default 0,0.2)")
     sweep.add_argument("--amplitude", default="1", help="comma-separated sine-disturbance scales x default (1)")
-    sweep.add_argument("--seeds", type=_int, default=5, help="seeds per cell (default 5)")
+    sweep.add_argument(
+        "--robots", type=_int, default=4, help="true-robot draws per uncertainty level above 0 (default 4)"
+    )
+    sweep.add_argument(
+        "--seeds", type=_int, default=4, help="disturbance seeds (sine phases) per robot (default 4; seed 0: phase 0)"
+    )
+    sweep.add_argument(
+        "--batch-size", type=_int, default=64, help="most trials run together in one batch (default 64; 1: one by one)"
+    )
     sweep.add_argument("--duration", type=_float, default=4.0, help="simulated time per trial [s] (default 4)")
     sweep.add_argument("--workers", type=_int, default=0, help="processes (default: all cores)")
     sweep.add_argument("--out", required=True, help="results folder (trials.csv, summary.csv, box_plots.png)")
@@ -442,19 +450,25 @@ def bench_command(args: argparse.Namespace) -> int:
     print(format_bench(result))
     if sizes:
         from telemanip.studies.batch_bench import (
+            IDEAL_TEMPLATE,
+            REALISTIC_TEMPLATE,
             combine_with_single_bench,
             format_batched_beside_toolbox,
             run_batch_bench,
         )
 
-        batch = run_batch_bench(
-            sizes=sizes,
-            single_steps=args.steps,
-            trial_steps=20 * args.steps,  # about a batch of 64 runs args.steps / 3 steps a repeat
-            repeats=min(args.repeats, 5),
-            progress=say,
-        )
-        result = combine_with_single_bench(result, batch)
+        batches = [
+            run_batch_bench(
+                sizes=sizes,
+                single_steps=args.steps,
+                trial_steps=20 * args.steps,  # about a batch of 64 runs args.steps / 3 steps a repeat
+                repeats=min(args.repeats, 5),
+                progress=say,
+                template=template,
+            )
+            for template in (IDEAL_TEMPLATE, REALISTIC_TEMPLATE)
+        ]
+        result = combine_with_single_bench(result, *batches)
         print(format_batched_beside_toolbox(result))
     if args.profile:
         print(profile_law(args.profile, servo=servo))
@@ -481,6 +495,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         args.seeds,
         args.duration,
         servo_from(args),
+        robots=args.robots,
     )
     out = Path(args.out)
 
@@ -488,14 +503,15 @@ def sweep_command(args: argparse.Namespace) -> int:
         if not args.quiet:
             print("\r" + line, end="", file=sys.stderr, flush=True)
 
-    report = run_sweep(trials, out, args.workers, args.backend, args.address, progress)
+    report = run_sweep(trials, out, args.workers, args.backend, args.address, progress, batch_size=args.batch_size)
     if not args.quiet and report["ran"]:
         print(file=sys.stderr)
     summary = summarise(out)
     write_summary(summary, out)
     print(format_summary(summary))
     print(
-        f"{report['ran']} trials run, {report['skipped']} already done; {report['wall_time_s']:.1f} s wall time, "
+        f"{report['ran']} trials run in {report['batches']} batches, {report['skipped']} already done; "
+        f"{report['wall_time_s']:.1f} s wall time, "
         f"{report['trials_per_s']:.2f} trials/s with {report['workers']} workers ({args.backend})"
     )
     plot = write_box_plots(out)

@@ -16,24 +16,25 @@ per step with no saturated step on the paper's circle.
 """
 
 import argparse
-from concurrent.futures import ProcessPoolExecutor
+import time
 
 import numpy as np
 
 from telemanip.controllers import CONTROLLERS, tuning
 from telemanip.sim.servo import ServoConfig
-from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.studies.batch_experiment import run_all
+from telemanip.studies.experiment import ExperimentConfig
 
 CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120))
 SEEDS = (0, 1, 2)
 PAPER = np.array([0.004953, 0.003322, 0.00165])
-_REFERENCES: dict = {}  # per worker process: each circle's joint reference, solved once
 
 
-def run(job: tuple) -> tuple:
+def config_of(job: tuple) -> ExperimentConfig:
+    """The run of one (law, omega, circle, seed) point of the sweep."""
     law, omega, circle, seed = job
     radius, period, depth = circle
-    config = ExperimentConfig(
+    return ExperimentConfig(
         controller=law,
         gains=tuning.rule_gains(law, omega),
         radius=radius,
@@ -42,15 +43,14 @@ def run(job: tuple) -> tuple:
         seed=seed,
         servo=ServoConfig(estimator_params=(("bandwidth", tuning.OBSERVER_RATIO * omega),)),
     )
-    try:
-        simulation = build_simulation(config, _REFERENCES.get(circle))
-        _REFERENCES[circle] = simulation.reference
-        m = simulation.run(config.duration)
-    except Exception as error:  # a diverged run is a point of the sweep, not its end
-        print(f"  {law} omega {omega:g}: {error}", flush=True)
-        return job, float("inf"), float("inf"), float("inf"), float("inf"), 1.0
-    e = float(np.max(np.array(m.joint_error_mean_rad[:3]) / PAPER))
-    return job, m.tip_error_max_mm, m.rcm_error_max_mm, e, m.chattering_Nm, m.saturated_fraction
+
+
+def figures(metrics) -> tuple:
+    """(tip max [mm], RCM max [mm], worst mean |e| of joints 1-3 / paper, chattering [N m], saturated fraction)."""
+    if metrics is None:  # a diverged run is a point of the sweep, not its end
+        return float("inf"), float("inf"), float("inf"), float("inf"), 1.0
+    e = float(np.max(np.array(metrics.joint_error_mean_rad[:3]) / PAPER))
+    return metrics.tip_error_max_mm, metrics.rcm_error_max_mm, e, metrics.chattering_Nm, metrics.saturated_fraction
 
 
 def main() -> None:
@@ -64,8 +64,11 @@ def main() -> None:
     jobs += [
         ("afsmc_ctc", omega, c, s) for omega in omegas for c in CIRCLES for s in SEEDS if (c, s) != (CIRCLES[0], 0)
     ]
-    with ProcessPoolExecutor(args.workers) as pool:
-        results = {job: rest for job, *rest in pool.map(run, jobs)}
+    # batched: the bandwidths (and circles) of one law and seed share the true robot and run in lockstep
+    start = time.perf_counter()
+    metrics = run_all([config_of(job) for job in jobs], workers=args.workers, tolerate_divergence=True)
+    results = {job: figures(m) for job, m in zip(jobs, metrics, strict=True)}
+    print(f"{len(jobs)} runs in {time.perf_counter() - start:.0f} s ({args.workers} workers, batched)")
     print("paper's circle, realistic loop: max tip error [mm] / chattering [N m per step] / saturated [%]")
     print(f"{'omega [rad/s]':>14}" + "".join(f"{law:>24}" for law in laws) + f"{'all in budget':>15}")
     for omega in omegas:

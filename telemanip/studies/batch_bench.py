@@ -29,13 +29,17 @@ from dataclasses import replace
 
 import numpy as np
 
+from telemanip.errors import ConfigurationError
 from telemanip.sim.servo import ServoConfig
 from telemanip.studies.batch_experiment import build_batch_simulation, reference_key
 from telemanip.studies.bench import time_law
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
-#: The batched loop runs the ideal servo profile (its batched servo stages are not built yet).
+#: The default run on the ideal servo profile (true velocity, torque at once, one plant step): the targets' profile.
 IDEAL_TEMPLATE = ExperimentConfig(servo=ServoConfig("ideal"))
+
+#: The default run as it is: the realistic servo loop (encoders, observer, 1-sample delay, current loop, 4 sub-steps).
+REALISTIC_TEMPLATE = ExperimentConfig()
 
 SIZES = (1, 16, 64, 256)
 LAWS = ("pd_ctc", "afsmc_ctc")
@@ -125,10 +129,13 @@ def time_single(law: str, steps: int, repeats: int, reference, template: Experim
     return timing
 
 
-def profile_batched(law: str, size: int, steps: int = 1000, top: int = 16) -> str:
+def profile_batched(
+    law: str, size: int, steps: int = 1000, top: int = 16, template: ExperimentConfig | None = None
+) -> str:
     """Where a batched step spends its time: cProfile's table, sorted by own time."""
     duration = steps * 1e-3 + 0.5
-    simulation = build_batch_simulation([replace(IDEAL_TEMPLATE, controller=law, duration=duration)] * size)
+    config = replace(template or IDEAL_TEMPLATE, controller=law, duration=duration)
+    simulation = build_batch_simulation([config] * size)
     simulation.reference.prepare(steps + 2)
     profiler = cProfile.Profile()
     profiler.enable()
@@ -214,48 +221,70 @@ def format_batch_bench(result: dict) -> str:
     return "\n".join(lines)
 
 
-def combine_with_single_bench(bench: dict, batch: dict) -> dict:
+def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None = None) -> dict:
     """``telemanip bench``'s JSON: its single-step figures and the batched ones, each beside the toolbox loop.
 
     Args:
         bench: :func:`telemanip.studies.bench.run_bench`'s result (the laws on the servo loop chosen).
-        batch: :func:`run_batch_bench`'s result (the batched loop, ideal servo profile).
+        batch: :func:`run_batch_bench`'s result on the ideal servo profile (the targets' profile).
+        realistic: :func:`run_batch_bench`'s result on the realistic servo loop, or None.
 
     Returns:
         ``bench`` with ``single[law].us_per_step`` (its median step), ``batched[law][N].us_per_trial_step``
-        and ``speedup_vs_roboticstoolbox`` on each, ``batched_servo`` (the batched loop's profile) and
-        ``batched_single`` (the single step on that profile, timed beside the batches).
+        (ideal profile) and ``batched_realistic[law][N]`` (realistic loop), each with
+        ``speedup_vs_roboticstoolbox``; ``batched_servo`` and ``batched_realistic_servo`` (the
+        profiles), and ``batched_single`` / ``batched_realistic_single`` (the single step on
+        each profile, timed beside the batches).
     """
     outside = bench["roboticstoolbox"]["median_us"] if bench.get("roboticstoolbox") else None
+
+    def beside_toolbox(result: dict) -> dict:
+        return {
+            law: {
+                size: {
+                    **figures,
+                    "speedup_vs_roboticstoolbox": outside / figures["us_per_trial_step"] if outside else None,
+                }
+                for size, figures in sizes.items()
+            }
+            for law, sizes in result["batched"].items()
+        }
+
     combined = dict(bench)
     combined["single"] = {row["name"]: {**row, "us_per_step": row["median_us"]} for row in bench["laws"]}
-    combined["batched"] = {
-        law: {
-            size: {**figures, "speedup_vs_roboticstoolbox": outside / figures["us_per_trial_step"] if outside else None}
-            for size, figures in sizes.items()
-        }
-        for law, sizes in batch["batched"].items()
-    }
+    combined["batched"] = beside_toolbox(batch)
     combined["batched_servo"] = IDEAL_TEMPLATE.servo.to_dict()
     combined["batched_single"] = batch["single"]
+    if realistic is not None:
+        combined["batched_realistic"] = beside_toolbox(realistic)
+        combined["batched_realistic_servo"] = REALISTIC_TEMPLATE.servo.to_dict()
+        combined["batched_realistic_single"] = realistic["single"]
     return combined
 
 
 def format_batched_beside_toolbox(combined: dict) -> str:
     """The batched lines of ``telemanip bench``: us per trial-step per N, and the ratio to the toolbox loop."""
-    sizes = sorted({size for law in combined["batched"].values() for size in law})
     outside = combined.get("roboticstoolbox")
-    lines = [
-        "batched loop (ideal servo profile; the realistic one has no batched form yet), wall clock:",
-        f"{'law':16}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'vs RTB':>10}",
-        f"{'':16}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}",
-    ]
-    for law, by_size in combined["batched"].items():
-        best = min(by_size[n]["us_per_trial_step"] for n in sizes)
-        ratio = outside["median_us"] / best if outside else float("nan")
-        lines.append(
-            f"{law:16}" + "".join(f"{by_size[n]['us_per_trial_step']:10.2f}" for n in sizes) + f"{ratio:10.1f}"
-        )
+    lines = []
+    sections = [("batched", "batched_single", "ideal servo profile")]
+    if "batched_realistic" in combined:
+        sections.append(("batched_realistic", "batched_realistic_single", "realistic servo loop"))
+    for key, single_key, title in sections:
+        sizes = sorted({size for law in combined[key].values() for size in law})
+        lines += [
+            f"batched loop, {title}, wall clock (single: the one-trial step on the same profile):",
+            f"{'law':16}{'single':>10}" + "".join(f"{'N=' + str(n):>10}" for n in sizes) + f"{'vs RTB':>10}",
+            f"{'':16}{'[us/step]':>10}" + "".join(f"{'[us/t-s]':>10}" for _ in sizes) + f"{'[x]':>10}",
+        ]
+        for law, by_size in combined[key].items():
+            best = min(by_size[n]["us_per_trial_step"] for n in sizes)
+            ratio = outside["median_us"] / best if outside else float("nan")
+            single = combined[single_key][law]["us_per_step"]
+            lines.append(
+                f"{law:16}{single:10.2f}"
+                + "".join(f"{by_size[n]['us_per_trial_step']:10.2f}" for n in sizes)
+                + f"{ratio:10.1f}"
+            )
     return "\n".join(lines)
 
 
@@ -266,7 +295,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the median is reported (5)")
     parser.add_argument("--one-core", action="store_true", help="pin the process to one CPU")
     parser.add_argument("--profile", action="store_true", help="print cProfile of each law at N = 64 instead")
-    parser.add_argument("--substeps", type=int, default=1, help="plant sub-steps per control period (1)")
+    parser.add_argument("--servo", default="ideal", help="servo profile of every trial: ideal | realistic (ideal)")
+    parser.add_argument(
+        "--substeps", type=int, default=None, help="plant sub-steps (the profile's: ideal 1, realistic 4)"
+    )
     parser.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise on")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
@@ -281,12 +313,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     laws = args.laws.split(",")
     if args.one_core and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    try:
+        template = ExperimentConfig(
+            servo=ServoConfig(args.servo, substeps=args.substeps), sensor_noise=args.sensor_noise
+        )
+    except ConfigurationError as error:
+        print(f"telemanip: {error}", file=sys.stderr)
+        return 2
     if args.profile:
         for law in laws:
-            print(f"--- {law}, N = 64 ---")
-            print(profile_batched(law, 64))
+            print(f"--- {law}, N = 64, {args.servo} servo ---")
+            print(profile_batched(law, 64, template=template))
         return 0
-    template = ExperimentConfig(servo=ServoConfig("ideal", substeps=args.substeps), sensor_noise=args.sensor_noise)
     result = run_batch_bench(
         laws, sizes, repeats=args.repeats, progress=lambda line: print(line, file=sys.stderr), template=template
     )

@@ -26,6 +26,7 @@ from telemanip.loop.trace import Trace
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.reference import TrajectoryReference
 from telemanip.sim.servo import ServoConfig
+from telemanip.studies.batch_experiment import run_all
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -159,6 +160,7 @@ def run_comparison(
     say = progress or (lambda line: None)
     start = time.perf_counter()
     references: dict[tuple, TrajectoryReference] = {}
+    batch_references: dict = {}  # the batched runs' cache (keyed by batch_experiment.reference_key)
 
     def run(config: ExperimentConfig, trace: Trace | None = None) -> RunMetrics:
         nonlocal servo_record
@@ -192,28 +194,28 @@ def run_comparison(
                 )
     records = []
     if robustness:
-        by_label = {e.label: e for e in ENTRIES}
-        for radius, period, depth in ROBUSTNESS_CIRCLES:
-            for seed in ROBUSTNESS_SEEDS:
-                record = {"radius": radius, "period": period, "depth": depth, "seed": seed}
-                for label in ("afsmc_ctc",):
-                    entry = by_label[label]
-                    config = replace(
-                        base,
-                        controller=entry.controller,
-                        gains=entry.gains,
-                        radius=radius,
-                        period=period,
-                        depth=depth,
-                        seed=seed,
-                        **CONDITIONS["uncertain_disturbed"],
-                    )
-                    record[label] = run(config).to_dict()
-                records.append(record)
-                say(
-                    f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "
-                    f"afsmc_ctc tip max {record['afsmc_ctc']['tip_error_max_mm']:.4f} mm"
-                )
+        # the grid runs batched: one batch per seed (its true robot), the circles inside it
+        entry = {e.label: e for e in ENTRIES}["afsmc_ctc"]
+        grid = [(circle, seed) for circle in ROBUSTNESS_CIRCLES for seed in ROBUSTNESS_SEEDS]
+        configs = [
+            replace(
+                base,
+                controller=entry.controller,
+                gains=entry.gains,
+                radius=radius,
+                period=period,
+                depth=depth,
+                seed=seed,
+                **CONDITIONS["uncertain_disturbed"],
+            )
+            for (radius, period, depth), seed in grid
+        ]
+        for ((radius, period, depth), seed), m in zip(grid, run_all(configs, references=batch_references), strict=True):
+            records.append({"radius": radius, "period": period, "depth": depth, "seed": seed, "afsmc_ctc": m.to_dict()})
+            say(
+                f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "
+                f"afsmc_ctc tip max {m.tip_error_max_mm:.4f} mm"
+            )
     return ComparisonResult(metrics, traces, records, time.perf_counter() - start, servo_record)
 
 

@@ -17,9 +17,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS, tuning
-from telemanip.errors import PlantDivergenceError
-from telemanip.sim.reference import TrajectoryReference
-from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.studies.batch_experiment import run_all
+from telemanip.studies.experiment import ExperimentConfig
 
 #: Bandwidths swept [rad/s].
 FRONTIER_OMEGAS = (30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 100.0)
@@ -35,46 +34,56 @@ FIELDS = (
 )
 
 
+def frontier_config(base: ExperimentConfig, law: str, omega: float) -> ExperimentConfig:
+    """The run of one frontier point: the rule's gains at ``omega`` and the observer at ``OBSERVER_RATIO * omega``."""
+    observer = tuning.OBSERVER_RATIO * omega
+    params = dict(base.servo.estimator_params)
+    params["bandwidth"] = observer
+    servo = replace(base.servo, estimator_params=tuple(sorted(params.items())))
+    if servo.velocity_estimator not in (None, "observer"):
+        servo = replace(servo, estimator_params=base.servo.estimator_params)
+    return replace(base, controller=law, gains=tuning.rule_gains(law, omega), servo=servo)
+
+
 def run_frontier(
     base: ExperimentConfig | None = None,
     omegas: tuple[float, ...] = FRONTIER_OMEGAS,
     laws: tuple[str, ...] = tuple(CONTROLLERS),
     progress: Callable[[str], None] | None = None,
+    workers: int = 1,
 ) -> list[dict]:
     """One row per law and bandwidth; a diverged run is recorded with infinite errors.
+
+    Each law's bandwidths run as one batch (they share the true robot; gains and observer
+    bandwidths differ per trial), spread over ``workers`` processes.
 
     Args:
         base: the scenario and servo loop (the realistic loop on the paper's circle by default).
         omegas: s-loop bandwidths [rad/s].
         laws: registered laws.
-        progress: called with one line per run.
+        progress: called with one line per law's batch.
+        workers: processes (1: this one).
     """
     base = base or ExperimentConfig()
     say = progress or (lambda line: None)
-    reference: TrajectoryReference | None = None
-    rows = []
     start = time.perf_counter()
-    for law in laws:
-        for omega in omegas:
-            observer = tuning.OBSERVER_RATIO * omega
-            params = dict(base.servo.estimator_params)
-            params["bandwidth"] = observer
-            servo = replace(base.servo, estimator_params=tuple(sorted(params.items())))
-            if servo.velocity_estimator not in (None, "observer"):
-                servo = replace(servo, estimator_params=base.servo.estimator_params)
-            config = replace(base, controller=law, gains=tuning.rule_gains(law, omega), servo=servo)
-            simulation = build_simulation(config, reference)
-            reference = simulation.reference
-            try:
-                m = simulation.run(config.duration)
-                values = (m.tip_error_max_mm, m.rcm_error_max_mm, m.chattering_Nm, m.saturated_fraction)
-            except PlantDivergenceError:
-                values = (float("inf"), float("inf"), float("inf"), 1.0)
-            rows.append(dict(zip(FIELDS, (law, omega, observer, *values), strict=True)))
-            say(
-                f"frontier {law:14} omega {omega:5.0f} rad/s: tip max {values[0]:9.4f} mm, "
-                f"chattering {values[2]:8.3f} N m"
-            )
+    points = [(law, omega) for law in laws for omega in omegas]
+    configs = [frontier_config(base, law, omega) for law, omega in points]
+    metrics = run_all(
+        configs,
+        workers=workers,
+        tolerate_divergence=True,
+        progress=lambda done, total: say(f"frontier: {done}/{total} runs, {time.perf_counter() - start:.0f} s"),
+    )
+    rows = []
+    for (law, omega), config, m in zip(points, configs, metrics, strict=True):
+        observer = dict(config.servo.estimator_params).get("bandwidth", tuning.OBSERVER_RATIO * omega)
+        if m is None:
+            values = (float("inf"), float("inf"), float("inf"), 1.0)
+        else:
+            values = (m.tip_error_max_mm, m.rcm_error_max_mm, m.chattering_Nm, m.saturated_fraction)
+        rows.append(dict(zip(FIELDS, (law, omega, observer, *values), strict=True)))
+        say(f"frontier {law:14} omega {omega:5.0f} rad/s: tip max {values[0]:9.4f} mm, chattering {values[2]:8.3f} N m")
     say(f"frontier: {len(rows)} runs in {time.perf_counter() - start:.0f} s")
     return rows
 

@@ -1,13 +1,20 @@
-"""Monte Carlo robustness sweeps: laws x uncertainty levels x disturbance amplitudes x seeds.
+"""Monte Carlo robustness sweeps: laws x uncertainty levels x disturbance amplitudes x robots x seeds.
 
 Every trial is one headless run of the paper's circle, fully determined by its
 parameters, so the same grid gives the same numbers serially, on a local process
-pool, or on a Ray cluster. :func:`run_trial` is the one trial function all three
-backends call.
+pool, or on a Ray cluster, one at a time or in batches. A trial's ``robot`` seeds the
+true robot's draw (at uncertainty 0 there is one robot); its ``seed`` seeds the
+disturbance: the sine's phase (seed 0: phase 0, the paper's sine; others uniform in
+[0, 2 pi)) and a noise disturbance's sequence.
+
+Trials that share a law and a true robot run together as one batch
+(:mod:`telemanip.studies.batch_experiment`, ``--batch-size``, 64 by default; 1 runs
+them one at a time); every batched trial gives its single run's numbers (to 1e-9, a
+test). :func:`run_trials` is the one function all backends call, with one batch.
 
 Results go to ``DIR/trials.csv``, one row per trial, appended (and flushed to disk)
-as each trial finishes. Re-running the same command reads the file and skips the
-trials already there, so a killed sweep loses at most the trials in flight; a line
+as each batch finishes. Re-running the same command reads the file and skips the
+trials already there, so a killed sweep loses at most the batches in flight; a line
 cut short by the kill is dropped on resume.
 """
 
@@ -28,12 +35,22 @@ from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE
 from telemanip.sim.servo import ServoConfig
-from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.studies.batch_experiment import group_into_batches, run_batch
+from telemanip.studies.experiment import ExperimentConfig
 
 BACKENDS = ("local", "ray")
 
 #: Columns of trials.csv: the trial's parameters, then its results (units in the names).
-PARAMETERS = ("trial", "law", "uncertainty", "amplitude_scale", "seed", "duration_s")
+PARAMETERS = (
+    "trial",
+    "law",
+    "uncertainty",
+    "amplitude_scale",
+    "robot_seed",
+    "seed",
+    "disturbance_phase_rad",
+    "duration_s",
+)
 RESULTS = (
     "tip_max_mm",
     "tip_rms_mm",
@@ -55,9 +72,10 @@ class Trial:
         law: registered controller.
         uncertainty: relative spread of the true masses and inertias.
         amplitude_scale: sine disturbance amplitude as a multiple of the default (5, 5, 2, 0.5, 0.5, 0.2 N m).
-        seed: seed of the perturbation and the disturbance.
+        seed: seed of the disturbance (the sine's phase).
         duration: simulated time [s].
         servo: the servo loop.
+        robot: seed of the true robot's draw (the perturbation).
     """
 
     law: str
@@ -66,14 +84,34 @@ class Trial:
     seed: int
     duration: float
     servo: ServoConfig = field(default_factory=ServoConfig)
+    robot: int = 0
 
     @property
     def key(self) -> str:
         """A stable identifier, the ``trial`` column."""
         servo = ",".join(f"{k}={v}" for k, v in self.servo.to_dict().items() if v not in (None, {}))
         return (
-            f"{self.law}|u={self.uncertainty:g}|a={self.amplitude_scale:g}|s={self.seed}|d={self.duration:g}"
-            f"|servo={servo}"
+            f"{self.law}|u={self.uncertainty:g}|a={self.amplitude_scale:g}|r={self.robot}|s={self.seed}"
+            f"|d={self.duration:g}|servo={servo}"
+        )
+
+    @property
+    def phase(self) -> float:
+        """The sine disturbance's phase [rad]: 0 for seed 0, else uniform in [0, 2 pi) from the seed."""
+        return 0.0 if self.seed == 0 else float(np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi))
+
+    def config(self) -> ExperimentConfig:
+        """The run this trial is."""
+        return ExperimentConfig(
+            controller=self.law,
+            uncertainty=self.uncertainty,
+            disturbance="sine" if self.amplitude_scale > 0.0 else "none",
+            disturbance_amplitude=tuple(self.amplitude_scale * a for a in DEFAULT_AMPLITUDE),
+            disturbance_phase=self.phase,
+            seed=self.seed,
+            robot_seed=self.robot,
+            duration=self.duration,
+            servo=self.servo,
         )
 
 
@@ -84,8 +122,19 @@ def make_grid(
     seeds: int,
     duration: float,
     servo: ServoConfig | None = None,
+    robots: int = 1,
 ) -> list[Trial]:
-    """Every combination, in a fixed order; validates each value."""
+    """Every combination, in a fixed order; validates each value.
+
+    Args:
+        laws: registered laws.
+        uncertainties: relative spreads of the true masses and inertias, each in [0, 1).
+        amplitudes: sine disturbance scales (x the default amplitude), each >= 0.
+        seeds: disturbance seeds per robot.
+        duration: simulated time per trial [s].
+        servo: the servo loop (the realistic profile if None).
+        robots: true-robot draws per uncertainty level above 0 (at 0 there is one robot).
+    """
     laws, uncertainties, amplitudes = list(laws), list(uncertainties), list(amplitudes)
     for law in laws:
         if law not in CONTROLLERS:
@@ -98,41 +147,46 @@ def make_grid(
             raise ConfigurationError(f"disturbance amplitude scale {a!r} must be >= 0")
     if seeds < 1:
         raise ConfigurationError(f"--seeds {seeds!r} must be >= 1")
+    if robots < 1:
+        raise ConfigurationError(f"--robots {robots!r} must be >= 1")
     if not (math.isfinite(duration) and duration > 0.0):
         raise ConfigurationError(f"--duration {duration!r} s must be positive")
     if not (laws and uncertainties and amplitudes):
         raise ConfigurationError("the grid is empty: give at least one law, uncertainty and amplitude")
     return [
-        Trial(law, float(u), float(a), seed, float(duration), servo or ServoConfig())
-        for law, u, a, seed in itertools.product(laws, uncertainties, amplitudes, range(seeds))
+        Trial(law, float(u), float(a), seed, float(duration), servo or ServoConfig(), robot)
+        for law, u, a in itertools.product(laws, uncertainties, amplitudes)
+        for robot in range(robots if u > 0.0 else 1)
+        for seed in range(seeds)
     ]
 
 
-_REFERENCES: dict = {}  # per worker process: the circle's joint reference, solved once
+def run_trials(trials: list[Trial]) -> list[dict]:
+    """Run trials that can share a batch (one law, one true robot) and return their rows.
+
+    The function every backend calls. Each row's ``wall_time_s`` is its share of the
+    batch's wall time (build and run).
+    """
+    start = time.perf_counter()
+    metrics = run_batch([trial.config() for trial in trials])
+    share = (time.perf_counter() - start) / len(trials)
+    return [_row(trial, m, share) for trial, m in zip(trials, metrics, strict=True)]
 
 
 def run_trial(trial: Trial) -> dict:
-    """Run one trial and return its row (the function every backend calls)."""
-    config = ExperimentConfig(
-        controller=trial.law,
-        uncertainty=trial.uncertainty,
-        disturbance="sine" if trial.amplitude_scale > 0.0 else "none",
-        disturbance_amplitude=tuple(trial.amplitude_scale * a for a in DEFAULT_AMPLITUDE),
-        seed=trial.seed,
-        duration=trial.duration,
-        servo=trial.servo,
-    )
-    key = (config.radius, config.period, config.depth, config.dt)
-    start = time.perf_counter()
-    simulation = build_simulation(config, _REFERENCES.get(key))
-    _REFERENCES[key] = simulation.reference
-    m = simulation.run(trial.duration)
+    """Run one trial on its own and return its row."""
+    return run_trials([trial])[0]
+
+
+def _row(trial: Trial, m, wall_time: float) -> dict:
     return {
         "trial": trial.key,
         "law": trial.law,
         "uncertainty": trial.uncertainty,
         "amplitude_scale": trial.amplitude_scale,
+        "robot_seed": trial.robot,
         "seed": trial.seed,
+        "disturbance_phase_rad": trial.phase,
         "duration_s": trial.duration,
         "tip_max_mm": m.tip_error_max_mm,
         "tip_rms_mm": m.tip_error_rms_mm,
@@ -141,8 +195,23 @@ def run_trial(trial: Trial) -> dict:
         **{f"joint{j + 1}_mean_rad": m.joint_error_mean_rad[j] for j in range(6)},
         "saturated_fraction": m.saturated_fraction,
         "chattering_Nm": m.chattering_Nm,
-        "wall_time_s": time.perf_counter() - start,
+        "wall_time_s": wall_time,
     }
+
+
+def batches_of(trials: list[Trial], batch_size: int, workers: int = 1) -> list[list[Trial]]:
+    """The trials split into batches that share a law and a true robot, at most ``batch_size`` long.
+
+    With fewer batches than ``workers`` the largest are halved until every worker has one
+    (or every batch is a single trial): a batch runs on one core.
+    """
+    batches = [[trials[i] for i in m] for m in group_into_batches([t.config() for t in trials], batch_size)]
+    while 0 < len(batches) < workers and max(len(b) for b in batches) > 1:
+        largest = max(range(len(batches)), key=lambda i: len(batches[i]))
+        batch = batches.pop(largest)
+        half = (len(batch) + 1) // 2
+        batches[largest:largest] = [batch[:half], batch[half:]]
+    return batches
 
 
 class ResultsFile:
@@ -185,20 +254,20 @@ class ResultsFile:
         self.done[row["trial"]] = {c: str(row[c]) for c in COLUMNS}
 
 
-def _local(trials: list[Trial], workers: int) -> Iterator[dict]:
+def _local(batches: list[list[Trial]], workers: int) -> Iterator[list[dict]]:
     if workers == 1:
-        for trial in trials:
-            yield run_trial(trial)
+        for batch in batches:
+            yield run_trials(batch)
         return
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending = {pool.submit(run_trial, trial) for trial in trials}
+        pending = {pool.submit(run_trials, batch) for batch in batches}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 yield future.result()
 
 
-def _ray(trials: list[Trial], workers: int, address: str | None) -> Iterator[dict]:
+def _ray(batches: list[list[Trial]], workers: int, address: str | None) -> Iterator[list[dict]]:
     try:
         import ray
     except ImportError:
@@ -210,8 +279,8 @@ def _ray(trials: list[Trial], workers: int, address: str | None) -> Iterator[dic
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(num_cpus=1)(run_trial)
-        pending = [remote.remote(trial) for trial in trials]
+        remote = ray.remote(num_cpus=1)(run_trials)  # one task per batch, not per trial
+        pending = [remote.remote(batch) for batch in batches]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
@@ -238,8 +307,9 @@ def run_sweep(
     backend: str = "local",
     address: str | None = None,
     progress: Callable[[str], None] | None = None,
+    batch_size: int = 64,
 ) -> dict:
-    """Run the trials not yet in ``out/trials.csv``, appending each row as it finishes.
+    """Run the trials not yet in ``out/trials.csv`` in batches, appending each batch's rows as it finishes.
 
     Args:
         trials: the grid.
@@ -247,10 +317,11 @@ def run_sweep(
         workers: processes (0: all cores).
         backend: ``local`` or ``ray``.
         address: Ray cluster to join (a local Ray instance if None).
-        progress: called with a progress line after every trial.
+        progress: called with a progress line after every batch.
+        batch_size: most trials per batch (1: one at a time).
 
     Returns:
-        ``{"ran": n, "skipped": n, "wall_time_s": s, "trials_per_s": r, "workers": w}``.
+        ``{"ran": n, "skipped": n, "batches": n, "wall_time_s": s, "trials_per_s": r, "workers": w}``.
     """
     if backend not in BACKENDS:
         raise ConfigurationError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
@@ -259,17 +330,24 @@ def run_sweep(
         raise ConfigurationError(f"--workers {workers!r} must be >= 1")
     out.mkdir(parents=True, exist_ok=True)
     results = ResultsFile(out / "trials.csv")
+    if not (isinstance(batch_size, int) and batch_size >= 1):
+        raise ConfigurationError(f"--batch-size {batch_size!r} must be an integer >= 1")
     todo = [trial for trial in trials if trial.key not in results.done]
+    batches = batches_of(todo, batch_size, workers)
     say = progress or (lambda line: None)
     started = time.perf_counter()
-    runner = _local(todo, workers) if backend == "local" else _ray(todo, workers, address)
-    for count, row in enumerate(runner, start=1):
-        results.append(row)
+    runner = _local(batches, workers) if backend == "local" else _ray(batches, workers, address)
+    count = 0
+    for rows in runner:
+        for row in rows:
+            results.append(row)
+        count += len(rows)
         say(progress_bar(count, len(todo), started))
     elapsed = time.perf_counter() - started
     return {
         "ran": len(todo),
         "skipped": len(trials) - len(todo),
+        "batches": len(batches),
         "wall_time_s": elapsed,
         "trials_per_s": len(todo) / elapsed if todo and elapsed > 0 else 0.0,
         "workers": workers,

@@ -34,9 +34,12 @@ def test_telemanip_bench_json_carries_the_single_and_the_batched_keys(tmp_path, 
         assert figures["single"][law]["us_per_step"] > 0.0
         for size in ("1", "2"):
             assert figures["batched"][law][size]["us_per_trial_step"] > 0.0
+            assert figures["batched_realistic"][law][size]["us_per_trial_step"] > 0.0
     assert figures["batched_servo"]["profile"] == "ideal"
+    assert figures["batched_realistic_servo"]["profile"] == "realistic"
     printed = capsys.readouterr().out
-    assert "batched loop (ideal servo profile" in printed and "N=2" in printed
+    assert "batched loop, ideal servo profile" in printed and "N=2" in printed
+    assert "batched loop, realistic servo loop" in printed
 
 
 def test_bad_batch_sizes_exit_2(capsys):

@@ -11,7 +11,7 @@ import pytest
 
 from telemanip.cli import main
 from telemanip.errors import ConfigurationError
-from telemanip.studies.sweep import COLUMNS, ResultsFile, make_grid, run_sweep, summarise
+from telemanip.studies.sweep import COLUMNS, RESULTS, ResultsFile, batches_of, make_grid, run_sweep, summarise
 
 GRID = {"laws": ["pd_ctc", "afsmc_ctc"], "uncertainties": [0.0, 0.2], "amplitudes": [1.0], "seeds": 2, "duration": 0.5}
 
@@ -62,7 +62,8 @@ def test_a_rerun_skips_finished_trials(tmp_path):
 def test_a_sweep_killed_midway_and_rerun_has_every_trial_exactly_once(tmp_path):
     out = tmp_path / "killed"
     command = [sys.executable, "-m", "telemanip.cli", "sweep", "--laws", "pd_ctc,smc_ctc", "--uncertainty", "0,0.1,0.2"]
-    command += ["--seeds", "3", "--duration", "0.5", "--workers", "2", "--out", str(out), "--quiet"]
+    command += ["--robots", "1", "--seeds", "3", "--duration", "0.5", "--workers", "2"]
+    command += ["--out", str(out), "--quiet"]
     process = subprocess.Popen(command, start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:  # wait for a few rows, then kill the whole process group
@@ -87,3 +88,33 @@ def test_bad_grid_values_are_refused():
         make_grid(["nope"], [0.0], [1.0], 1, 1.0)
     with pytest.raises(ConfigurationError, match="1.5"):
         make_grid(["pd_ctc"], [1.5], [1.0], 1, 1.0)
+
+
+def test_robots_and_seeds_make_the_grid_and_batches_share_a_law_and_a_robot():
+    trials = make_grid(["pd_ctc", "afsmc_ctc"], [0.0, 0.2], [1.0], seeds=3, duration=0.5, robots=2)
+    # per law: one robot at uncertainty 0, two at 0.2; three seeds (sine phases) each
+    assert len(trials) == 2 * (1 + 2) * 3
+    assert len({t.key for t in trials}) == len(trials)
+    assert [t.phase for t in trials[:3]] == [0.0, trials[1].phase, trials[2].phase]
+    assert 0.0 < trials[1].phase < 2 * 3.141592653589793 and trials[1].phase != trials[2].phase
+    batches = batches_of(trials, batch_size=64)
+    assert [len(b) for b in batches] == [3] * 6
+    for batch in batches:
+        assert len({(t.law, t.uncertainty, t.robot) for t in batch}) == 1
+    # fewer batches than workers: the largest are halved so that every worker has one
+    assert sorted(len(b) for b in batches_of(trials[:3], 64, workers=2)) == [1, 2]
+
+
+def test_a_batched_sweep_writes_the_rows_of_a_sweep_run_one_trial_at_a_time(tmp_path):
+    trials = make_grid(["afsmc_ctc"], [0.2], [1.0], seeds=3, duration=0.4, robots=1)
+    run_sweep(trials, tmp_path / "one", workers=1, batch_size=1)
+    report = run_sweep(trials, tmp_path / "batched", workers=1, batch_size=64)
+    assert report["batches"] == 1
+    one, _ = _rows(tmp_path / "one")
+    batched, _ = _rows(tmp_path / "batched")
+    assert one.keys() == batched.keys()
+    for key, row in one.items():
+        for column in RESULTS:
+            if column != "wall_time_s":
+                assert float(batched[key][column]) == pytest.approx(float(row[column]), rel=1e-9, abs=0.0), column
+    assert len({row["tip_max_mm"] for row in one.values()}) == 3  # the seeds' phases really differ
