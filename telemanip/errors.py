@@ -14,4 +14,13 @@ class UnreachableTargetError(TelemanipError, ValueError):
 
 
 class PlantDivergenceError(TelemanipError, RuntimeError):
-    """The simulated robot diverged (NaN, inf or runaway speed) or was sent a non-finite torque."""
+    """The simulated robot diverged (NaN, inf or runaway speed) or was sent a non-finite torque.
+
+    Args:
+        message: what diverged, where and when.
+        trial: in a batch, the index of the trial that diverged (None for a single run).
+    """
+
+    def __init__(self, message: str, trial: int | None = None) -> None:
+        super().__init__(message)
+        self.trial = trial

@@ -4,7 +4,8 @@
 
 The grid is ``telemanip sweep``'s: one law at 20 % uncertainty, ``robots`` true-robot
 draws x ``seeds`` disturbance seeds (sine phases), the paper's circle, the servo loop
-chosen. The runs are today's one-worker sweep with ``--batch-size 1``, then the batched
+chosen. The runs are the one-worker sweep of one trial at a time (``--batch-size 1``:
+each trial on the single-trial ``Simulation``, as before batches), then the batched
 sweep with one worker and with two (the default on this 2-core machine: the batches are
 split so each worker has one). Each writes its own trials.csv in a temporary folder; the
 script checks that every row agrees (to 1e-9 relative) and prints the wall time of each,

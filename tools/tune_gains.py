@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from telemanip.controllers import CONTROLLERS, tuning
-from telemanip.sim.servo import ServoConfig
+from telemanip.controllers import CONTROLLERS
 from telemanip.studies.batch_experiment import run_all
 from telemanip.studies.experiment import ExperimentConfig
+from telemanip.studies.frontier import frontier_config
 
 CIRCLES = ((0.020, 4.0, 0.100), (0.030, 3.0, 0.080), (0.010, 6.0, 0.120))
 SEEDS = (0, 1, 2)
@@ -31,18 +31,10 @@ PAPER = np.array([0.004953, 0.003322, 0.00165])
 
 
 def config_of(job: tuple) -> ExperimentConfig:
-    """The run of one (law, omega, circle, seed) point of the sweep."""
+    """The run of one (law, omega, circle, seed) point of the sweep: the frontier's rule at omega."""
     law, omega, circle, seed = job
     radius, period, depth = circle
-    return ExperimentConfig(
-        controller=law,
-        gains=tuning.rule_gains(law, omega),
-        radius=radius,
-        period=period,
-        depth=depth,
-        seed=seed,
-        servo=ServoConfig(estimator_params=(("bandwidth", tuning.OBSERVER_RATIO * omega),)),
-    )
+    return frontier_config(ExperimentConfig(radius=radius, period=period, depth=depth, seed=seed), law, omega)
 
 
 def figures(metrics) -> tuple:

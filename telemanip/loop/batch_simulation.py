@@ -90,7 +90,8 @@ class BatchSimulation:
             j, n = np.unravel_index(int(np.argmax(~np.isfinite(tau.T))), tau.shape, order="F")
             raise PlantDivergenceError(
                 f"controller {self.law.name} commanded {float(tau[j, n])!r} N m at joint {j + 1} of trial {n}, "
-                f"t = {plant.t:.4f} s; the plant was not stepped"
+                f"t = {plant.t:.4f} s; the plant was not stepped",
+                trial=int(n),
             )
         applied = servo.step(tau)
         if estimator is not None:

@@ -25,6 +25,7 @@ from telemanip.model.robot import Robot
 from telemanip.sim.batch_disturbance import BatchDisturbance
 from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import PlantConfig, integrate_substeps
+from telemanip.sim.servo import per_trial
 
 #: PlantConfig fields every trial of a batch must share (they fix the integration, not the trial).
 SHARED_FIELDS = (
@@ -42,16 +43,6 @@ SHARED_FIELDS = (
 def _column(values: np.ndarray) -> np.ndarray:
     """A per-joint constant as a (6, 1) column that broadcasts over trials."""
     return np.asarray(values, float).reshape(-1, 1).copy()
-
-
-def _per_trial(values: np.ndarray, size: int) -> np.ndarray:
-    """A per-joint constant repeated for every trial, a column-major (6, N) array.
-
-    Elementwise operations between two column-major (6, N) arrays run 2-4 times faster
-    than against a broadcast (6, 1) column (measured: 0.9 against 2-4.5 us at N = 64),
-    and the plant's friction and stop terms run four times a control period.
-    """
-    return np.asfortranarray(np.repeat(_column(values), size, axis=1))
 
 
 def friction_smoothing(robot: Robot, config: PlantConfig) -> np.ndarray:
@@ -124,16 +115,16 @@ class BatchPlant:
         self._joint_stops = first.joint_stops
         self._saturate = first.torque_saturation
         self.friction_smoothing = friction_smoothing(robot, first)
-        self._eps = _per_trial(self.friction_smoothing, self.size)
-        self._viscous = _per_trial(drive.viscous, self.size)
-        self._coulomb_positive = _per_trial(drive.coulomb_positive, self.size)
-        self._coulomb_negative_level = _per_trial(-drive.coulomb_negative, self.size)
-        self._stop_stiffness = _per_trial(0.25 * drive.armature / h**2, self.size)
-        self._stop_damping = _per_trial(0.5 * drive.armature / h, self.size)
-        self._lower = _per_trial(robot.joint_lower, self.size)
-        self._upper = _per_trial(robot.joint_upper, self.size)
-        self._torque_limit = _per_trial(drive.torque_limit, self.size)
-        self._negative_limit = _per_trial(-drive.torque_limit, self.size)
+        self._eps = per_trial(self.friction_smoothing, self.size)
+        self._viscous = per_trial(drive.viscous, self.size)
+        self._coulomb_positive = per_trial(drive.coulomb_positive, self.size)
+        self._coulomb_negative_level = per_trial(-drive.coulomb_negative, self.size)
+        self._stop_stiffness = per_trial(0.25 * drive.armature / h**2, self.size)
+        self._stop_damping = per_trial(0.5 * drive.armature / h, self.size)
+        self._lower = per_trial(robot.joint_lower, self.size)
+        self._upper = per_trial(robot.joint_upper, self.size)
+        self._torque_limit = per_trial(drive.torque_limit, self.size)
+        self._negative_limit = per_trial(-drive.torque_limit, self.size)
         self._runaway = _column(first.runaway_factor * drive.velocity_limit)
         self._inverse_runaway = 1.0 / self._runaway
         self._runaway_floor = float(self._runaway.min())
@@ -212,7 +203,8 @@ class BatchPlant:
             j, n = np.unravel_index(int(np.argmax(~np.isfinite(tau_command.T))), (6, self.size), order="F")
             raise PlantDivergenceError(
                 f"non-finite torque command {float(tau_command[j, n])!r} at joint {j + 1} of trial {n}, "
-                f"t = {self.t:.4f} s; plant not stepped"
+                f"t = {self.t:.4f} s; plant not stepped",
+                trial=int(n),
             )
         if self._saturate:
             tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
@@ -251,7 +243,8 @@ class BatchPlant:
             i, j, n = np.argwhere(~np.isfinite(torques))[0]
             raise PlantDivergenceError(
                 f"non-finite torque {torques[i, j, n]!r} at joint {j + 1} of trial {n}, t = {self.t:.4f} s; "
-                "plant not stepped"
+                "plant not stepped",
+                trial=int(n),
             )
         self.last_torque = torques.mean(axis=0)
         self.last_saturated = np.zeros((6, self.size), bool, order="F")
@@ -275,7 +268,8 @@ class BatchPlant:
             j, n = np.unravel_index(int(np.argmax(bad.T)), (6, self.size), order="F")
             raise PlantDivergenceError(
                 f"plant diverged at joint {j + 1} of trial {n}, t = {self.t:.4f} s: q = {float(q[j, n])!r} rad, "
-                f"v = {float(v[j, n])!r} rad/s (runaway above {self._runaway[j, 0]:.3g} rad/s)"
+                f"v = {float(v[j, n])!r} rad/s (runaway above {self._runaway[j, 0]:.3g} rad/s)",
+                trial=int(n),
             )
         self.q, self.v = q, v
 

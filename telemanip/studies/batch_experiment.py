@@ -19,6 +19,7 @@ the same ``robot_seed``.
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -33,6 +34,8 @@ from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.servo import ServoLoop
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
+
+_REFERENCES: dict = {}  # per process: solved circles' joint references by reference_key, shared by every batch
 
 
 def robot_key(config: ExperimentConfig) -> tuple:
@@ -62,10 +65,26 @@ def batchable(config: ExperimentConfig) -> bool:
 
 
 def reference_key(config: ExperimentConfig) -> tuple:
-    """What fixes the joint reference: the scenario, its geometry or path file, and the control period [s]."""
+    """What fixes the joint reference: the scenario, its geometry or path file (and link), and the control period [s].
+
+    A path's link (latency, jitter and loss, drawn from ``seed``) delays the path itself, so
+    it is part of the key.
+    """
     if config.scenario == "path":
-        return ("path", config.path, config.dt)
+        return ("path", config.path, config.dt, config.latency_ms, config.jitter_ms, config.loss, config.seed)
     return ("circle", config.radius, config.period, config.depth, config.dt)
+
+
+def _cached_simulation(config: ExperimentConfig, references: dict):
+    """``build_simulation(config)`` with its joint reference taken from, or put into, ``references``.
+
+    The process-wide cache keeps circles only: a path file may change between calls.
+    """
+    key = reference_key(config)
+    simulation = build_simulation(config, references.get(key))
+    if references is not _REFERENCES or config.scenario == "circle":
+        references[key] = simulation.reference
+    return simulation
 
 
 def group_into_batches(configs: Sequence[ExperimentConfig], max_size: int = 64) -> list[list[int]]:
@@ -77,13 +96,15 @@ def group_into_batches(configs: Sequence[ExperimentConfig], max_size: int = 64) 
 
     Returns:
         Lists of indices into ``configs``: every run in exactly one list, each list sharing
-        :func:`batch_key` and at most ``max_size`` long, in order of first appearance.
+        :func:`batch_key` and at most ``max_size`` long, in order of first appearance. A run
+        of a law without a batched form (:func:`batchable`) is a list of its own.
     """
     if not (isinstance(max_size, int) and max_size >= 1):
         raise ConfigurationError(f"batch size {max_size!r} must be a positive integer")
     groups: dict[tuple, list[int]] = {}
     for index, config in enumerate(configs):
-        groups.setdefault(batch_key(config), []).append(index)
+        # a law without a batched form runs one by one: each of its runs is a batch of its own
+        groups.setdefault(batch_key(config) if batchable(config) else ("single", index), []).append(index)
     return [members[i : i + max_size] for members in groups.values() for i in range(0, len(members), max_size)]
 
 
@@ -112,11 +133,7 @@ def build_batch_simulation(
                 f"seed {configs[0].seed}): different law, true robot, servo loop, integration or duration"
             )
     references = {} if references is None else references
-    singles = []
-    for config in configs:
-        simulation = build_simulation(config, references.get(reference_key(config)))
-        references[reference_key(config)] = simulation.reference
-        singles.append(simulation)
+    singles = [_cached_simulation(config, references) for config in configs]
     first = singles[0]
     nominal, true_robot = first.controller.model, first.plant.robot
     dynamics = BatchDynamics(nominal, threads)
@@ -138,50 +155,48 @@ def build_batch_simulation(
     return BatchSimulation(plant, law, reference, kinematics, servo, estimator)
 
 
-_REFERENCES: dict = {}  # per process: solved joint references by reference_key, shared by every batch run here
-
-
 def run_batch(
     configs: Sequence[ExperimentConfig], references: dict | None = None, tolerate_divergence: bool = False
 ) -> list[RunMetrics | None]:
     """Run a batch of runs (sharing a :func:`batch_key`) and return each run's metrics.
 
-    A law without a batched form (:func:`batchable`) runs its trials one by one instead.
+    One run, or runs of a law without a batched form (:func:`batchable`), run one by one on
+    the single-trial :class:`~telemanip.loop.simulation.Simulation`; the others in lockstep
+    (their numbers equal the single runs' to 1e-9, a test).
 
     Args:
         configs: the runs.
         references: cache of solved joint references (this process's own if None).
-        tolerate_divergence: if a trial diverges, run the batch's trials one by one and give
-            None for each that diverged (a batch stops as a whole at a divergence); if False
-            the PlantDivergenceError propagates.
+        tolerate_divergence: a run that diverges gets None and the others run on (a batch
+            restarts without it); if False the PlantDivergenceError propagates.
+
+    Raises:
+        ConfigurationError: no runs.
     """
     configs = list(configs)
+    if not configs:
+        raise ConfigurationError("a batch needs at least one run")
     references = _REFERENCES if references is None else references
-    if batchable(configs[0]):
+    results: list[RunMetrics | None] = [None] * len(configs)
+    pending = list(range(len(configs)))
+    while len(pending) > 1 and batchable(configs[0]):
         try:
-            return build_batch_simulation(configs, references).run(configs[0].duration)
+            metrics = build_batch_simulation([configs[i] for i in pending], references).run(configs[0].duration)
+        except PlantDivergenceError as error:
+            if not tolerate_divergence or error.trial is None:
+                raise
+            del pending[error.trial]  # that run stays None; the batch runs again without it
+            continue
+        for index, m in zip(pending, metrics, strict=True):
+            results[index] = m
+        return results
+    for index in pending:
+        try:
+            results[index] = _cached_simulation(configs[index], references).run(configs[index].duration)
         except PlantDivergenceError:
             if not tolerate_divergence:
                 raise
-    results: list[RunMetrics | None] = []
-    for config in configs:
-        simulation = build_simulation(config, references.get(reference_key(config)))
-        references[reference_key(config)] = simulation.reference
-        try:
-            results.append(simulation.run(config.duration))
-        except PlantDivergenceError:
-            if not tolerate_divergence:
-                raise
-            results.append(None)
     return results
-
-
-def _run_batch_tolerant(configs: list[ExperimentConfig]) -> list[RunMetrics | None]:
-    return run_batch(configs, tolerate_divergence=True)
-
-
-def _run_batch_strict(configs: list[ExperimentConfig]) -> list[RunMetrics | None]:
-    return run_batch(configs)
 
 
 def run_all(
@@ -221,7 +236,7 @@ def run_all(
         for members in batches:
             collect(members, run_batch([configs[i] for i in members], references, tolerate_divergence))
         return results
-    runner = _run_batch_tolerant if tolerate_divergence else _run_batch_strict
+    runner = partial(run_batch, tolerate_divergence=tolerate_divergence)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(runner, [configs[i] for i in members]): members for members in batches}
         for future in as_completed(futures):

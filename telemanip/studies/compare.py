@@ -26,7 +26,7 @@ from telemanip.loop.trace import Trace
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.reference import TrajectoryReference
 from telemanip.sim.servo import ServoConfig
-from telemanip.studies.batch_experiment import run_all
+from telemanip.studies.batch_experiment import reference_key, run_all
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -147,9 +147,9 @@ def run_comparison(
     Args:
         base: configuration the conditions modify (the paper's circle by default).
         entries: the laws to compare.
-        robustness: also run the adaptive fuzzy law and the boundary-layer SMC over
-            :data:`ROBUSTNESS_CIRCLES` x :data:`ROBUSTNESS_SEEDS` (realistic loop).
-        progress: called with one line per finished run.
+        robustness: also run the adaptive fuzzy law over :data:`ROBUSTNESS_CIRCLES` x
+            :data:`ROBUSTNESS_SEEDS` (realistic loop), in batches (one per seed's true robot).
+        progress: called with one line per finished run (the grid's lines once it has run).
         profiles: the servo profiles to compare; ``realistic`` takes ``base.servo``'s settings.
     """
     base = base or ExperimentConfig()
@@ -159,12 +159,11 @@ def run_comparison(
         )
     say = progress or (lambda line: None)
     start = time.perf_counter()
-    references: dict[tuple, TrajectoryReference] = {}
-    batch_references: dict = {}  # the batched runs' cache (keyed by batch_experiment.reference_key)
+    references: dict[tuple, TrajectoryReference] = {}  # by batch_experiment.reference_key, shared with the grid
 
     def run(config: ExperimentConfig, trace: Trace | None = None) -> RunMetrics:
         nonlocal servo_record
-        key = (config.radius, config.period, config.depth, config.dt)
+        key = reference_key(config)
         simulation = build_simulation(config, references.get(key))
         references[key] = simulation.reference  # solved once per circle, shared by every law
         if config.servo.profile == "realistic" and not servo_record:
@@ -210,7 +209,7 @@ def run_comparison(
             )
             for (radius, period, depth), seed in grid
         ]
-        for ((radius, period, depth), seed), m in zip(grid, run_all(configs, references=batch_references), strict=True):
+        for ((radius, period, depth), seed), m in zip(grid, run_all(configs, references=references), strict=True):
             records.append({"radius": radius, "period": period, "depth": depth, "seed": seed, "afsmc_ctc": m.to_dict()})
             say(
                 f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "

@@ -97,8 +97,11 @@ class ExperimentConfig:
                 continue
             if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0):
                 raise ConfigurationError(f"{name.replace('_', ' ')} {value!r} must be an integer >= 0")
-        if not np.isfinite(self.disturbance_phase):
-            raise ConfigurationError(f"disturbance phase {self.disturbance_phase!r} rad must be finite")
+        phase = self.disturbance_phase
+        if isinstance(phase, bool) or not isinstance(phase, int | float | np.floating) or not np.isfinite(phase):
+            raise ConfigurationError(f"disturbance phase {phase!r} rad must be a finite number")
+        if phase != 0.0 and self.disturbance != "sine":
+            raise ConfigurationError(f"a disturbance phase ({phase!r} rad) applies to the sine disturbance only")
         if self.controller not in CONTROLLERS:
             raise ConfigurationError(f"unknown controller {self.controller!r}; known: {', '.join(CONTROLLERS)}")
         if self.scenario not in SCENARIOS:

@@ -54,14 +54,16 @@ def run_frontier(
 ) -> list[dict]:
     """One row per law and bandwidth; a diverged run is recorded with infinite errors.
 
-    Each law's bandwidths run as one batch (they share the true robot; gains and observer
-    bandwidths differ per trial), spread over ``workers`` processes.
+    A law's bandwidths run in lockstep (:func:`~telemanip.studies.batch_experiment.run_all`:
+    they share the true robot, gains and observer bandwidths differ per trial; a diverged
+    point leaves the batch, which runs again without it), spread over ``workers`` processes.
+    ``slotine_li`` has no batched form and runs one point at a time.
 
     Args:
         base: the scenario and servo loop (the realistic loop on the paper's circle by default).
         omegas: s-loop bandwidths [rad/s].
         laws: registered laws.
-        progress: called with one line per law's batch.
+        progress: called after each batch, then with one line per point.
         workers: processes (1: this one).
     """
     base = base or ExperimentConfig()

@@ -9,8 +9,9 @@ disturbance: the sine's phase (seed 0: phase 0, the paper's sine; others uniform
 
 Trials that share a law and a true robot run together as one batch
 (:mod:`telemanip.studies.batch_experiment`, ``--batch-size``, 64 by default; 1 runs
-them one at a time); every batched trial gives its single run's numbers (to 1e-9, a
-test). :func:`run_trials` is the one function all backends call, with one batch.
+each on the single-trial loop); every batched trial gives its single run's numbers (to
+1e-9, a test). :func:`run_trials` is the one function all backends call, with one batch.
+A trial whose plant diverges is a row with infinite errors, not the end of the sweep.
 
 Results go to ``DIR/trials.csv``, one row per trial, appended (and flushed to disk)
 as each batch finishes. Re-running the same command reads the file and skips the
@@ -34,6 +35,7 @@ import numpy as np
 from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE
+from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.servo import ServoConfig
 from telemanip.studies.batch_experiment import group_into_batches, run_batch
 from telemanip.studies.experiment import ExperimentConfig
@@ -97,8 +99,10 @@ class Trial:
 
     @property
     def phase(self) -> float:
-        """The sine disturbance's phase [rad]: 0 for seed 0, else uniform in [0, 2 pi) from the seed."""
-        return 0.0 if self.seed == 0 else float(np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi))
+        """The sine's phase [rad]: 0 for seed 0 or without a sine, else uniform in [0, 2 pi) from the seed."""
+        if self.seed == 0 or self.amplitude_scale == 0.0:
+            return 0.0
+        return float(np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi))
 
     def config(self) -> ExperimentConfig:
         """The run this trial is."""
@@ -130,7 +134,7 @@ def make_grid(
         laws: registered laws.
         uncertainties: relative spreads of the true masses and inertias, each in [0, 1).
         amplitudes: sine disturbance scales (x the default amplitude), each >= 0.
-        seeds: disturbance seeds per robot.
+        seeds: disturbance seeds (sine phases) per robot; one without a sine (amplitude 0).
         duration: simulated time per trial [s].
         servo: the servo loop (the realistic profile if None).
         robots: true-robot draws per uncertainty level above 0 (at 0 there is one robot).
@@ -145,19 +149,19 @@ def make_grid(
     for a in amplitudes:
         if not (math.isfinite(a) and a >= 0.0):
             raise ConfigurationError(f"disturbance amplitude scale {a!r} must be >= 0")
-    if seeds < 1:
-        raise ConfigurationError(f"--seeds {seeds!r} must be >= 1")
-    if robots < 1:
-        raise ConfigurationError(f"--robots {robots!r} must be >= 1")
+    for name, count in (("--seeds", seeds), ("--robots", robots)):
+        if not (isinstance(count, int) and not isinstance(count, bool) and count >= 1):
+            raise ConfigurationError(f"{name} {count!r} must be an integer >= 1")
     if not (math.isfinite(duration) and duration > 0.0):
         raise ConfigurationError(f"--duration {duration!r} s must be positive")
     if not (laws and uncertainties and amplitudes):
         raise ConfigurationError("the grid is empty: give at least one law, uncertainty and amplitude")
+    # at uncertainty 0 every robot is the nominal one, and without a sine every seed is the same run
     return [
         Trial(law, float(u), float(a), seed, float(duration), servo or ServoConfig(), robot)
         for law, u, a in itertools.product(laws, uncertainties, amplitudes)
         for robot in range(robots if u > 0.0 else 1)
-        for seed in range(seeds)
+        for seed in range(seeds if a > 0.0 else 1)
     ]
 
 
@@ -165,10 +169,11 @@ def run_trials(trials: list[Trial]) -> list[dict]:
     """Run trials that can share a batch (one law, one true robot) and return their rows.
 
     The function every backend calls. Each row's ``wall_time_s`` is its share of the
-    batch's wall time (build and run).
+    batch's wall time (build and run). A trial whose plant diverged is a result, not an
+    error: its errors and chattering are infinite and its saturated fraction 1.
     """
     start = time.perf_counter()
-    metrics = run_batch([trial.config() for trial in trials])
+    metrics = run_batch([trial.config() for trial in trials], tolerate_divergence=True)
     share = (time.perf_counter() - start) / len(trials)
     return [_row(trial, m, share) for trial, m in zip(trials, metrics, strict=True)]
 
@@ -178,7 +183,26 @@ def run_trial(trial: Trial) -> dict:
     return run_trials([trial])[0]
 
 
-def _row(trial: Trial, m, wall_time: float) -> dict:
+def _row(trial: Trial, m: RunMetrics | None, wall_time: float) -> dict:
+    if m is None:  # diverged
+        inf = float("inf")
+        figures = {column: inf for column in RESULTS if column != "wall_time_s"}
+        figures["saturated_fraction"] = 1.0
+        return {**_parameters(trial), **figures, "wall_time_s": wall_time}
+    return {
+        **_parameters(trial),
+        "tip_max_mm": m.tip_error_max_mm,
+        "tip_rms_mm": m.tip_error_rms_mm,
+        "rcm_max_mm": m.rcm_error_max_mm,
+        "rcm_rms_mm": m.rcm_error_rms_mm,
+        **{f"joint{j + 1}_mean_rad": m.joint_error_mean_rad[j] for j in range(6)},
+        "saturated_fraction": m.saturated_fraction,
+        "chattering_Nm": m.chattering_Nm,
+        "wall_time_s": wall_time,
+    }
+
+
+def _parameters(trial: Trial) -> dict:
     return {
         "trial": trial.key,
         "law": trial.law,
@@ -188,14 +212,6 @@ def _row(trial: Trial, m, wall_time: float) -> dict:
         "seed": trial.seed,
         "disturbance_phase_rad": trial.phase,
         "duration_s": trial.duration,
-        "tip_max_mm": m.tip_error_max_mm,
-        "tip_rms_mm": m.tip_error_rms_mm,
-        "rcm_max_mm": m.rcm_error_max_mm,
-        "rcm_rms_mm": m.rcm_error_rms_mm,
-        **{f"joint{j + 1}_mean_rad": m.joint_error_mean_rad[j] for j in range(6)},
-        "saturated_fraction": m.saturated_fraction,
-        "chattering_Nm": m.chattering_Nm,
-        "wall_time_s": wall_time,
     }
 
 
@@ -328,10 +344,10 @@ def run_sweep(
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ConfigurationError(f"--workers {workers!r} must be >= 1")
-    out.mkdir(parents=True, exist_ok=True)
-    results = ResultsFile(out / "trials.csv")
     if not (isinstance(batch_size, int) and batch_size >= 1):
         raise ConfigurationError(f"--batch-size {batch_size!r} must be an integer >= 1")
+    out.mkdir(parents=True, exist_ok=True)
+    results = ResultsFile(out / "trials.csv")
     todo = [trial for trial in trials if trial.key not in results.done]
     batches = batches_of(todo, batch_size, workers)
     say = progress or (lambda line: None)

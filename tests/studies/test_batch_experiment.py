@@ -6,10 +6,17 @@ import pytest
 from metrics_equality import assert_same_metrics
 
 from telemanip.controllers import make_controller
-from telemanip.errors import ConfigurationError
+from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.model.robot import puma560
 from telemanip.sim.servo import ServoConfig
-from telemanip.studies.batch_experiment import batch_key, build_batch_simulation, group_into_batches, run_all
+from telemanip.studies.batch_experiment import (
+    batch_key,
+    build_batch_simulation,
+    group_into_batches,
+    reference_key,
+    run_all,
+    run_batch,
+)
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 IDEAL = ServoConfig("ideal")
@@ -130,3 +137,27 @@ def test_batched_experiments_equal_their_single_runs():
     for n, (config, metrics) in enumerate(zip(configs, batched, strict=True)):
         single = build_simulation(config).run(config.duration)
         assert_same_metrics(metrics, single, label=f"run {n}")
+
+
+def test_a_diverged_run_leaves_its_batch_and_the_others_keep_their_single_numbers():
+    """A 100 kN m sine on every joint makes run 1 run away (no drive holds it); its batch-mates run on."""
+    base = ExperimentConfig(controller="pd_ctc", robot_seed=2, duration=0.4)
+    configs = [
+        replace(base, seed=0),
+        replace(base, seed=1, disturbance_amplitude=(1e5,) * 6, disturbance_phase=1.0),
+        replace(base, seed=2, radius=0.015),
+    ]
+    with pytest.raises(PlantDivergenceError, match="trial 1"):
+        run_batch(configs)
+    results = run_batch(configs, tolerate_divergence=True)
+    assert results[1] is None
+    for n in (0, 2):
+        assert_same_metrics(results[n], build_simulation(configs[n]).run(0.4), label=f"run {n}")
+
+
+def test_runs_of_a_law_without_a_batched_form_are_batches_of_one_and_a_path_key_holds_its_link():
+    configs = [ExperimentConfig(controller="slotine_li", seed=s, robot_seed=1) for s in range(3)]
+    assert group_into_batches(configs) == [[0], [1], [2]]
+    path = ExperimentConfig(scenario="path", path="p.csv", latency_ms=50.0)
+    assert reference_key(path) != reference_key(replace(path, latency_ms=80.0))
+    assert reference_key(path) != reference_key(replace(path, seed=1))  # the link's jitter and loss draw

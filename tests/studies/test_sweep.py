@@ -11,6 +11,7 @@ import pytest
 
 from telemanip.cli import main
 from telemanip.errors import ConfigurationError
+from telemanip.studies.experiment import ExperimentConfig
 from telemanip.studies.sweep import COLUMNS, RESULTS, ResultsFile, batches_of, make_grid, run_sweep, summarise
 
 GRID = {"laws": ["pd_ctc", "afsmc_ctc"], "uncertainties": [0.0, 0.2], "amplitudes": [1.0], "seeds": 2, "duration": 0.5}
@@ -118,3 +119,30 @@ def test_a_batched_sweep_writes_the_rows_of_a_sweep_run_one_trial_at_a_time(tmp_
             if column != "wall_time_s":
                 assert float(batched[key][column]) == pytest.approx(float(row[column]), rel=1e-9, abs=0.0), column
     assert len({row["tip_max_mm"] for row in one.values()}) == 3  # the seeds' phases really differ
+
+
+def test_a_diverged_trial_is_a_row_of_infinite_errors(monkeypatch, tmp_path):
+    """The sweep records a diverged trial instead of stopping (here forced: every run 'diverges')."""
+    from telemanip.studies import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "run_batch", lambda configs, tolerate_divergence: [None] * len(configs))
+    trials = make_grid(["pd_ctc"], [0.2], [1.0], seeds=2, duration=0.1)
+    run_sweep(trials, tmp_path, workers=1)
+    rows, count = _rows(tmp_path)
+    assert count == 2
+    for row in rows.values():
+        assert float(row["tip_max_mm"]) == float("inf") and float(row["saturated_fraction"]) == 1.0
+
+
+def test_bad_counts_and_phases_are_refused_before_anything_is_written(tmp_path):
+    with pytest.raises(ConfigurationError, match="--robots 1.5"):
+        make_grid(["pd_ctc"], [0.2], [1.0], 1, 1.0, robots=1.5)
+    with pytest.raises(ConfigurationError, match="--batch-size 0"):
+        run_sweep(make_grid(["pd_ctc"], [0.2], [1.0], 1, 0.1), tmp_path / "out", workers=1, batch_size=0)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ConfigurationError, match="sine disturbance only"):
+        ExperimentConfig(disturbance="step", disturbance_phase=1.0).validate()
+    with pytest.raises(ConfigurationError, match="'x' rad must be a finite number"):
+        ExperimentConfig(disturbance_phase="x").validate()
+    # without a sine every seed would be the same run: one seed
+    assert len(make_grid(["pd_ctc"], [0.0], [0.0], 4, 1.0)) == 1
