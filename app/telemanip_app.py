@@ -21,8 +21,6 @@ is refused (a watcher's handle drag is snapped back). Nothing names a server pat
 recorder ends in a browser download and a replay starts from an upload parsed in memory.
 """
 
-import ctypes
-import ctypes.util
 import html
 import sys
 import threading
@@ -37,6 +35,7 @@ from app.anatomy_view import AnatomyView
 from app.console_panel import ConsolePanel
 from app.control_lock import ControlLock
 from app.event_log import coalesce
+from app.heap import configure_heap, release_free_heap
 from app.live_plots import LivePlots
 from app.scene import ArmScene
 from app.session_log_download import send_session_log
@@ -53,7 +52,7 @@ DISPLAY_HZ = 30.0
 #: GIL switch interval while the app runs [s] (see :meth:`TelemanipApp.start`).
 SWITCH_INTERVAL_S = 2e-4
 
-#: How often the display loop hands freed heap back to the OS [s] (see :func:`_release_free_heap`).
+#: How often the display loop hands freed heap back to the OS [s] (see :mod:`app.heap`).
 HEAP_TRIM_PERIOD_S = 10.0
 
 #: Largest upload the app reads [bytes]; larger files are refused before any parsing.
@@ -133,6 +132,7 @@ class TelemanipApp:
         port: int = 8080,
         token: str | None = None,
     ) -> None:
+        configure_heap()  # before this process starts its server threads (app/heap.py)
         self.session = session if session is not None else RemoteSession()
         if self.session.latest is None:
             self.session.start()  # a remote engine: its first state tells us how to draw the arm
@@ -685,7 +685,7 @@ class TelemanipApp:
         next_trim = time.monotonic() + HEAP_TRIM_PERIOD_S
         while not self._stop.is_set():
             if time.monotonic() > next_trim:
-                _release_free_heap()
+                release_free_heap()
                 next_trim += HEAP_TRIM_PERIOD_S
             if wait_for_state is not None:
                 wait_for_state(2.0 * period)
@@ -804,30 +804,6 @@ class TelemanipApp:
                 "&nbsp;",
             ]
         return _fixed_box("<br>".join(lines), lines=5)
-
-
-def _release_free_heap() -> None:
-    """Return freed heap pages to the OS (glibc ``malloc_trim``; nothing elsewhere).
-
-    The server's threads (websocket, thread pool, display, pipe receiver) each allocate
-    and free message buffers of tens of kB in their own malloc arenas; glibc keeps the
-    freed pages, and the resident memory crept up by about 30 kB/s with two pages open
-    while Python's own allocations stayed flat (tracemalloc). Trimming hands them back.
-    """
-    trim = _MALLOC_TRIM
-    if trim is not None:
-        trim(0)
-
-
-def _find_malloc_trim():
-    name = ctypes.util.find_library("c")
-    try:
-        return ctypes.CDLL(name).malloc_trim if name else None
-    except (OSError, AttributeError):
-        return None
-
-
-_MALLOC_TRIM = _find_malloc_trim()
 
 
 def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:

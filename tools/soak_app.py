@@ -191,6 +191,8 @@ def main() -> None:
         f"p99 start lag {p99_lag_ms(histogram)}, rate {last.control_rate_hz:.1f} Hz"
     )
     if end_snapshot is not None and warm_snapshot is not None:
+        traced = sum(stat.size_diff for stat in end_snapshot.compare_to(warm_snapshot, "filename"))
+        print(f"server Python allocations (tracemalloc) since the warm-up: {traced / 2**20:+.3f} MiB in total")
         print("server allocations that grew most since the warm-up:")
         for stat in end_snapshot.compare_to(warm_snapshot, "traceback")[:8]:
             print(f"  {stat.size_diff / 1024:+9.1f} KiB  {stat.count_diff:+7d} blocks")
