@@ -21,6 +21,7 @@ is refused (a watcher's handle drag is snapped back). Nothing names a server pat
 recorder ends in a browser download and a replay starts from an upload parsed in memory.
 """
 
+import gc
 import html
 import sys
 import threading
@@ -141,6 +142,7 @@ class TelemanipApp:
         self.lock = ControlLock()
         self._stop = threading.Event()
         self._display_thread: threading.Thread | None = None
+        self._client_left = False
         self.panels: dict[int, ConsolePanel] = {}
         self._panels_lock = threading.Lock()
         self._values_lock = threading.RLock()
@@ -299,6 +301,7 @@ class TelemanipApp:
         with self._view_lock:
             self._endoscope_view.pop(client.client_id, None)
             self.anatomy.forget(client.client_id)
+        self._client_left = True  # the display loop collects the page's connection (see _display_loop)
         if self.lock.client_left(client.client_id):
             self._log("info", "control", f"client {client.client_id} left; control is free")
             if getattr(self.session, "alive", True):
@@ -684,6 +687,13 @@ class TelemanipApp:
         frame = 0
         next_trim = time.monotonic() + HEAP_TRIM_PERIOD_S
         while not self._stop.is_set():
+            if self._client_left:
+                # A closed page's websocket connection, its zlib streams and its panel sit in
+                # reference cycles: freed only at a full collection, which may come much later,
+                # after new pages have allocated around them. Collect them now, then trim.
+                self._client_left = False
+                gc.collect()
+                release_free_heap()
             if time.monotonic() > next_trim:
                 release_free_heap()
                 next_trim += HEAP_TRIM_PERIOD_S
