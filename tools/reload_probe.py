@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from soak_app import _pages_main, rss_mib  # noqa: E402
+from soak_app import Pages, print_allocation_growth, rss_mib  # noqa: E402
 
 
 def live_objects() -> dict[str, int]:
@@ -48,23 +48,14 @@ def main() -> None:
     parser.add_argument("--settle", type=float, default=10.0, help="seconds to wait after each load (10)")
     parser.add_argument("--tracemalloc", action="store_true", help="also show where Python allocations grew")
     args = parser.parse_args()
-    import multiprocessing as mp
-
     from app.telemanip_app import TelemanipApp
 
     if args.tracemalloc:
         tracemalloc.start(10)
     app = TelemanipApp(port=0)
     app.start()
-    context = mp.get_context("spawn")
-    commands, acks = context.Queue(), context.Queue()
-    pages = context.Process(target=_pages_main, args=(app.url, commands, acks), daemon=True)
-    pages.start()
-
-    def ask(command: str) -> None:
-        commands.put((command, None))
-        acks.get(timeout=600)
-
+    pages = Pages(app.url)
+    ask = pages.ask
     rss, snapshot = [], None
     try:
         ask("take")
@@ -92,20 +83,14 @@ def main() -> None:
                         if ref is not panels:
                             print("  old panel held by", type(ref).__name__, str(ref)[:160])
                     break
-        commands.put(("stop", None))
-        pages.join(60.0)
+        pages.close()
     finally:
         app.stop()
     if len(rss) > 3:
         slope = float(np.polyfit(np.arange(2, len(rss)), rss[2:], 1)[0])
         print(f"growth after reload 2: {slope:+.3f} MiB per reload ({rss[2]:.1f} -> {rss[-1]:.1f} MiB)")
     if end is not None and snapshot is not None:
-        stats = end.compare_to(snapshot, "traceback")
-        print(f"Python allocations since reload 2: {sum(s.size_diff for s in stats) / 2**20:+.3f} MiB")
-        for stat in stats[:6]:
-            print(f"  {stat.size_diff / 1024:+9.1f} KiB  {stat.count_diff:+7d} blocks")
-            for line in stat.traceback.format()[-6:]:
-                print("     " + line)
+        print_allocation_growth(end, snapshot, "reload 2", top=6)
 
 
 if __name__ == "__main__":

@@ -95,14 +95,51 @@ def _pages_main(url: str, commands, acks) -> None:
     acks.put("stopped")
 
 
+class Pages:
+    """The soak's two chromium pages (holder and watcher) in a process of their own, driven by commands.
+
+    Args:
+        url: the app's address.
+    """
+
+    def __init__(self, url: str) -> None:
+        import multiprocessing as mp
+
+        context = mp.get_context("spawn")
+        self._commands, self._acks = context.Queue(), context.Queue()
+        self._process = context.Process(
+            target=_pages_main, args=(url, self._commands, self._acks), name="soak-pages", daemon=True
+        )
+        self._process.start()
+
+    def ask(self, command: str, payload=None) -> None:
+        """Have the pages do ``command`` (take, reload, drag) and wait until they have."""
+        self._commands.put((command, payload))
+        self._acks.get(timeout=600)
+
+    def close(self) -> None:
+        """Close the browser and end the pages' process."""
+        self._commands.put(("stop", None))
+        self._process.join(60.0)
+
+
+def print_allocation_growth(end: tracemalloc.Snapshot, start: tracemalloc.Snapshot, since: str, top: int) -> None:
+    """Python's allocation growth between two snapshots: the total, then the ``top`` tracebacks that grew most."""
+    traced = sum(stat.size_diff for stat in end.compare_to(start, "filename"))
+    print(f"server Python allocations (tracemalloc) since {since}: {traced / 2**20:+.3f} MiB in total")
+    print(f"server allocations that grew most since {since}:")
+    for stat in end.compare_to(start, "traceback")[:top]:
+        print(f"  {stat.size_diff / 1024:+9.1f} KiB  {stat.count_diff:+7d} blocks")
+        for line in stat.traceback.format()[-6:]:
+            print("     " + line)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="length of the soak [min] (default 30)")
     parser.add_argument("--warmup", type=float, default=5.0, help="minutes left out of the growth fit (default 5)")
     parser.add_argument("--tracemalloc", action="store_true", help="also show where server allocations grew")
     args = parser.parse_args()
-    import multiprocessing as mp
-
     from app.telemanip_app import TelemanipApp
 
     if args.tracemalloc:
@@ -113,15 +150,8 @@ def main() -> None:
     rng = np.random.default_rng(7)
     samples: list[tuple[float, float, float]] = []  # (minute, server MiB, engine MiB)
     warm_snapshot = None
-    context = mp.get_context("spawn")
-    commands, acks = context.Queue(), context.Queue()
-    pages = context.Process(target=_pages_main, args=(app.url, commands, acks), name="soak-pages", daemon=True)
-    pages.start()
-
-    def ask(command: str, payload=None) -> None:
-        commands.put((command, payload))
-        acks.get(timeout=600)
-
+    pages = Pages(app.url)
+    ask = pages.ask
     try:
         ask("take")
         while app.lock.holder is None:
@@ -164,8 +194,7 @@ def main() -> None:
         samples.append((elapsed / 60.0, rss_mib(server_pid), rss_mib(app.session._process.pid)))
         last = app.session.latest.stats
         end_snapshot = tracemalloc.take_snapshot() if args.tracemalloc else None
-        commands.put(("stop", None))
-        pages.join(60.0)
+        pages.close()
     finally:
         app.stop()
     steps = last.steps - first.steps
@@ -191,13 +220,7 @@ def main() -> None:
         f"p99 start lag {p99_lag_ms(histogram)}, rate {last.control_rate_hz:.1f} Hz"
     )
     if end_snapshot is not None and warm_snapshot is not None:
-        traced = sum(stat.size_diff for stat in end_snapshot.compare_to(warm_snapshot, "filename"))
-        print(f"server Python allocations (tracemalloc) since the warm-up: {traced / 2**20:+.3f} MiB in total")
-        print("server allocations that grew most since the warm-up:")
-        for stat in end_snapshot.compare_to(warm_snapshot, "traceback")[:8]:
-            print(f"  {stat.size_diff / 1024:+9.1f} KiB  {stat.count_diff:+7d} blocks")
-            for line in stat.traceback.format()[-6:]:
-                print("     " + line)
+        print_allocation_growth(end_snapshot, warm_snapshot, "the warm-up", top=8)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from telemanip.sim.batch_metrics import BatchMetricsAccumulator
 from telemanip.sim.batch_plant import BatchPlant
 from telemanip.sim.batch_reference import BatchReference
 from telemanip.sim.metrics import RunMetrics
-from telemanip.sim.servo import ServoConfig, ServoLoop
+from telemanip.sim.servo import ServoLoop
 
 
 class BatchSimulation:
@@ -55,9 +55,7 @@ class BatchSimulation:
             raise ConfigurationError(
                 f"batch sizes differ: plant {plant.size}, law {law.size}, reference {reference.size} trials"
             )
-        self.servo = servo or ServoLoop(
-            plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive)
-        )
+        self.servo = servo or ServoLoop.ideal(plant)
         if self.servo.plant is not plant:
             raise ConfigurationError("the servo loop drives another plant than the batch's")
         self.plant = plant

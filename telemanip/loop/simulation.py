@@ -127,9 +127,7 @@ class Simulation:
         servo: ServoLoop | None = None,
         estimator: VelocityEstimator | None = None,
     ) -> None:
-        self.servo = servo or ServoLoop(
-            plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive)
-        )
+        self.servo = servo or ServoLoop.ideal(plant)
         if self.servo.plant is not plant:
             raise ConfigurationError("the servo loop drives another plant than the simulation's")
         self.estimator = estimator

@@ -283,6 +283,11 @@ class ServoLoop:
         self._saturate = plant.config.torque_saturation
         self.reset_saturation()
 
+    @classmethod
+    def ideal(cls, plant: "Plant | BatchPlant") -> "ServoLoop":
+        """The ideal loop around ``plant``: sensors read as they are, the torque acts at once."""
+        return cls(plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive))
+
     def reset(self) -> None:
         """Empty the delay line and the lag (call after the plant was reset)."""
         self.delay.reset()

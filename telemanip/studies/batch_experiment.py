@@ -75,7 +75,7 @@ def reference_key(config: ExperimentConfig) -> tuple:
     return ("circle", config.radius, config.period, config.depth, config.dt)
 
 
-def _cached_simulation(config: ExperimentConfig, references: dict):
+def cached_simulation(config: ExperimentConfig, references: dict):
     """``build_simulation(config)`` with its joint reference taken from, or put into, ``references``.
 
     The process-wide cache keeps circles only: a path file may change between calls.
@@ -133,7 +133,7 @@ def build_batch_simulation(
                 f"seed {configs[0].seed}): different law, true robot, servo loop, integration or duration"
             )
     references = {} if references is None else references
-    singles = [_cached_simulation(config, references) for config in configs]
+    singles = [cached_simulation(config, references) for config in configs]
     first = singles[0]
     nominal, true_robot = first.controller.model, first.plant.robot
     dynamics = BatchDynamics(nominal, threads)
@@ -192,7 +192,7 @@ def run_batch(
         return results
     for index in pending:
         try:
-            results[index] = _cached_simulation(configs[index], references).run(configs[index].duration)
+            results[index] = cached_simulation(configs[index], references).run(configs[index].duration)
         except PlantDivergenceError:
             if not tolerate_divergence:
                 raise

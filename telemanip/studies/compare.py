@@ -26,8 +26,8 @@ from telemanip.loop.trace import Trace
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.reference import TrajectoryReference
 from telemanip.sim.servo import ServoConfig
-from telemanip.studies.batch_experiment import reference_key, run_all
-from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.studies.batch_experiment import cached_simulation, run_all
+from telemanip.studies.experiment import ExperimentConfig
 
 
 @dataclass(frozen=True)
@@ -163,9 +163,7 @@ def run_comparison(
 
     def run(config: ExperimentConfig, trace: Trace | None = None) -> RunMetrics:
         nonlocal servo_record
-        key = reference_key(config)
-        simulation = build_simulation(config, references.get(key))
-        references[key] = simulation.reference  # solved once per circle, shared by every law
+        simulation = cached_simulation(config, references)  # each circle solved once, shared by every law
         if config.servo.profile == "realistic" and not servo_record:
             servo_record = simulation.servo.describe()
         return simulation.run(config.duration, observer=trace, observe_every=10)

@@ -178,11 +178,6 @@ def run_trials(trials: list[Trial]) -> list[dict]:
     return [_row(trial, m, share) for trial, m in zip(trials, metrics, strict=True)]
 
 
-def run_trial(trial: Trial) -> dict:
-    """Run one trial on its own and return its row."""
-    return run_trials([trial])[0]
-
-
 def _row(trial: Trial, m: RunMetrics | None, wall_time: float) -> dict:
     if m is None:  # diverged
         inf = float("inf")
