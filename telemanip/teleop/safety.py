@@ -26,6 +26,7 @@ The hold itself is carried out by the owner of the reference: the supervisor cal
 """
 
 import math
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -40,7 +41,7 @@ from telemanip.model.signals import JointReference, Measurement
 SEVERITIES = ("info", "warning", "fault")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class SafetyEvent:
     """One line of the event log.
 
@@ -57,6 +58,16 @@ class SafetyEvent:
     severity: str
     kind: str
     message: str
+
+    def __post_init__(self) -> None:
+        # The server keeps the last 500 events it unpickles from the engine; without interning
+        # each one would carry its own copies of the few severity and kind names.
+        object.__setattr__(self, "severity", sys.intern(self.severity))
+        object.__setattr__(self, "kind", sys.intern(self.kind))
+
+    def __reduce__(self):
+        # unpickle through __init__, so that the names are interned on the receiving side too
+        return SafetyEvent, (self.sim_time, self.wall_time, self.severity, self.kind, self.message)
 
     def format(self) -> str:
         """``[t = 12.345 s] FAULT tracking_fault: ...``"""

@@ -1,11 +1,13 @@
 """The safety supervisor: NaN guard, tracking fault and hold, watchdog, RCM alarm, saturation, joint limits."""
 
+import pickle
+
 import numpy as np
 import pytest
 
 from telemanip.errors import ConfigurationError
 from telemanip.model.signals import JointReference, Measurement
-from telemanip.teleop.safety import SafetyLimits, SafetySupervisor
+from telemanip.teleop.safety import SafetyEvent, SafetyLimits, SafetySupervisor
 
 
 class FakeClock:
@@ -99,3 +101,15 @@ def test_watchdog_trips_on_a_frozen_or_lost_master_not_on_a_resting_hand(supervi
 def test_bad_limits_are_refused():
     with pytest.raises(ConfigurationError, match="-1"):
         SafetyLimits(tracking_error_rad=-1.0)
+
+
+def test_an_event_crosses_the_pipe_intact_and_shares_its_names():
+    # The server keeps the last 500 events it unpickles from the engine: each must arrive
+    # equal to what was sent, and its severity and kind must be the interned names rather
+    # than one copy per event.
+    sent = [SafetyEvent(0.1 * i, 1.7e9 + i, "warn" + "ing", "watch" + "dog", f"trip {i}") for i in range(3)]
+    received = pickle.loads(pickle.dumps(sent))
+    assert received == sent
+    assert received[0].kind is received[2].kind is "watchdog"  # noqa: F632 (identity is the point)
+    assert received[1].severity is "warning"  # noqa: F632
+    assert not hasattr(received[0], "__dict__")
