@@ -26,6 +26,7 @@ import pinocchio as pin
 from telemanip.model.batch_signals import BatchJointReference
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_metrics import BatchMetricsAccumulator
+from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 
@@ -76,7 +77,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats; the median is printed")
     args = parser.parse_args()
     steps = int(round(args.seconds / 1e-3))
-    config = ExperimentConfig(duration=args.seconds)
+    config = ExperimentConfig(duration=args.seconds, servo=ServoConfig("ideal"))
     reference = build_simulation(config).reference
     reference.prepare(steps + 1)
     simulation_us, lean_us = [], []

@@ -88,11 +88,12 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         sv = self.surface(measurement, reference)
         xi = self.basis(reference.qd)
         direction = np.tanh(reference.qd / g["coulomb_smoothing"])
-        f_hat = (self.theta * xi).sum(axis=1) + self.coulomb * direction
+        f_hat = np.add.reduce(self.theta * xi, axis=1) + self.coulomb * direction
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
         robust = g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi"))
-        tau += robust + f_hat
-        self._compensation = robust + f_hat
+        compensation = robust + f_hat
+        tau += compensation
+        self._compensation = compensation
         # adaptation over the step that follows (explicit Euler), then projection onto the box
         self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
         self.coulomb += self.dt * g["gamma_coulomb"] * sv.s * direction

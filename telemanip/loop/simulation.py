@@ -214,7 +214,7 @@ class Simulation:
             tau = self._blended(tau)
         for hook in self.hooks:
             tau = hook(measurement, reference, tau)
-        if not math.isfinite(tau.sum()):
+        if not math.isfinite(np.add.reduce(tau)):  # any NaN or inf spoils the sum
             j = int(np.argmax(~np.isfinite(tau)))
             raise PlantDivergenceError(
                 f"controller {self.controller.name} commanded {float(tau[j])!r} N m at joint {j + 1}, "

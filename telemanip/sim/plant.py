@@ -30,6 +30,11 @@ from telemanip.sim.disturbance import Disturbance
 
 INTEGRATORS = ("semi_implicit_euler", "rk4")
 
+# the saturation flags of a period without clipping: one shared read-only array, not one a step
+_NONE_SATURATED = np.zeros(6, bool)
+_NONE_SATURATED.flags.writeable = False
+_ALL, _ANY = np.logical_and.reduce, np.logical_or.reduce
+
 
 def integrate_substeps(acceleration, q: np.ndarray, v: np.ndarray, h: float, tau_totals, semi_implicit: bool):
     """Integrate sub-steps of length ``h`` [s], sub-step i under the total torque ``tau_totals[i]`` [N m].
@@ -177,6 +182,9 @@ class Plant:
         self._semi_implicit = config.integrator == "semi_implicit_euler"
         self._dt = config.dt
         self._drive = drive
+        self._viscous = drive.viscous
+        self._coulomb_positive = drive.coulomb_positive
+        self._coulomb_negative = -drive.coulomb_negative
         self._runaway = config.runaway_factor * drive.velocity_limit
         self._inverse_runaway = 1.0 / self._runaway
         self._runaway_floor = float(self._runaway.min())
@@ -202,16 +210,34 @@ class Plant:
 
     # ---- dynamics ---------------------------------------------------------------------
 
+    def _friction_torque(self, v: np.ndarray) -> np.ndarray:
+        """The drive's friction at speed ``v`` [N m], as ``DriveParameters.friction_torque`` computes it.
+
+        The same operations in the same order (the figures stay bit for bit), on constants
+        kept here: this runs at every sub-step.
+        """
+        level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative)
+        return self._viscous * v + level * np.tanh(v / self.friction_smoothing)
+
+    def _within_stops(self, q: np.ndarray) -> bool:
+        """Every joint strictly inside its limits (the reductions directly: .all() adds a Python wrapper)."""
+        return bool(_ALL(q < self._upper)) and bool(_ALL(q > self._lower))
+
     def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction and joint-stop torques acting on the joints at (q, v) [N m]."""
-        tau = -self._drive.friction_torque(v, self.friction_smoothing) if self._friction else np.zeros(6)
-        if self._joint_stops and not ((q < self._upper).all() and (q > self._lower).all()):
+        tau = -self._friction_torque(v) if self._friction else np.zeros(6)
+        if self._joint_stops and not self._within_stops(q):
             penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
             outside = penetration != 0.0
             tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
         return tau
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if not self._joint_stops or self._within_stops(q):
+            # within the stops (nearly always): tau - f is tau + (-f) exactly, one array fewer
+            if self._friction:
+                tau = tau - self._friction_torque(v)
+            return pin.aba(self._model, self._data, q, v, tau)
         return pin.aba(self._model, self._data, q, v, tau + self._external(q, v))
 
     def step(self, tau_command: np.ndarray) -> np.ndarray:
@@ -231,7 +257,7 @@ class Plant:
             tau_command = np.asarray(tau_command, float)
             if tau_command.shape != (6,):
                 raise ConfigurationError(f"torque command must be six numbers, got shape {tau_command.shape}")
-        if not math.isfinite(tau_command.sum()):  # one scalar test: any NaN or inf spoils the sum
+        if not math.isfinite(np.add.reduce(tau_command)):  # one scalar test: any NaN or inf spoils the sum
             j = int(np.argmax(~np.isfinite(tau_command)))
             raise PlantDivergenceError(
                 f"non-finite torque command {float(tau_command[j])!r} at joint {j + 1}, t = {self.t:.4f} s; "
@@ -240,7 +266,7 @@ class Plant:
         if self._saturate:
             tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
             self.last_saturated = tau != tau_command
-            self.last_saturated_any = bool(self.last_saturated.any())
+            self.last_saturated_any = bool(_ANY(self.last_saturated))
         else:
             tau = tau_command
         self.last_torque = tau
@@ -266,16 +292,18 @@ class Plant:
             PlantDivergenceError: a torque is not finite (the plant is not stepped) or the
                 state became non-finite or ran away.
         """
-        torques = np.asarray(torques, float)
+        if type(torques) is not np.ndarray or torques.dtype != np.float64:
+            torques = np.asarray(torques, float)
         if torques.shape != (self._substeps, 6):
             raise ConfigurationError(f"sub-step torques must have shape ({self._substeps}, 6), got {torques.shape}")
-        if not math.isfinite(torques.sum()):
+        if not math.isfinite(np.add.reduce(torques, axis=None)):
             i, j = np.argwhere(~np.isfinite(torques))[0]
             raise PlantDivergenceError(
                 f"non-finite torque {torques[i, j]!r} at joint {j + 1}, t = {self.t:.4f} s; plant not stepped"
             )
-        self.last_torque = torques.mean(axis=0)
-        self.last_saturated = np.zeros(6, bool)
+        # the mean as numpy's mean computes it (sum, then divide by the count), without its wrapper
+        self.last_torque = np.add.reduce(torques, axis=0) / self._substeps
+        self.last_saturated = _NONE_SATURATED
         self.last_saturated_any = False
         disturbance = self.disturbance
         if disturbance.kind != "none":
@@ -292,7 +320,7 @@ class Plant:
         # NaN fails every comparison, so this one test catches NaN, inf and runaway speed (the
         # slowest joint's runaway speed first, the exact per-joint test only past it); a finite
         # speed keeps a finite q finite.
-        if not (np.abs(v).max() < self._runaway_floor) and not (
+        if not (np.maximum.reduce(np.abs(v)) < self._runaway_floor) and not (
             (np.abs(v) * self._inverse_runaway).max() < 1.0 and math.isfinite(q.sum())
         ):
             bad = ~np.isfinite(q) | ~np.isfinite(v) | (np.abs(v) >= self._runaway)

@@ -187,7 +187,8 @@ class Encoder:
 
     def read(self, q: np.ndarray) -> np.ndarray:
         """Quantised angles [rad] of true angles ``q`` [rad], (6,) or (6, N)."""
-        return np.round(q * _per_joint(self._inverse, q)) * _per_joint(self.resolution, q)
+        # rint is what np.round(x) runs for whole numbers (half to even), without its wrapper
+        return np.rint(q * _per_joint(self._inverse, q)) * _per_joint(self.resolution, q)
 
 
 class DelayLine:
@@ -326,7 +327,7 @@ class ServoLoop:
             clipped = np.minimum(np.maximum(tau_command, self._negative_limit), self._limit)
             self.last_saturated = clipped != tau_command
             if self._trials is None:
-                self.last_saturated_any = bool(self.last_saturated.any())
+                self.last_saturated_any = bool(np.logical_or.reduce(self.last_saturated))
             else:
                 self.last_saturated_any = self.last_saturated.any(axis=0)
         else:

@@ -65,6 +65,30 @@ def test_friction_holds_a_small_torque_and_yields_to_a_large_one(robot):
         Plant(robot, PlantConfig(friction_smoothing=1e-4), q)
 
 
+def test_a_period_is_aba_under_the_drives_friction_model_sub_step_by_sub_step(robot):
+    """The plant keeps its own copy of the friction arithmetic for speed; it must be the
+    drive's model exactly, and each sub-step one semi-implicit Euler step of pinocchio's ABA."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(7)
+    v0 = rng.uniform(-0.5, 0.5, 6)
+    tau = rng.uniform(-20.0, 20.0, 6)
+    plant = Plant(robot, PlantConfig(substeps=3, torque_saturation=False), Q0, v0)
+    plant.step(tau)
+    data = robot.model.createData()
+    q, v, h = Q0.copy(), v0.copy(), plant.config.substep
+    for _ in range(3):
+        friction = robot.drive.friction_torque(v, plant.friction_smoothing)
+        v = v + h * pin.aba(robot.model, data, q, v, tau + (-friction))
+        q = q + h * v
+    assert np.array_equal(plant.q, q) and np.array_equal(plant.v, v)
+    speeds = rng.uniform(-2.0, 2.0, (50, 6))
+    speeds[:5] = 0.0  # at rest: the Coulomb term's switch
+    for speed in speeds:
+        expected = robot.drive.friction_torque(speed, plant.friction_smoothing)
+        assert np.array_equal(plant._friction_torque(speed), expected)
+
+
 def test_joint_stop_holds_the_arm_near_its_limit(robot):
     q = Q0.copy()
     q[4] = 1.6  # 92 deg, 8 deg below the upper limit of joint 5

@@ -87,7 +87,8 @@ class NormalisedGaussianBasis:
             # subtract the channel's smallest exponent: normalisation cancels it, and far
             # from every centre the basis stays finite instead of 0/0
             exponent = d * d * k
-            exponent -= exponent.min(axis=1, keepdims=True)
+            exponent -= np.minimum.reduce(exponent, axis=1, keepdims=True)
             grade = np.exp(-exponent)
             product = grade if product is None else (product[:, :, None] * grade[:, None, :]).reshape(self.channels, -1)
-        return product / product.sum(axis=1, keepdims=True)
+        # the ufuncs' reductions directly: what .min and .sum run, without their Python wrappers
+        return product / np.add.reduce(product, axis=1, keepdims=True)
