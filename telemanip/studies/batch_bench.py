@@ -221,6 +221,11 @@ def format_batch_bench(result: dict) -> str:
     return "\n".join(lines)
 
 
+def single_step_figures(bench: dict) -> dict:
+    """``single[law].us_per_step`` from :func:`telemanip.studies.bench.run_bench`: each law's median step [us]."""
+    return {row["name"]: {**row, "us_per_step": row["median_us"]} for row in bench["laws"]}
+
+
 def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None = None) -> dict:
     """``telemanip bench``'s JSON: its single-step figures and the batched ones, each beside the toolbox loop.
 
@@ -251,7 +256,7 @@ def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None =
         }
 
     combined = dict(bench)
-    combined["single"] = {row["name"]: {**row, "us_per_step": row["median_us"]} for row in bench["laws"]}
+    combined["single"] = single_step_figures(bench)
     combined["batched"] = beside_toolbox(batch)
     combined["batched_servo"] = IDEAL_TEMPLATE.servo.to_dict()
     combined["batched_single"] = batch["single"]

@@ -42,6 +42,21 @@ def test_telemanip_bench_json_carries_the_single_and_the_batched_keys(tmp_path, 
     assert "batched loop, realistic servo loop" in printed
 
 
+def test_without_batches_the_json_still_carries_the_single_step(tmp_path):
+    import json
+
+    from telemanip.cli import main as telemanip
+
+    out = tmp_path / "bench.json"
+    code = telemanip(
+        ["bench", "--servo", "ideal", "--steps", "100", "--repeats", "1", "--batch-sizes", "", "--json", str(out)]
+    )
+    assert code == 0
+    figures = json.loads(out.read_text())
+    assert figures["single"]["afsmc_ctc"]["us_per_step"] == figures["laws"][3]["median_us"] > 0.0
+    assert figures["laws"][3]["name"] == "afsmc_ctc" and "batched" not in figures
+
+
 def test_bad_batch_sizes_exit_2(capsys):
     from telemanip.cli import main as telemanip
 
