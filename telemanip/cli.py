@@ -448,9 +448,6 @@ def bench_command(args: argparse.Namespace) -> int:
     say = lambda line: print(line, file=sys.stderr)  # noqa: E731 - progress on stderr, the table on stdout
     result = run_bench(steps=args.steps, repeats=args.repeats, progress=say, servo=servo)
     print(format_bench(result))
-    from telemanip.studies.batch_bench import single_step_figures
-
-    result["single"] = single_step_figures(result)  # the same key with or without batches
     if sizes:
         from telemanip.studies.batch_bench import (
             IDEAL_TEMPLATE,

@@ -234,9 +234,9 @@ class Plant:
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if not self._joint_stops or self._within_stops(q):
-            # within the stops (nearly always): tau - f is tau + (-f) exactly, one array fewer
-            if self._friction:
-                tau = tau - self._friction_torque(v)
+            # within the stops (nearly always): tau - f is tau + (-f) exactly, one array fewer;
+            # without friction tau + 0.0 is tau + zeros(6) (both turn -0.0 into +0.0)
+            tau = tau - self._friction_torque(v) if self._friction else tau + 0.0
             return pin.aba(self._model, self._data, q, v, tau)
         return pin.aba(self._model, self._data, q, v, tau + self._external(q, v))
 

@@ -221,11 +221,6 @@ def format_batch_bench(result: dict) -> str:
     return "\n".join(lines)
 
 
-def single_step_figures(bench: dict) -> dict:
-    """``single[law].us_per_step`` from :func:`telemanip.studies.bench.run_bench`: each law's median step [us]."""
-    return {row["name"]: {**row, "us_per_step": row["median_us"]} for row in bench["laws"]}
-
-
 def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None = None) -> dict:
     """``telemanip bench``'s JSON: its single-step figures and the batched ones, each beside the toolbox loop.
 
@@ -235,11 +230,11 @@ def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None =
         realistic: :func:`run_batch_bench`'s result on the realistic servo loop, or None.
 
     Returns:
-        ``bench`` with ``single[law].us_per_step`` (its median step), ``batched[law][N].us_per_trial_step``
-        (ideal profile) and ``batched_realistic[law][N]`` (realistic loop), each with
-        ``speedup_vs_roboticstoolbox``; ``batched_servo`` and ``batched_realistic_servo`` (the
-        profiles), and ``batched_single`` / ``batched_realistic_single`` (the single step on
-        each profile, timed beside the batches).
+        ``bench`` (which carries ``single[law].us_per_step``, its median step) with
+        ``batched[law][N].us_per_trial_step`` (ideal profile) and ``batched_realistic[law][N]``
+        (realistic loop), each with ``speedup_vs_roboticstoolbox``; ``batched_servo`` and
+        ``batched_realistic_servo`` (the profiles), and ``batched_single`` /
+        ``batched_realistic_single`` (the single step on each profile, timed beside the batches).
     """
     outside = bench["roboticstoolbox"]["median_us"] if bench.get("roboticstoolbox") else None
 
@@ -256,7 +251,6 @@ def combine_with_single_bench(bench: dict, batch: dict, realistic: dict | None =
         }
 
     combined = dict(bench)
-    combined["single"] = single_step_figures(bench)
     combined["batched"] = beside_toolbox(batch)
     combined["batched_servo"] = IDEAL_TEMPLATE.servo.to_dict()
     combined["batched_single"] = batch["single"]

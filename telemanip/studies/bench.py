@@ -150,7 +150,12 @@ def run_bench(
         row = asdict(timing)
         row["speedup_vs_roboticstoolbox"] = outside.median_us / timing.median_us if outside else None
         rows.append(row)
-    return {"laws": rows, "roboticstoolbox": asdict(outside) if outside else None, "servo": servo.to_dict()}
+    return {
+        "laws": rows,
+        "single": {row["name"]: {**row, "us_per_step": row["median_us"]} for row in rows},  # the key
+        "roboticstoolbox": asdict(outside) if outside else None,
+        "servo": servo.to_dict(),
+    }
 
 
 def format_bench(result: dict) -> str:

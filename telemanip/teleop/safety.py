@@ -62,8 +62,8 @@ class SafetyEvent:
     def __post_init__(self) -> None:
         # The server keeps the last 500 events it unpickles from the engine; without interning
         # each one would carry its own copies of the few severity and kind names.
-        object.__setattr__(self, "severity", sys.intern(self.severity))
-        object.__setattr__(self, "kind", sys.intern(self.kind))
+        object.__setattr__(self, "severity", sys.intern(str(self.severity)))
+        object.__setattr__(self, "kind", sys.intern(str(self.kind)))
 
     def __reduce__(self):
         # unpickle through __init__, so that the names are interned on the receiving side too

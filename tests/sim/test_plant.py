@@ -81,12 +81,14 @@ def test_a_period_is_aba_under_the_drives_friction_model_sub_step_by_sub_step(ro
         friction = robot.drive.friction_torque(v, plant.friction_smoothing)
         v = v + h * pin.aba(robot.model, data, q, v, tau + (-friction))
         q = q + h * v
-    assert np.array_equal(plant.q, q) and np.array_equal(plant.v, v)
+    assert np.array_equal(plant.q.view(np.uint64), q.view(np.uint64))  # the same bits, not just equal values
+    assert np.array_equal(plant.v.view(np.uint64), v.view(np.uint64))
     speeds = rng.uniform(-2.0, 2.0, (50, 6))
     speeds[:5] = 0.0  # at rest: the Coulomb term's switch
+    speeds[5] = [-0.0, np.inf, -np.inf, np.nan, 1e-300, -1e-300]
     for speed in speeds:
         expected = robot.drive.friction_torque(speed, plant.friction_smoothing)
-        assert np.array_equal(plant._friction_torque(speed), expected)
+        assert np.array_equal(plant._friction_torque(speed).view(np.uint64), expected.view(np.uint64))
 
 
 def test_joint_stop_holds_the_arm_near_its_limit(robot):

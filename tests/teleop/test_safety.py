@@ -113,3 +113,8 @@ def test_an_event_crosses_the_pipe_intact_and_shares_its_names():
     assert received[0].kind is received[2].kind is "watchdog"  # noqa: F632 (identity is the point)
     assert received[1].severity is "warning"  # noqa: F632
     assert not hasattr(received[0], "__dict__")
+
+
+def test_an_event_takes_names_that_are_strings_of_another_type():
+    event = SafetyEvent(0.0, 0.0, np.str_("info"), np.str_("control"), "took")
+    assert event.severity is "info" and event.kind is "control"  # noqa: F632
