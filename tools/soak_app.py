@@ -150,6 +150,7 @@ def main() -> None:
     rng = np.random.default_rng(7)
     samples: list[tuple[float, float, float]] = []  # (minute, server MiB, engine MiB)
     warm_snapshot = None
+    failed_switches: list[str] = []
     pages = Pages(app.url)
     ask = pages.ask
     try:
@@ -177,8 +178,13 @@ def main() -> None:
             if elapsed >= next_law:
                 law = (law + 1) % len(LAWS)
                 if app.lock.holder is not None:
-                    app._apply("law", LAWS[law])
-                    app._show_everywhere("law", LAWS[law])
+                    # as a page's law switch runs (the app's callbacks catch what it raises): a failure
+                    # is counted and printed at the end, not the end of the soak
+                    try:
+                        app._apply("law", LAWS[law])
+                        app._show_everywhere("law", LAWS[law])
+                    except Exception as error:  # noqa: BLE001
+                        failed_switches.append(f"{elapsed / 60:.1f} min: {type(error).__name__}: {error}")
                 next_law += 20.0
             if elapsed >= next_reload:
                 ask("reload")
@@ -219,6 +225,7 @@ def main() -> None:
         f"{last.resyncs - first.resyncs} resynchronisations, longest stall {last.max_lag_ms:.1f} ms, "
         f"p99 start lag {p99_lag_ms(histogram)}, rate {last.control_rate_hz:.1f} Hz"
     )
+    print(f"law switches that raised: {len(failed_switches)}" + "".join(f"\n  {f}" for f in failed_switches))
     if end_snapshot is not None and warm_snapshot is not None:
         print_allocation_growth(end_snapshot, warm_snapshot, "the warm-up", top=8)
 

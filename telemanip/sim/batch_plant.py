@@ -154,6 +154,10 @@ class BatchPlant:
         self.last_torque = np.zeros(shape, order="F")
         self.last_saturated = np.zeros(shape, bool, order="F")
         self.last_saturated_any = np.zeros(self.size, bool)
+        # the flags of a period without clipping, shared read-only rather than allocated every step
+        self._none_saturated = np.zeros(shape, bool, order="F")
+        self._none_saturated_any = np.zeros(self.size, bool)
+        self._none_saturated.flags.writeable = self._none_saturated_any.flags.writeable = False
         self.disturbance.reset()
         # each trial's sensor generator draws its angle noise, then its speed noise, every step (Plant.measure)
         sensors = [c.sensor for c in self.configs]
@@ -247,8 +251,8 @@ class BatchPlant:
                 trial=int(n),
             )
         self.last_torque = torques.mean(axis=0)
-        self.last_saturated = np.zeros((6, self.size), bool, order="F")
-        self.last_saturated_any = np.zeros(self.size, bool)
+        self.last_saturated = self._none_saturated
+        self.last_saturated_any = self._none_saturated_any
         disturbance = self.disturbance.torque(self.t)
         if disturbance is not None:
             torques = torques + disturbance
