@@ -2,6 +2,7 @@
 
 import json
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +82,11 @@ class DriveData:
             assumptions=tuple(raw.get("assumptions", ())),
         )
 
+    @cached_property
+    def _negative_speed_level(self) -> np.ndarray:
+        """The Coulomb level for negative speed, -coulomb_negative [N m]: kept, the plant asks every sub-step."""
+        return -self.coulomb_negative
+
     def friction_torque(self, v: np.ndarray, smoothing: np.ndarray | float | None = None) -> np.ndarray:
         """Torque the drive must supply to overcome friction at joint speed ``v`` (opposes motion).
 
@@ -94,7 +100,7 @@ class DriveData:
             Friction torque [N m], positive for positive speed.
         """
         v = np.asarray(v, float)
-        level = np.where(v > 0.0, self.coulomb_positive, -self.coulomb_negative)
+        level = np.where(v > 0.0, self.coulomb_positive, self._negative_speed_level)
         if smoothing is None:
             coulomb = level * np.sign(v)
         else:

@@ -152,12 +152,12 @@ class BatchPlant:
         self.t = 0.0
         self.steps = 0
         self.last_torque = np.zeros(shape, order="F")
-        self.last_saturated = np.zeros(shape, bool, order="F")
-        self.last_saturated_any = np.zeros(self.size, bool)
         # the flags of a period without clipping, shared read-only rather than allocated every step
         self._none_saturated = np.zeros(shape, bool, order="F")
         self._none_saturated_any = np.zeros(self.size, bool)
         self._none_saturated.flags.writeable = self._none_saturated_any.flags.writeable = False
+        self.last_saturated = self._none_saturated
+        self.last_saturated_any = self._none_saturated_any
         self.disturbance.reset()
         # each trial's sensor generator draws its angle noise, then its speed noise, every step (Plant.measure)
         sensors = [c.sensor for c in self.configs]

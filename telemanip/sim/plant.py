@@ -33,7 +33,6 @@ INTEGRATORS = ("semi_implicit_euler", "rk4")
 # the saturation flags of a period without clipping: one shared read-only array, not one a step
 _NONE_SATURATED = np.zeros(6, bool)
 _NONE_SATURATED.flags.writeable = False
-_ALL, _ANY = np.logical_and.reduce, np.logical_or.reduce
 
 
 def integrate_substeps(acceleration, q: np.ndarray, v: np.ndarray, h: float, tau_totals, semi_implicit: bool):
@@ -182,9 +181,6 @@ class Plant:
         self._semi_implicit = config.integrator == "semi_implicit_euler"
         self._dt = config.dt
         self._drive = drive
-        self._viscous = drive.viscous
-        self._coulomb_positive = drive.coulomb_positive
-        self._coulomb_negative = -drive.coulomb_negative
         self._runaway = config.runaway_factor * drive.velocity_limit
         self._inverse_runaway = 1.0 / self._runaway
         self._runaway_floor = float(self._runaway.min())
@@ -204,41 +200,32 @@ class Plant:
         self.t = 0.0
         self.steps = 0
         self.last_torque = np.zeros(6)
-        self.last_saturated = np.zeros(6, bool)
+        self.last_saturated = _NONE_SATURATED
         self.last_saturated_any = False
         self.disturbance.reset()
 
     # ---- dynamics ---------------------------------------------------------------------
 
     def _friction_torque(self, v: np.ndarray) -> np.ndarray:
-        """The drive's friction at speed ``v`` [N m], as ``DriveParameters.friction_torque`` computes it.
+        """The drive's friction at speed ``v`` [N m] with the plant's smoothing."""
+        return self._drive.friction_torque(v, self.friction_smoothing)
 
-        The same operations in the same order (the figures stay bit for bit), on constants
-        kept here: this runs at every sub-step.
-        """
-        level = np.where(v > 0.0, self._coulomb_positive, self._coulomb_negative)
-        return self._viscous * v + level * np.tanh(v / self.friction_smoothing)
-
-    def _within_stops(self, q: np.ndarray) -> bool:
-        """Every joint strictly inside its limits (the reductions directly: .all() adds a Python wrapper)."""
-        return bool(_ALL(q < self._upper)) and bool(_ALL(q > self._lower))
-
-    def _external(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Friction and joint-stop torques acting on the joints at (q, v) [N m]."""
+    def _external_beyond_stops(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Friction and joint-stop torques at (q, v) with a joint at or past its limit [N m]."""
         tau = -self._friction_torque(v) if self._friction else np.zeros(6)
-        if self._joint_stops and not self._within_stops(q):
-            penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
-            outside = penetration != 0.0
-            tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
+        penetration = np.maximum(q - self._upper, 0.0) + np.minimum(q - self._lower, 0.0)
+        outside = penetration != 0.0
+        tau -= self._stop_stiffness * penetration + outside * self._stop_damping * v
         return tau
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        if not self._joint_stops or self._within_stops(q):
+        # the reductions directly (.all() adds a Python wrapper); NaN fails both tests
+        if not self._joint_stops or (np.logical_and.reduce(q < self._upper) and np.logical_and.reduce(q > self._lower)):
             # within the stops (nearly always): tau - f is tau + (-f) exactly, one array fewer;
             # without friction tau + 0.0 is tau + zeros(6) (both turn -0.0 into +0.0)
             tau = tau - self._friction_torque(v) if self._friction else tau + 0.0
             return pin.aba(self._model, self._data, q, v, tau)
-        return pin.aba(self._model, self._data, q, v, tau + self._external(q, v))
+        return pin.aba(self._model, self._data, q, v, tau + self._external_beyond_stops(q, v))
 
     def step(self, tau_command: np.ndarray) -> np.ndarray:
         """Advance one control period under a commanded torque.
@@ -266,7 +253,7 @@ class Plant:
         if self._saturate:
             tau = np.minimum(np.maximum(tau_command, self._negative_limit), self._torque_limit)
             self.last_saturated = tau != tau_command
-            self.last_saturated_any = bool(_ANY(self.last_saturated))
+            self.last_saturated_any = bool(np.logical_or.reduce(self.last_saturated))
         else:
             tau = tau_command
         self.last_torque = tau

@@ -152,7 +152,9 @@ def run_bench(
         rows.append(row)
     return {
         "laws": rows,
-        "single": {row["name"]: {**row, "us_per_step": row["median_us"]} for row in rows},  # the key
+        "single": {
+            row["name"]: {**row, "us_per_step": row["median_us"]} for row in rows
+        },  # the key --json readers look up
         "roboticstoolbox": asdict(outside) if outside else None,
         "servo": servo.to_dict(),
     }
