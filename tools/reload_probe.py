@@ -24,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from soak_app import Pages, print_allocation_growth, rss_mib  # noqa: E402
+from soak_app import print_allocation_growth, rss_mib, start_app_and_pages  # noqa: E402
 
 
 def live_objects() -> dict[str, int]:
@@ -48,13 +48,7 @@ def main() -> None:
     parser.add_argument("--settle", type=float, default=10.0, help="seconds to wait after each load (10)")
     parser.add_argument("--tracemalloc", action="store_true", help="also show where Python allocations grew")
     args = parser.parse_args()
-    from app.telemanip_app import TelemanipApp
-
-    if args.tracemalloc:
-        tracemalloc.start(10)
-    app = TelemanipApp(port=0)
-    app.start()
-    pages = Pages(app.url)
+    app, pages = start_app_and_pages(10 if args.tracemalloc else None)
     ask = pages.ask
     rss, snapshot = [], None
     try:

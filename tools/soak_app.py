@@ -123,6 +123,24 @@ class Pages:
         self._process.join(60.0)
 
 
+def start_app_and_pages(trace_frames: int | None = None):
+    """The app as ``telemanip serve`` starts it (the engine in its own process) and the two pages.
+
+    Args:
+        trace_frames: start tracemalloc first, keeping this many frames per trace (None: do not).
+
+    Returns:
+        The running :class:`app.telemanip_app.TelemanipApp` and its :class:`Pages`.
+    """
+    from app.telemanip_app import TelemanipApp
+
+    if trace_frames:
+        tracemalloc.start(trace_frames)
+    app = TelemanipApp(port=0)
+    app.start()
+    return app, Pages(app.url)
+
+
 def print_allocation_growth(end: tracemalloc.Snapshot, start: tracemalloc.Snapshot, since: str, top: int) -> None:
     """Python's allocation growth between two snapshots: the total, then the ``top`` tracebacks that grew most."""
     traced = sum(stat.size_diff for stat in end.compare_to(start, "filename"))
@@ -140,18 +158,12 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=5.0, help="minutes left out of the growth fit (default 5)")
     parser.add_argument("--tracemalloc", action="store_true", help="also show where server allocations grew")
     args = parser.parse_args()
-    from app.telemanip_app import TelemanipApp
-
-    if args.tracemalloc:
-        tracemalloc.start(12)
-    app = TelemanipApp(port=0)
-    app.start()
+    app, pages = start_app_and_pages(12 if args.tracemalloc else None)
     server_pid = os.getpid()
     rng = np.random.default_rng(7)
     samples: list[tuple[float, float, float]] = []  # (minute, server MiB, engine MiB)
     warm_snapshot = None
     failed_switches: list[str] = []
-    pages = Pages(app.url)
     ask = pages.ask
     try:
         ask("take")
