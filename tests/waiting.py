@@ -1,4 +1,4 @@
-"""Polling for a condition that another process or thread brings about."""
+"""Polling for a condition that another process or thread brings about, and a step rate measured the same way."""
 
 import time
 
@@ -11,3 +11,21 @@ def wait_until(condition, timeout=15.0, period=0.02):
             return True
         time.sleep(period)
     return False
+
+
+def best_step_rate(steps, threshold, windows=3, seconds=1.5):
+    """The best rate of ``steps()`` over up to ``windows`` windows of ``seconds`` [steps/s].
+
+    Stops at the first window above ``threshold``. A stopped or slowed engine is slow in every
+    window; a 2-core machine running the browser, the server, the engine and pytest can hold a
+    real-time loop back by a few hundred ms in one window (measured once: 874 steps/s over 1.5 s),
+    and a stall over 0.25 s is resynchronised, not caught up.
+    """
+    best = 0.0
+    for _ in range(windows):
+        before, t0 = steps(), time.monotonic()
+        time.sleep(seconds)
+        best = max(best, (steps() - before) / (time.monotonic() - t0))
+        if best > threshold:
+            break
+    return best

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from waiting import wait_until
+from waiting import best_step_rate, wait_until
 
 try:
     import playwright.sync_api as playwright_api
@@ -121,27 +121,6 @@ def _text_box(page, label):
 
 def _tip_world(app):
     return app.session.trocar.to_world(app.session.latest.snapshot.tip)
-
-
-def _steps_per_second(app, seconds=1.5):
-    before, t0 = app.session.latest.stats.steps, time.monotonic()
-    time.sleep(seconds)
-    return (app.session.latest.stats.steps - before) / (time.monotonic() - t0)
-
-
-def _best_steps_per_second(app, windows=3, seconds=1.5):
-    """The engine's step rate in the best of a few windows [steps/s].
-
-    A stopped or slowed engine is slow in every window; a 2-core machine running the browser,
-    the server and the engine can hold the loop back by a few hundred ms in one window (measured
-    once: 874 steps/s over 1.5 s), which the loop then catches up.
-    """
-    best = 0.0
-    for _ in range(windows):
-        best = max(best, _steps_per_second(app, seconds))
-        if best > 900.0:
-            break
-    return best
 
 
 # the status is redrawn 10 times a second, so a locator's node can vanish between finding and measuring it:
@@ -352,7 +331,9 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
     page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
     page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.scenario == "teleoperation"
-    assert _best_steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
+    assert (
+        best_step_rate(lambda: app.session.latest.stats.steps, 900.0) > 900.0
+    )  # still stepping in real time [steps/s]
     assert "IHDR" not in " ".join(e.message for e in app.session.events)
     _release(page, app)
     page.close()
@@ -511,7 +492,9 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
     box.press("Enter")
     page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
-    assert _best_steps_per_second(app) > 900.0  # still stepping in real time [steps/s]
+    assert (
+        best_step_rate(lambda: app.session.latest.stats.steps, 900.0) > 900.0
+    )  # still stepping in real time [steps/s]
     assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
     _release(page, app)
     page.close()

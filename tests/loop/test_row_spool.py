@@ -27,22 +27,45 @@ def test_rows_read_back_exactly_across_blocks_and_the_limit_holds():
 def test_a_reader_during_appends_always_sees_a_prefix_of_the_rows():
     spool = RowSpool(3, block_rows=64)
     count = 20_000
+    # Every 997 rows (never a block boundary) the writer waits for one read, so reads in the
+    # middle of a block are certain however the threads are scheduled; between those pauses
+    # the reader runs free against the appends. (Run free only, a loaded 2-core CI machine
+    # once let the writer finish all 20 000 rows before the reader's first read.)
+    pause_every = 997
+    paused = threading.Event()
+    read_while_paused = threading.Event()
+    writer_failed = []
     seen = []
 
     def append_all():
         for k in range(count):
             spool.append(np.array([k, 2.0 * k, -k]))
+            if (k + 1) % pause_every == 0:
+                read_while_paused.clear()
+                paused.set()
+                if not read_while_paused.wait(timeout=30.0):
+                    writer_failed.append(f"no read within 30 s at row {k + 1}")
+                    return
 
     writer = threading.Thread(target=append_all)
     writer.start()
     while writer.is_alive():
+        pausing = paused.is_set()
+        if pausing:
+            paused.clear()
         seen.append(spool.array())
+        if pausing:
+            read_while_paused.set()
     writer.join()
     seen.append(spool.array())
+    assert not writer_failed, writer_failed
     for rows in seen:
         k = np.arange(len(rows))
         np.testing.assert_array_equal(rows, np.column_stack([k, 2.0 * k, -k]))
-    assert len(seen[-1]) == count and len(seen) > 2
+    lengths = {len(rows) for rows in seen}
+    assert len(seen[-1]) == count
+    pause_lengths = set(range(pause_every, count + 1, pause_every))
+    assert pause_lengths <= lengths, sorted(pause_lengths - lengths)
 
 
 def test_memory_stays_at_one_block_while_the_rows_grow():
