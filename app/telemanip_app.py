@@ -639,9 +639,9 @@ class TelemanipApp:
         self._recording = False
         self._engine_note = f"The simulation engine stopped ({cause}); restarting it..."
         self._log("fault", "engine", f"{cause}; restarting with the last settings, control released")
+        self._refresh_control()  # the status says so before any page is notified
         for panel in list(self.panels.values()):
             panel.client.add_notification("Simulation engine stopped", f"{cause}; restarting it.", color="red")
-        self._refresh_control()
         threading.Thread(
             target=self._restart_engine, args=(cause,), name="telemanip-engine-restart", daemon=True
         ).start()
@@ -657,7 +657,6 @@ class TelemanipApp:
             self._restarting = False
             return
         elapsed = time.perf_counter() - started
-        self.engine_restarts += 1
         self.scene.handle.position = self.session.home_handle_position()
         self.scene.clear_trail()
         for key, value in (("clutch", False), ("scenario", "teleoperation"), ("camera_frame", False)):
@@ -678,6 +677,7 @@ class TelemanipApp:
                 "Simulation engine restarted", "The arm holds at home. Take control again to move it.", color="green"
             )
         self._refresh_control()
+        self.engine_restarts += 1  # counted once the restart is complete: every page told, control open
 
     # --- display ----------------------------------------------------------------------------
     def _display_loop(self) -> None:

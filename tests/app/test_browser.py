@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from waiting import best_step_rate, wait_until
+import waiting
+from waiting import best_step_rate
 
 try:
     import playwright.sync_api as playwright_api
@@ -28,6 +29,11 @@ REPO = Path(__file__).resolve().parents[2]
 #: on a loaded 2-core machine draws about one frame a second (0.9 frames/s measured in CI), and the
 #: page handles the server's messages between frames. A wait for it fails the test when it runs out.
 SHOWS_WITHIN_MS = 60_000
+
+
+def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.02):
+    """:func:`waiting.wait_until` bounded by default as a page is: most waits here are for what a click causes."""
+    return waiting.wait_until(condition, timeout, period)
 
 
 @pytest.fixture(scope="module")
@@ -154,15 +160,18 @@ def _inside(box, width=1280, height=800):
 def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit_the_window(browser, app):
 
     page = _open(browser, app)
-    page.get_by_text("New here?").wait_for()
+    page.get_by_text("New here?").wait_for(timeout=SHOWS_WITHIN_MS)
     _take(page, app)
     send_drag(page, "/master_handle", np.array(app.scene.handle.position, float), [0.0, 0.03, 0.0])
     page.wait_for_timeout(2500)
+
+    def drawn():  # not a blank canvas, and a lit scene of many shades (looked for until it shows)
+        pixels, _ = _canvas_pixels(page)
+        return pixels.std() > 20.0 and len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 30
+
+    assert wait_until(drawn, SHOWS_WITHIN_MS / 1000, period=0.5)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "console.png"))  # committed as docs/console.png
-    pixels, _ = _canvas_pixels(page)
-    assert pixels.std() > 20.0  # not a blank canvas
-    assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 30  # a lit scene, many shades
     plot = page.locator(".uplot >> visible=true").first
     assert wait_until(lambda: _inside(plot.bounding_box())), plot.bounding_box()  # the tip/RCM chart, no scrolling
     for text in ("tip error", "real-time factor", "late steps"):
@@ -234,7 +243,11 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
     }
     for tab, names in buttons.items():
         _click(watcher, "tab", tab)
-        watcher.wait_for_timeout(300)
+        # viser draws only the selected tab's contents, in the same render that marks the tab
+        # selected (a page drawing one frame a second may take a while): then the visible inputs are this tab's
+        playwright_api.expect(watcher.get_by_role("tab", name=tab).first).to_have_attribute(
+            "aria-selected", "true", timeout=SHOWS_WITHIN_MS
+        )
         inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
         assert inputs.count() > 0 or tab in ("Run", "Task"), tab  # these two hold buttons only
         for i in range(inputs.count()):
@@ -285,10 +298,11 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     watch = [REPO, Path.home(), Path.cwd()]
     _click(page, "button", "Start recording the master path")
     assert wait_until(lambda: app.session.latest.recording)
+    started = app.session.latest.snapshot.t  # [s] of simulated time: rows are taken at 50 per simulated second
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.03, 0.0], steps=15)
-    time.sleep(1.0)
-    with page.expect_download(timeout=20_000) as download:
+    assert wait_until(lambda: app.session.latest.snapshot.t >= started + 1.3, 60.0)
+    with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
         _click(page, "button", "Stop and download the master path")
     content = Path(download.value.path()).read_text().splitlines()
     recording_over = list(written)

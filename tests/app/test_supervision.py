@@ -22,13 +22,21 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         fire(app.panels[HOLDER].inputs["law"], "smc_ctc", HOLDER)
         type_and_enter(app.panels[HOLDER].number_fields["scale"], "0.5", HOLDER)
         assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
+        home_tip = app.session.trocar.home_target
+
+        def tip_from_home():  # [m]
+            return np.linalg.norm(app.session.latest.snapshot.tip - home_tip)
+
+        # the arm away from home when the engine dies: 20 mm of master at scale 0.5
+        app.session.move_handle(app.session.home_handle_position() + np.array([0.02, 0.0, 0.0]))
+        assert wait_until(lambda: tip_from_home() > 0.005, 30.0)
         app.session._process.kill()
         killed = time.monotonic()
         # every page is told, control is released
-        assert wait_until(lambda: all(any("stopped" in t for t, _ in p.notifications) for p in pages.values()), 5.0)
+        assert wait_until(lambda: all(any("stopped" in t for t, _ in p.notifications) for p in pages.values()), 60.0)
         assert app.lock.holder is None
         assert "restarting" in app.panels[HOLDER].control_status.content
-        assert wait_until(lambda: "no simulation is running" in app.status.content or app.session.alive, 5.0)
+        assert wait_until(lambda: "no simulation is running" in app.status.content or app.session.alive, 60.0)
         assert app.session.alive or "real-time factor" not in app.status.content  # no stale figures
         # a request meanwhile is refused in the page, never raised (fire() would propagate an exception)
         fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)
@@ -38,7 +46,11 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         print(f"engine back {time.monotonic() - killed:.1f} s after the kill")
         state = app.session.latest
         assert state.snapshot.controller == "smc_ctc" and app.session.motion_scale == 0.5
-        assert np.abs(state.snapshot.qd).max() < 1e-3
+        # at rest at home: a resting arm under smc_ctc on the realistic loop chatters at up to
+        # 1.6e-3 rad/s with its tip within 0.12 mm of home (4 s headless, measured); a moving one
+        # is far above both
+        assert np.abs(state.snapshot.qd).max() < 1e-2, state.snapshot.qd  # [rad/s]
+        assert tip_from_home() < 5e-4, tip_from_home()  # [m]
         assert wait_until(lambda: app.session.latest.stats.steps > 300)
         assert app.lock.holder is None  # control must be taken again
         assert all(any("restarted" in t for t, _ in p.notifications) for p in pages.values())

@@ -60,11 +60,8 @@ def test_a_rerun_skips_finished_trials(tmp_path):
     assert all(e["tip_max_mm_median"] <= e["tip_max_mm_p95"] <= e["tip_max_mm_worst"] for e in summary)
 
 
-def test_a_sweep_killed_midway_and_rerun_has_every_trial_exactly_once(tmp_path):
-    out = tmp_path / "killed"
-    command = [sys.executable, "-m", "telemanip.cli", "sweep", "--laws", "pd_ctc,smc_ctc", "--uncertainty", "0,0.1,0.2"]
-    command += ["--robots", "1", "--seeds", "3", "--duration", "0.5", "--workers", "2"]
-    command += ["--out", str(out), "--quiet"]
+def _sweep_killed_after_a_few_rows(command, out):
+    """Start ``command``, kill its process group once ``out/trials.csv`` holds a few rows; the rows then done."""
     process = subprocess.Popen(command, start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:  # wait for a few rows, then kill the whole process group
@@ -73,10 +70,24 @@ def test_a_sweep_killed_midway_and_rerun_has_every_trial_exactly_once(tmp_path):
         time.sleep(0.05)
     os.killpg(process.pid, signal.SIGKILL)
     process.wait()
+    return len(ResultsFile(out / "trials.csv").done) if (out / "trials.csv").exists() else 0
+
+
+def test_a_sweep_killed_midway_and_rerun_has_every_trial_exactly_once(tmp_path):
+    # The whole sweep takes about 0.8 s: a loaded machine can stall this process past its end
+    # before the kill lands, which is no test of resuming, so that case is tried again (3 at most).
+    for attempt in range(3):
+        out = tmp_path / f"killed{attempt}"
+        command = [sys.executable, "-m", "telemanip.cli", "sweep", "--laws", "pd_ctc,smc_ctc"]
+        command += ["--uncertainty", "0,0.1,0.2", "--robots", "1", "--seeds", "3", "--duration", "0.5"]
+        command += ["--workers", "2", "--out", str(out), "--quiet"]
+        done_before = _sweep_killed_after_a_few_rows(command, out)
+        if done_before < 18:
+            break
+    assert 0 < done_before < 18
     with open(out / "trials.csv", "a") as stream:
         stream.write("pd_ctc|u=0|a=1|s=0|d=0.5,pd_ctc,0")  # a row the kill cut short
-    done_before = len(ResultsFile(out / "trials.csv").done)
-    assert 0 < done_before < 18
+    assert len(ResultsFile(out / "trials.csv").done) == done_before
     assert main(command[3:]) == 0
     rows, count = _rows(out)
     assert count == len(rows) == 18  # every trial, none twice, the cut line gone

@@ -116,7 +116,7 @@ def test_every_command_with_bad_arguments_is_refused_and_the_loop_keeps_1_khz():
     session = RemoteSession()
     session.start()
     try:
-        assert wait_until(lambda: session.latest.stats.control_rate_hz > 900)
+        assert wait_until(lambda: session.latest.stats.control_rate_hz > 900, 30.0)
         for name, args, kwargs in BAD_COMMANDS:
             with pytest.raises(TelemanipError) as refused:
                 session._call(name, *args, **kwargs)
@@ -125,7 +125,7 @@ def test_every_command_with_bad_arguments_is_refused_and_the_loop_keeps_1_khz():
         assert session.alive
         # still stepping in real time: the engine's own 1 s window reads 1 kHz (on a loaded machine
         # a window now and then falls short, so it is asked for a few seconds), and the steps go on
-        assert wait_until(lambda: session.latest.stats.control_rate_hz > 950.0 and session.latest.stats.running, 10.0)
+        assert wait_until(lambda: session.latest.stats.control_rate_hz > 950.0 and session.latest.stats.running, 30.0)
         rate = best_step_rate(lambda: session.latest.stats.steps, 800.0, seconds=2.0)
         assert rate > 800.0, rate  # [steps/s]
         session.set_controller("smc_ctc")  # and still answering
@@ -164,6 +164,6 @@ def test_a_pause_is_published():
         session.pause()
         assert wait_until(lambda: not session.latest.stats.running)
         session.resume()
-        assert wait_until(lambda: session.latest.stats.running and session.latest.stats.control_rate_hz > 900)
+        assert wait_until(lambda: session.latest.stats.running and session.latest.stats.control_rate_hz > 900, 30.0)
     finally:
         session.stop()
