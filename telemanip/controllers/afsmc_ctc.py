@@ -38,7 +38,12 @@ when the ideal parameters lie inside them.
 import numpy as np
 
 from telemanip.controllers.base import Gain
-from telemanip.controllers.fuzzy.basis import NormalisedGaussianBasis, symmetric_centres, widths_from_spacing
+from telemanip.controllers.fuzzy.basis import (
+    NormalisedGaussianBasis,
+    sum_of_terms,
+    symmetric_centres,
+    widths_from_spacing,
+)
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
 from telemanip.controllers.tuning import adaptation_gain, boundary_layer, coulomb_adaptation_gain, switching_gain
 from telemanip.model.signals import JointReference, Measurement
@@ -88,7 +93,7 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         sv = self.surface(measurement, reference)
         xi = self.basis(reference.qd)
         direction = np.tanh(reference.qd / g["coulomb_smoothing"])
-        f_hat = np.add.reduce(self.theta * xi, axis=1) + self.coulomb * direction
+        f_hat = sum_of_terms(self.theta * xi) + self.coulomb * direction  # in the batched law's order
         tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
         robust = g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi"))
         compensation = robust + f_hat

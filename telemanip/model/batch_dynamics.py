@@ -9,8 +9,9 @@ integrated from them stay column-major step after step. A
 trial of a batch shares this one robot: the nominal model of the controllers, or one
 true robot (one uncertainty draw) of the plants.
 
-``abaInParallel`` runs pinocchio's ABA in its WORLD convention, ``pin.aba`` defaults to
-LOCAL: the two agree to about 1e-15 relative, not bit for bit.
+``abaInParallel`` runs pinocchio's ABA in its WORLD convention; ``pin.aba`` defaults to
+LOCAL, which differs by about 1e-15 relative, so the single-trial code (plant, observer) passes
+:data:`~telemanip.model.robot.ABA_CONVENTION` (WORLD) and gets the same bits.
 """
 
 import numpy as np

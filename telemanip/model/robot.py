@@ -26,6 +26,12 @@ ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "puma560"
 URDF_PATH = ASSET_DIR / "puma560.urdf"
 DRIVE_PATH = ASSET_DIR / "drive.json"
 
+#: The frame convention of every forward-dynamics call (pinocchio's ABA): WORLD, the one
+#: ``abaInParallel`` runs, so a single run and its trial in a batch agree to the last bit
+#: (in LOCAL, ``pin.aba``'s default, they differ by about 1e-15 relative a step, and a
+#: 4-s adaptive run on the realistic loop amplified that to 7e-9 in its mean joint errors).
+ABA_CONVENTION = pin.Convention.WORLD
+
 _DEFAULT_TOOL = object()  # sentinel: puma560() without arguments carries the default endoscope
 
 
@@ -178,7 +184,8 @@ class Robot:
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint acceleration under torque ``tau``, the inverse of :meth:`inverse_dynamics` [rad/s^2]."""
         tau_net = np.asarray(tau, float) - self.drive.friction_torque(v)
-        return pin.aba(self.model, self.data, np.asarray(q, float), np.asarray(v, float), tau_net).copy()
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        return pin.aba(self.model, self.data, q, v, tau_net, convention=ABA_CONVENTION).copy()
 
     # ---- kinematics --------------------------------------------------------------------
 

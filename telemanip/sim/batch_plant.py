@@ -9,8 +9,9 @@ model per thread, not per trial) and the integration settings; each trial has it
 state, disturbance (kind, amplitude, seed, sine phase) and sensor noise (seed, levels,
 quantisation), so trial n reproduces the single plant built from ``configs[n]``.
 
-The only difference to the single plant is pinocchio's ABA convention (WORLD in
-``abaInParallel``, LOCAL in ``pin.aba``): accelerations agree to about 1e-15 relative.
+Both plants run pinocchio's ABA in its WORLD convention (``abaInParallel``'s, and
+:data:`~telemanip.model.robot.ABA_CONVENTION` in ``pin.aba``), so a trial's state is the
+single plant's to the last bit.
 """
 
 import math

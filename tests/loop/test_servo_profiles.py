@@ -1,4 +1,4 @@
-"""Profiles of the servo loop: the ideal one is the loop before it existed, number for number."""
+"""Servo-loop profiles: the ideal one is the loop before it existed, number for number (but the ABA's rounding)."""
 
 import json
 from pathlib import Path
@@ -21,6 +21,10 @@ def test_the_ideal_profile_with_the_old_gains_reproduces_the_old_figures_exactly
     metrics = build_simulation(config).run(config.duration).to_dict()
     for key, expected in run["metrics"].items():
         assert metrics[key] == expected, key
+    # and the loop before the servo loop existed (commit 62e7781): the same figures but for the
+    # rounding of pinocchio's ABA, LOCAL convention then and WORLD now (~1e-15 relative a step)
+    for key, expected in run["metrics_62e7781"].items():
+        np.testing.assert_allclose(metrics[key], expected, rtol=1e-12, atol=0.0, err_msg=key)
 
 
 def test_the_realistic_profile_is_the_default_and_the_controller_side_reads_encoder_counts_only():

@@ -6,6 +6,7 @@ import pytest
 
 from telemanip.errors import ConfigurationError
 from telemanip.model.batch_dynamics import BatchDynamics, column_major
+from telemanip.model.robot import ABA_CONVENTION
 
 
 @pytest.mark.parametrize("size", [1, 7])
@@ -24,8 +25,9 @@ def test_batched_dynamics_equal_the_single_algorithms(robot, rng, size):
     for n in range(size):
         np.testing.assert_array_equal(tau[:, n], pin.rnea(robot.model, data, q[:, n], v[:, n], a[:, n]))
         np.testing.assert_array_equal(out[:, n], tau[:, n])
-        single = pin.aba(robot.model, data, q[:, n], v[:, n], tau[:, n])
-        np.testing.assert_allclose(acc[:, n], single, rtol=0, atol=1e-12 * np.abs(single).max())
+        # the WORLD convention of abaInParallel: the same bits (pin.aba's default, LOCAL, differs by ~1e-15)
+        single = pin.aba(robot.model, data, q[:, n], v[:, n], tau[:, n], convention=ABA_CONVENTION)
+        np.testing.assert_array_equal(acc[:, n], single)
         np.testing.assert_allclose(acc[:, n], a[:, n], rtol=0, atol=1e-9)  # aba inverts rnea
         np.testing.assert_allclose(gravity[:, n], robot.gravity(q[:, n]), rtol=0, atol=1e-12)
 

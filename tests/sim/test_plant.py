@@ -66,8 +66,8 @@ def test_friction_holds_a_small_torque_and_yields_to_a_large_one(robot):
 
 
 def test_a_period_is_aba_under_the_drives_friction_model_sub_step_by_sub_step(robot):
-    """Each sub-step is one semi-implicit Euler step of pinocchio's ABA under the drive's friction,
-    bit for bit; the friction (which keeps its negative-speed level for speed) is the model's
+    """Each sub-step is one semi-implicit Euler step of pinocchio's ABA (WORLD convention) under the
+    drive's friction, bit for bit; the friction (which keeps its negative-speed level for speed) is the model's
     formula written out, bit for bit too."""
     import pinocchio as pin
 
@@ -80,7 +80,7 @@ def test_a_period_is_aba_under_the_drives_friction_model_sub_step_by_sub_step(ro
     q, v, h = Q0.copy(), v0.copy(), plant.config.substep
     for _ in range(3):
         friction = robot.drive.friction_torque(v, plant.friction_smoothing)
-        v = v + h * pin.aba(robot.model, data, q, v, tau + (-friction))
+        v = v + h * pin.aba(robot.model, data, q, v, tau + (-friction), convention=pin.Convention.WORLD)
         q = q + h * v
     assert np.array_equal(plant.q.view(np.uint64), q.view(np.uint64))  # the same bits, not just equal values
     assert np.array_equal(plant.v.view(np.uint64), v.view(np.uint64))

@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from telemanip.controllers.estimators.base import EstimatorParameter, VelocityEstimator
 from telemanip.controllers.tuning import OBSERVER_BANDWIDTH
-from telemanip.model.robot import Robot
+from telemanip.model.robot import ABA_CONVENTION, Robot
 from telemanip.model.signals import Measurement
 
 
@@ -75,7 +75,9 @@ class ModelObserver(VelocityEstimator):
         **params: float,
     ) -> None:
         self._data = model.model.createData()
-        self._dynamics = dynamics or (lambda q, v, tau: pin.aba(model.model, self._data, q, v, tau))
+        self._dynamics = dynamics or (
+            lambda q, v, tau: pin.aba(model.model, self._data, q, v, tau, convention=ABA_CONVENTION)
+        )
         super().__init__(model, dt, torque_delay, **params)
 
     def reset(self) -> None:

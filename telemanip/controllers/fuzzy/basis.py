@@ -90,5 +90,15 @@ class NormalisedGaussianBasis:
             exponent -= np.minimum.reduce(exponent, axis=1, keepdims=True)
             grade = np.exp(-exponent)
             product = grade if product is None else (product[:, :, None] * grade[:, None, :]).reshape(self.channels, -1)
-        # the ufuncs' reductions directly: what .min and .sum run, without their Python wrappers
-        return product / np.add.reduce(product, axis=1, keepdims=True)
+        return product / sum_of_terms(product)[:, None]
+
+
+def sum_of_terms(values: np.ndarray) -> np.ndarray:
+    """Per channel, the sum of a (channels, terms) array's terms, added one after another from the first.
+
+    numpy sums along a contiguous axis pairwise, in another order than along an outer axis,
+    where the batched laws keep their terms ((terms, 6, N) arrays): summed in that same order,
+    a single run and its trial in a batch agree to the last bit (the ascending order costs a
+    copy of the 6 x 11 array, about 0.2 us).
+    """
+    return np.add.reduce(np.ascontiguousarray(values.T), axis=0)
