@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.model.batch_signals import BatchJointReference
+from telemanip.model.robot import ABA_CONVENTION
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_metrics import BatchMetricsAccumulator
 from telemanip.sim.servo import ServoConfig
@@ -61,7 +62,9 @@ def lean_run(simulation, steps: int) -> tuple[list, float]:
         friction = viscous * v + np.where(v > 0.0, positive, negative) * np.tanh(v / eps)
         if not ((q < upper).all() and (q > lower).all()):
             raise RuntimeError("a joint stop was hit: this probe leaves the stops out of its fast path")
-        v = v + h * pin.aba(model, data, q, v, (tau + amplitude * math.sin(angular * (k * dt))) - friction)
+        v = v + h * pin.aba(
+            model, data, q, v, (tau + amplitude * math.sin(angular * (k * dt))) - friction, convention=ABA_CONVENTION
+        )
         q = q + h * v
         if not np.abs(v).max() < floor:
             raise RuntimeError(f"runaway at step {k}")

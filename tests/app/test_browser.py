@@ -345,9 +345,8 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
     page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
     page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.scenario == "teleoperation"
-    assert (
-        best_step_rate(lambda: app.session.latest.stats.steps, 900.0) > 900.0
-    )  # still stepping in real time [steps/s]
+    rate = best_step_rate(lambda: app.session.latest.stats.steps, 900.0)
+    assert rate > 900.0, rate  # still stepping in real time [steps/s]
     assert "IHDR" not in " ".join(e.message for e in app.session.events)
     _release(page, app)
     page.close()
@@ -506,9 +505,8 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
     box.press("Enter")
     page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
-    assert (
-        best_step_rate(lambda: app.session.latest.stats.steps, 900.0) > 900.0
-    )  # still stepping in real time [steps/s]
+    rate = best_step_rate(lambda: app.session.latest.stats.steps, 900.0)
+    assert rate > 900.0, rate  # still stepping in real time [steps/s]
     assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
     _release(page, app)
     page.close()

@@ -13,7 +13,7 @@ REFERENCE = json.loads((Path(__file__).parents[1] / "data" / "ideal_profile_refe
 
 
 @pytest.mark.parametrize("law", sorted(REFERENCE["runs"]))
-def test_the_ideal_profile_with_the_old_gains_reproduces_the_old_figures_exactly(law):
+def test_the_ideal_profile_with_the_old_gains_gives_its_pinned_figures_exactly_and_the_old_ones_to_1e_12(law):
     run = REFERENCE["runs"][law]
     config = ExperimentConfig(
         controller=law, gains=run["gains"], duration=run["duration_s"], servo=ServoConfig("ideal")

@@ -7,6 +7,7 @@ import pytest
 from metrics_equality import assert_same_metrics
 
 from telemanip.controllers import make_controller
+from telemanip.controllers.batch_laws import BATCH_LAWS
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.model.robot import puma560
 from telemanip.sim.servo import ServoConfig
@@ -164,18 +165,19 @@ def test_runs_of_a_law_without_a_batched_form_are_batches_of_one_and_a_path_key_
     assert reference_key(path) != reference_key(replace(path, seed=1))  # the link's jitter and loss draw
 
 
-def test_a_batched_trial_is_its_single_run_to_the_last_bit_on_the_realistic_loop():
-    """Over 2 s of the adaptive law on the realistic loop (observer, encoders, delay, current loop),
-    each trial's state and fuzzy weights are its single run's, bit for bit. With the ABA in two
-    conventions (LOCAL in the single plant, WORLD in the batched one) the states differed from
-    the first step (~1e-18 rad/s) and the mean joint errors by 7e-9 relative after 4 s."""
+@pytest.mark.parametrize(("law", "steps"), [(name, 2000 if name == "afsmc_ctc" else 500) for name in BATCH_LAWS])
+def test_a_batched_trial_is_its_single_run_to_the_last_bit_on_the_realistic_loop(law, steps):
+    """On the realistic loop (observer, encoders, delay, current loop) each trial's state, and
+    the adaptive law's fuzzy weights, are its single run's, bit for bit (2 s of afsmc_ctc, 0.5 s
+    of the others). With the ABA in two conventions (LOCAL in the single plant, WORLD in the
+    batched one) the states differed from the first step (~1e-18 rad/s), and the mean joint
+    errors of 4-s afsmc_ctc runs by 7e-9 relative."""
     configs = [
-        ExperimentConfig(controller="afsmc_ctc", uncertainty=0.2, seed=seed, robot_seed=3, disturbance_phase=phase)
+        ExperimentConfig(controller=law, uncertainty=0.2, seed=seed, robot_seed=3, disturbance_phase=phase)
         for seed, phase in ((0, 0.0), (1, 2.5), (2, 4.4))
     ]
     batch = build_batch_simulation(configs)
     singles = [build_simulation(config) for config in configs]
-    steps = 2000
     batch.reference.prepare(steps + 1, None)
     for single in singles:
         single.reference.prepare(steps + 1, None)
@@ -186,5 +188,6 @@ def test_a_batched_trial_is_its_single_run_to_the_last_bit_on_the_realistic_loop
     for n, single in enumerate(singles):
         assert np.array_equal(batch.plant.q[:, n], single.plant.q), n
         assert np.array_equal(batch.plant.v[:, n], single.plant.v), n
-        assert np.array_equal(batch.law.theta[:, :, n], single.controller.theta.T), n
+        if law == "afsmc_ctc":
+            assert np.array_equal(batch.law.theta[:, :, n], single.controller.theta.T), n
     assert not np.array_equal(batch.plant.q[:, 0], batch.plant.q[:, 1])  # the trials really differ

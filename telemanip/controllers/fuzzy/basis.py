@@ -99,6 +99,7 @@ def sum_of_terms(values: np.ndarray) -> np.ndarray:
     numpy sums along a contiguous axis pairwise, in another order than along an outer axis,
     where the batched laws keep their terms ((terms, 6, N) arrays): summed in that same order,
     a single run and its trial in a batch agree to the last bit (the ascending order costs a
-    copy of the 6 x 11 array, about 0.2 us).
+    copy of the 6 x 11 array: 2.1 against 1.7 us for the pairwise sum, measured on a loaded
+    machine; the adaptive law sums twice a step).
     """
     return np.add.reduce(np.ascontiguousarray(values.T), axis=0)
