@@ -224,10 +224,9 @@ class Plant:
             # within the stops (nearly always): tau - f is tau + (-f) exactly, one array fewer;
             # without friction tau + 0.0 is tau + zeros(6) (both turn -0.0 into +0.0)
             tau = tau - self._friction_torque(v) if self._friction else tau + 0.0
-            return pin.aba(self._model, self._data, q, v, tau, convention=ABA_CONVENTION)
-        return pin.aba(
-            self._model, self._data, q, v, tau + self._external_beyond_stops(q, v), convention=ABA_CONVENTION
-        )
+        else:
+            tau = tau + self._external_beyond_stops(q, v)
+        return pin.aba(self._model, self._data, q, v, tau, convention=ABA_CONVENTION)
 
     def step(self, tau_command: np.ndarray) -> np.ndarray:
         """Advance one control period under a commanded torque.

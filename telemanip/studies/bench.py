@@ -150,11 +150,10 @@ def run_bench(
         row = asdict(timing)
         row["speedup_vs_roboticstoolbox"] = outside.median_us / timing.median_us if outside else None
         rows.append(row)
+    single = {row["name"]: {**row, "us_per_step": row["median_us"]} for row in rows}  # the key --json readers use
     return {
         "laws": rows,
-        "single": {
-            row["name"]: {**row, "us_per_step": row["median_us"]} for row in rows
-        },  # the key --json readers look up
+        "single": single,
         "roboticstoolbox": asdict(outside) if outside else None,
         "servo": servo.to_dict(),
     }
