@@ -16,7 +16,11 @@ tests.
 """
 
 import hashlib
+import json
+import os
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,7 +28,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from telemanip.errors import ConfigurationError
-from telemanip.model.anatomy import Anatomy, build_anatomy
+from telemanip.model.anatomy import SPHERE_SUBDIVISIONS, Anatomy, build_anatomy
 from telemanip.model.robot import ASSET_DIR
 
 #: The cached grid of the default anatomy (seed 0); ``python -m telemanip.model.distance_grid`` rebuilds it.
@@ -231,17 +235,82 @@ class DistanceGrid:
         return result
 
 
-def anatomy_key(
-    anatomy: Anatomy, low: np.ndarray = WORKSPACE_LOW, high: np.ndarray = WORKSPACE_HIGH, spacing: float = GRID_SPACING
+#: Version of the grid's arithmetic (this module's sampling, narrow band and candidate search, and
+#: :func:`telemanip.model.anatomy.build_anatomy`'s shapes): bump it whenever either changes what a
+#: grid holds, so a cache made by the old code is never taken for the new one.
+GENERATOR_VERSION = 2
+
+#: Nearest triangle centroids examined by the load-time check of a cached grid: far more than the
+#: build's 12, so the check's distance is the exact one (a test compares it with a brute-force
+#: search over every boundary triangle) and judges the cache, not the build's own shortcut.
+CHECK_CANDIDATES = 256
+
+#: Free-space samples a cached grid is checked at on load, and as many tissue samples.
+CHECK_SAMPLES = 48
+
+#: Distance from tissue within which a cached grid's samples are checked [m]: the region where
+#: :data:`GRID_ERROR` is stated.
+CHECK_BAND = 0.012
+
+
+def grid_key(
+    seed: int, low: np.ndarray = WORKSPACE_LOW, high: np.ndarray = WORKSPACE_HIGH, spacing: float = GRID_SPACING
 ) -> str:
-    """A hash of the tissue meshes and the grid's box: a cached grid is used only for the same key."""
-    digest = hashlib.sha256()
-    for tissue in anatomy.tissues:
-        digest.update(tissue.name.encode())
-        digest.update(np.ascontiguousarray(tissue.mesh.vertices, np.float64).tobytes())
-        digest.update(np.ascontiguousarray(tissue.mesh.faces, np.int64).tobytes())
-    digest.update(np.concatenate([low, high, [spacing]]).astype(np.float64).tobytes())
-    return digest.hexdigest()
+    """The key of a grid: a hash of what made it, never of float results.
+
+    The inputs are the anatomy's seed, the generator's version and constants, and the grid's
+    box and spacing; they are the same decimal literals on every machine, so the key is too
+    (a hash of the meshes' vertices was not: OpenBLAS picks its kernels by CPU and the last
+    bits of the vertices differ from one x86-64 machine to another).
+    """
+    inputs = {
+        "generator_version": GENERATOR_VERSION,
+        "anatomy_seed": int(seed),
+        "sphere_subdivisions": SPHERE_SUBDIVISIONS,
+        "narrow_band_m": repr(float(NARROW_BAND)),
+        "low_m": [repr(float(x)) for x in np.asarray(low, float)],
+        "high_m": [repr(float(x)) for x in np.asarray(high, float)],
+        "spacing_m": repr(float(spacing)),
+    }
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
+def grid_mismatch(grid: DistanceGrid, anatomy: Anatomy, samples: int = CHECK_SAMPLES) -> float:
+    """Largest difference between the grid's samples and the exact distances of ``anatomy`` [m].
+
+    Checked at ``samples`` nodes drawn (seed 0) from the free space within :data:`CHECK_BAND`
+    of tissue, where :data:`GRID_ERROR` is stated, and at as many tissue nodes, whose sign must
+    agree with the meshes' inside tests (inside tissue the build's nearest-triangle shortcut
+    may be up to 0.9 mm off the exact depth, measured; the fixture only needs the sign there).
+    A node on the wrong side gives ``inf``.
+    """
+    values = grid.values.ravel()
+    rng = np.random.default_rng(0)
+    free = np.flatnonzero((values > 0.0) & (values < CHECK_BAND))
+    tissue = np.flatnonzero((values < 0.0) & (values > -CHECK_BAND))
+    if len(free) == 0 or len(tissue) == 0:
+        return float("inf")
+    free = rng.choice(free, min(samples, len(free)), replace=False)
+    tissue = rng.choice(tissue, min(samples, len(tissue)), replace=False)
+    nodes = grid.node_positions()
+    if not anatomy.in_tissue(nodes[tissue]).all() or anatomy.in_tissue(nodes[free]).any():
+        return float("inf")
+    exact = unsigned_distance(anatomy, nodes[free], candidates=CHECK_CANDIDATES)
+    return float(np.abs(values[free] - exact).max())
+
+
+def user_cache_dir() -> Path:
+    """Where rebuilt grids are kept: ``$TELEMANIP_CACHE_DIR``, else ``$XDG_CACHE_HOME/telemanip``,
+    else ``~/.cache/telemanip`` (never inside the installed package)."""
+    if os.environ.get("TELEMANIP_CACHE_DIR"):
+        return Path(os.environ["TELEMANIP_CACHE_DIR"]).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base).expanduser() / "telemanip"
+
+
+def user_cache_path(seed: int) -> Path:
+    """The user-cache file of the default grid of the anatomy of ``seed``."""
+    return user_cache_dir() / f"distance_grid_seed{int(seed)}_{grid_key(seed)[:16]}.npz"
 
 
 def save_grid(grid: DistanceGrid, key: str, path: Path = CACHE_PATH) -> None:
@@ -256,29 +325,78 @@ def save_grid(grid: DistanceGrid, key: str, path: Path = CACHE_PATH) -> None:
     )
 
 
-def load_grid(anatomy: Anatomy, path: Path = CACHE_PATH) -> DistanceGrid:
-    """The grid of ``anatomy``: from the cache when its key matches, else built now (about 7 s)."""
-    key = anatomy_key(anatomy)
-    if path.exists():
+def _read_grid(path: Path, key: str) -> DistanceGrid | None:
+    """The grid stored at ``path`` if its key is ``key``, else None."""
+    start = time.perf_counter()
+    with np.load(path) as stored:
+        if str(stored["key"]) != key:
+            return None
+        values = stored["values"].astype(np.float64)
+        spacing = float(stored["spacing"])
+        origin = stored["origin"].copy()
+    gradient = np.stack(np.gradient(values, spacing), axis=-1)
+    return DistanceGrid(origin, spacing, values, gradient, time.perf_counter() - start)
+
+
+def _say_on_stderr(line: str) -> None:
+    print(f"telemanip: {line}", file=sys.stderr, flush=True)
+
+
+def load_grid(anatomy: Anatomy, path: Path = CACHE_PATH, say: Callable[[str], None] = _say_on_stderr) -> DistanceGrid:
+    """The grid of ``anatomy``: from a cache made by the same inputs and checked against the meshes.
+
+    The caches looked at are ``path`` (shipped with the package, seed 0) and the user's cache
+    folder (:func:`user_cache_dir`). A cache is taken only when its key (:func:`grid_key`) is
+    this anatomy's and its narrow-band samples match the meshes within :data:`GRID_ERROR`
+    (:func:`grid_mismatch`); otherwise the grid is built now (about 5 s) and written to the
+    user's cache folder, and ``say`` is told why.
+
+    Args:
+        anatomy: the tissues (from :func:`build_anatomy`, whose seed keys the cache).
+        path: the shipped cache file.
+        say: receives one line per cache refused or written.
+    """
+    key = grid_key(anatomy.seed)
+    for candidate in (path, user_cache_path(anatomy.seed)):
+        if not candidate.exists():
+            continue
+        grid = _read_grid(candidate, key)
+        if grid is None:
+            continue
         start = time.perf_counter()
-        with np.load(path) as stored:
-            if str(stored["key"]) == key:
-                values = stored["values"].astype(np.float64)
-                spacing = float(stored["spacing"])
-                gradient = np.stack(np.gradient(values, spacing), axis=-1)
-                return DistanceGrid(stored["origin"].copy(), spacing, values, gradient, time.perf_counter() - start)
-    return DistanceGrid.build(anatomy)
+        mismatch = grid_mismatch(grid, anatomy)
+        if mismatch <= GRID_ERROR:
+            return DistanceGrid(
+                grid.origin, grid.spacing, grid.values, grid.gradient, grid.build_seconds + time.perf_counter() - start
+            )
+        why = (
+            "has samples on the wrong side of the tissue"
+            if mismatch == float("inf")
+            else f"is {1e3 * mismatch:.3f} mm off the anatomy's meshes (allowed {1e3 * GRID_ERROR:.2f} mm)"
+        )
+        say(f"the cached distance grid {candidate.name} {why}: rebuilding it")
+    grid = DistanceGrid.build(anatomy)
+    target = user_cache_path(anatomy.seed)
+    try:
+        save_grid(grid, key, target)
+        say(f"built the distance grid of anatomy seed {anatomy.seed} in {grid.build_seconds:.1f} s; cached in {target}")
+    except OSError as error:
+        say(
+            f"built the distance grid of anatomy seed {anatomy.seed} in {grid.build_seconds:.1f} s; "
+            f"could not cache it ({error})"
+        )
+    return grid
 
 
 def default_grid() -> DistanceGrid:
-    """The grid of the default anatomy (seed 0), from the cache under assets/."""
+    """The grid of the default anatomy (seed 0), from the cache shipped with the package."""
     return load_grid(build_anatomy(0))
 
 
 if __name__ == "__main__":
     anatomy = build_anatomy(0)
     grid = DistanceGrid.build(anatomy)
-    save_grid(grid, anatomy_key(anatomy))
+    save_grid(grid, grid_key(anatomy.seed))
     print(
         f"wrote {CACHE_PATH}: {grid.shape} samples, {grid.spacing * 1e3:g} mm apart, "
         f"built in {grid.build_seconds:.1f} s"

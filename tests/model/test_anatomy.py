@@ -5,15 +5,29 @@ import pytest
 import trimesh
 
 from telemanip.errors import ConfigurationError
+from telemanip.model import distance_grid
 from telemanip.model.anatomy import build_anatomy
 from telemanip.model.distance_grid import (
     CACHE_PATH,
+    CHECK_CANDIDATES,
     GRID_ERROR,
     DistanceGrid,
-    anatomy_key,
     closest_points_on_triangles,
     default_grid,
+    grid_key,
+    grid_mismatch,
+    load_grid,
+    save_grid,
+    unsigned_distance,
 )
+
+#: A grid cached on one x86-64 machine against one rebuilt on another [m]: the meshes' vertices
+#: differ in their last bits between CPUs (OpenBLAS picks its kernels by CPU), so the distances do
+#: by ~1e-17 m, and rounded to the cache's float32 two such doubles land at most one float32 step
+#: apart: one ulp at the largest distance in the box (0.2 m: 1.5e-8 m). A node whose coarse
+#: estimate sat within that of the narrow band's edge could switch arithmetic and fail this; none
+#: did on the machines tried (0 of 485 514 samples differed by anything).
+CROSS_MACHINE = float(np.spacing(np.float32(0.2)))
 
 
 @pytest.fixture(scope="module")
@@ -88,13 +102,93 @@ def test_closest_point_on_triangle_against_a_dense_sampling():
         assert dense - exact < 0.02 * max(1.0, np.linalg.norm(b[i] - a[i]))  # the grid's resolution
 
 
-def test_cached_grid_is_what_a_rebuild_gives(anatomy):
-    grid = default_grid()
+@pytest.fixture(scope="module")
+def rebuilt(anatomy):
+    return DistanceGrid.build(anatomy)
+
+
+@pytest.fixture
+def user_cache(tmp_path, monkeypatch):
+    """An empty user cache folder, so no test reads or writes the real one."""
+    folder = tmp_path / "user-cache"
+    monkeypatch.setenv("TELEMANIP_CACHE_DIR", str(folder))
+    return folder
+
+
+def test_the_grid_key_is_made_of_the_generators_inputs(monkeypatch):
     with np.load(CACHE_PATH) as stored:
-        assert str(stored["key"]) == anatomy_key(anatomy)  # the cache is of these meshes
-    rebuilt = DistanceGrid.build(anatomy)
+        shipped_key = str(stored["key"])
+    assert shipped_key == grid_key(0)  # the shipped cache is of these inputs
+    assert grid_key(1) != grid_key(0)
+    assert grid_key(0, spacing=0.003) != grid_key(0)
+    assert grid_key(0, high=distance_grid.WORKSPACE_HIGH + 0.01) != grid_key(0)
+    monkeypatch.setattr(distance_grid, "GENERATOR_VERSION", distance_grid.GENERATOR_VERSION + 1)
+    assert grid_key(0) != grid_key(1) and shipped_key != grid_key(0)
+
+
+def test_the_shipped_cache_is_taken_without_a_word(anatomy, user_cache):
+    said = []
+    grid = load_grid(anatomy, say=said.append)
+    assert said == []
+    with np.load(CACHE_PATH) as stored:
+        assert np.array_equal(grid.values, stored["values"].astype(np.float64))
+    assert not user_cache.exists()  # nothing was rebuilt or written
+
+
+def test_cached_grid_is_what_a_rebuild_gives(anatomy, rebuilt):
+    grid = default_grid()
     assert rebuilt.shape == grid.shape
-    assert np.array_equal(rebuilt.values.astype(np.float32), grid.values.astype(np.float32))
+    np.testing.assert_allclose(rebuilt.values.astype(np.float32), grid.values, rtol=0.0, atol=CROSS_MACHINE)
+    assert grid_mismatch(rebuilt, anatomy) <= GRID_ERROR
+
+
+def test_a_cache_whose_samples_no_longer_match_the_meshes_is_rebuilt_not_used(
+    anatomy, rebuilt, tmp_path, user_cache, monkeypatch
+):
+    """A cache with the right key but free-space samples 0.5 mm off (meshes changed, version not bumped)."""
+    shipped = default_grid()
+    stale = DistanceGrid(shipped.origin, shipped.spacing, shipped.values + 0.0005 * (shipped.values > 0), None)
+    stale_path = tmp_path / "stale.npz"
+    save_grid(stale, grid_key(anatomy.seed), stale_path)
+    builds = []
+
+    def counted_build(_cls, *args, **kwargs):
+        builds.append(args)
+        return rebuilt
+
+    monkeypatch.setattr(DistanceGrid, "build", classmethod(counted_build))
+    said = []
+    grid = load_grid(anatomy, stale_path, say=said.append)
+    assert len(builds) == 1
+    assert grid is rebuilt
+    assert "0.500 mm off" in said[0] and "rebuilding" in said[0]
+    assert "cached in" in said[1] and list(user_cache.glob("distance_grid_seed0_*.npz"))
+    # the next start refuses the stale file again but takes the user cache: no second build
+    said.clear()
+    again = load_grid(anatomy, stale_path, say=said.append)
+    assert len(builds) == 1 and len(said) == 1 and "rebuilding" in said[0]
+    np.testing.assert_array_equal(again.values, rebuilt.values.astype(np.float32))
+
+
+def test_a_grid_of_other_meshes_fails_the_check(anatomy):
+    assert grid_mismatch(default_grid(), build_anatomy(1)) > GRID_ERROR
+
+
+def test_the_checks_distance_is_the_exact_one():
+    """256 nearest centroids against a brute-force search over every boundary triangle."""
+    anatomy = build_anatomy(0)
+    triangles = anatomy.boundary_triangles()
+    grid = default_grid()
+    values = grid.values.ravel()
+    free = np.flatnonzero((values > 0) & (values < distance_grid.CHECK_BAND))
+    points = grid.node_positions()[np.random.default_rng(7).choice(free, 12, replace=False)]
+    brute = np.empty(len(points))
+    for i, p in enumerate(points):
+        repeated = np.broadcast_to(p, (len(triangles), 3))
+        closest = closest_points_on_triangles(repeated, triangles[:, 0], triangles[:, 1], triangles[:, 2])
+        brute[i] = np.linalg.norm(repeated - closest, axis=1).min()
+    # the same triangle found: equal up to the rounding of one closest-point computation
+    np.testing.assert_allclose(unsigned_distance(anatomy, points, CHECK_CANDIDATES), brute, rtol=0, atol=1e-15)
 
 
 def test_grid_against_exact_distances(anatomy):

@@ -1,6 +1,7 @@
 """The PUMA 560 model against Corke's toolbox, an independent DH derivation and pinocchio identities."""
 
 import json
+import re
 from pathlib import Path
 
 import dh_dynamics as dh
@@ -150,14 +151,52 @@ def test_bad_inputs_name_the_value(robot):
         puma560(tool=None).perturbed(0.1, payload_mass=1.0)
 
 
-def test_assets_rebuild_byte_for_byte(tmp_path):
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e-?\d+)?")
+
+
+def assert_same_urdf(committed: str, rebuilt: str, name: str) -> None:
+    """Same text but for the numbers, which agree to the rounding of their few operations.
+
+    Each number is a parameter or a handful of IEEE operations on parameters (a product, a
+    radians(), a rotation's angles); libm and numpy's SIMD loops may round each at most one unit
+    in the last place differently on another CPU: 4 u relative (u = 1.1e-16), and 1e-15 absolute
+    for the zeros a rotation's rounding leaves.
+    """
+    assert NUMBER.sub("#", committed) == NUMBER.sub("#", rebuilt), f"{name}: the text differs from its generator"
+    ours = np.array([float(x) for x in NUMBER.findall(rebuilt)])
+    theirs = np.array([float(x) for x in NUMBER.findall(committed)])
+    np.testing.assert_allclose(ours, theirs, rtol=4 * np.finfo(float).eps / 2, atol=1e-15, err_msg=name)
+
+
+def stl_records(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 12) float32 normals and vertices and (n,) attribute words of a binary STL."""
+    count = int(np.frombuffer(data, np.uint32, 1, 80)[0])
+    records = np.frombuffer(data, np.dtype([("floats", "<f4", 12), ("attribute", "<u2")]), count, 84)
+    assert len(data) == 84 + 50 * count
+    return records["floats"], records["attribute"]
+
+
+def test_assets_rebuild_to_the_rounding_of_their_arithmetic(tmp_path):
+    """The committed URDFs and meshes are what their generator writes on this machine.
+
+    The STL files hold float32: the generator's doubles, equal on every machine up to a few units
+    in the last place of a double, round to float32 values at most one float32 step apart, so each
+    mesh is compared to one float32 ulp at its largest coordinate.
+    """
     from telemanip.model.urdf_builder import build_assets
 
     written = build_assets(tmp_path)
     assert len(written) >= 11
     for path in written:
         committed = ASSET_DIR / path.relative_to(tmp_path)
-        assert committed.read_bytes() == path.read_bytes(), f"{committed} differs from its generator"
+        if path.suffix == ".urdf":
+            assert_same_urdf(committed.read_text(), path.read_text(), committed.name)
+            continue
+        theirs, their_attributes = stl_records(committed.read_bytes())
+        ours, our_attributes = stl_records(path.read_bytes())
+        assert ours.shape == theirs.shape and np.array_equal(our_attributes, their_attributes), committed.name
+        step = float(np.spacing(np.abs(theirs).max()))
+        np.testing.assert_allclose(ours, theirs, rtol=0.0, atol=step, err_msg=committed.name)
 
 
 def test_visual_meshes_load_with_pinocchio():
