@@ -3,10 +3,10 @@
 viser's shared GUI shows the same widget, enabled or not, to every page. Each page gets
 its own copy of the settings panel instead, so a watcher's copy can be disabled while the
 holder's is live. The app keeps the values in use and shows them in every copy; the
-panel only forwards what its page does (:class:`app.telemanip_app.TelemanipApp` decides).
+panel only forwards what its page does (:class:`telemanip_app.telemanip_app.TelemanipApp` decides).
 
 Layout, top to bottom, for a 1280 x 800 window: the control strip (who holds control,
-*Take control*), the shared status and the chart tabs (see :mod:`app.live_plots`), a note
+*Take control*), the shared status and the chart tabs (see :mod:`telemanip_app.live_plots`), a note
 line for refusals, then the settings in tabs: Master, Law, Plant, Run, View (endoscope view,
 optics, camera-frame mapping, scope roll), Patient (virtual fixture, telesurgery latency)
 and Task (the camera-navigation task).
@@ -18,15 +18,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import viser
 
-from app.number_field import NumberField
-from app.session_log_download import HINT as SESSION_LOG_HINT
-from app.session_log_download import LABEL as SESSION_LOG_LABEL
 from telemanip.controllers import CONTROLLERS
 from telemanip.sim import DISTURBANCE_KINDS, SERVO_PROFILES
 from telemanip.teleop import SCENARIOS
+from telemanip_app.number_field import NumberField
+from telemanip_app.session_log_download import HINT as SESSION_LOG_HINT
+from telemanip_app.session_log_download import LABEL as SESSION_LOG_LABEL
 
 if TYPE_CHECKING:
-    from app.telemanip_app import TelemanipApp
+    from telemanip_app.telemanip_app import TelemanipApp
 
 #: Shown under the control strip until the page's first drag.
 HINT = (

@@ -3,7 +3,7 @@
 import signal
 import threading
 
-from app.telemanip_app import TelemanipApp
+from telemanip_app.telemanip_app import TelemanipApp
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080) -> int:

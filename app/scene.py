@@ -10,8 +10,8 @@ import numpy as np
 import pinocchio as pin
 import viser
 
-from app.environment import operating_room
 from telemanip.model import Robot, RobotVisuals, Trocar, quaternion_wxyz
+from telemanip_app.environment import operating_room
 
 #: Shaft colours as the RCM error passes 1 mm and 2 mm.
 SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED = (60, 190, 90), (240, 170, 30), (220, 50, 40)

@@ -3,7 +3,7 @@
 The log is produced in memory (no server paths): the session's ``session_log()`` returns
 the MCAP bytes (in a :class:`telemanip.teleop.RemoteSession` the engine process builds
 them), and ``client.send_file_download`` sends them. Only the control holder's button
-works (:class:`app.telemanip_app.TelemanipApp` checks).
+works (:class:`telemanip_app.telemanip_app.TelemanipApp` checks).
 """
 
 import time

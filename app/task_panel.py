@@ -6,14 +6,14 @@ headless at 100 Hz. The fixture and limit hits come from the state's acting limi
 
 One task runs for the whole app (there is one arm); each page's *Task* tab shows
 :attr:`TaskPanel.text` (the app copies it there) and only the holder's *Start task* button
-works (:class:`app.telemanip_app.TelemanipApp` decides).
+works (:class:`telemanip_app.telemanip_app.TelemanipApp` decides).
 """
 
 import numpy as np
 
-from app.anatomy_view import AnatomyView
 from telemanip.model import EndoscopeCamera, Robot, Trocar
 from telemanip.teleop import CameraNavigationTask, Patient
+from telemanip_app.anatomy_view import AnatomyView
 
 #: The line before the first start.
 IDLE_TEXT = (

@@ -31,21 +31,21 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
-from app.access import AccessToken
-from app.anatomy_view import AnatomyView
-from app.console_panel import ConsolePanel
-from app.control_lock import ControlLock
-from app.event_log import coalesce
-from app.heap import configure_heap, release_free_heap
-from app.live_plots import LivePlots
-from app.scene import ArmScene
-from app.session_log_download import send_session_log
-from app.task_panel import TaskPanel
-from app.telesurgery_display import DelayedDisplay
 from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.sim import DEFAULT_AMPLITUDE, LinkSettings
 from telemanip.teleop import PatientSession, RemoteSession, TeleopSession, default_patient, parse_path_csv
+from telemanip_app.access import AccessToken
+from telemanip_app.anatomy_view import AnatomyView
+from telemanip_app.console_panel import ConsolePanel
+from telemanip_app.control_lock import ControlLock
+from telemanip_app.event_log import coalesce
+from telemanip_app.heap import configure_heap, release_free_heap
+from telemanip_app.live_plots import LivePlots
+from telemanip_app.scene import ArmScene
+from telemanip_app.session_log_download import send_session_log
+from telemanip_app.task_panel import TaskPanel
+from telemanip_app.telesurgery_display import DelayedDisplay
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -53,7 +53,7 @@ DISPLAY_HZ = 30.0
 #: GIL switch interval while the app runs [s] (see :meth:`TelemanipApp.start`).
 SWITCH_INTERVAL_S = 2e-4
 
-#: How often the display loop hands freed heap back to the OS [s] (see :mod:`app.heap`).
+#: How often the display loop hands freed heap back to the OS [s] (see :mod:`telemanip_app.heap`).
 HEAP_TRIM_PERIOD_S = 10.0
 
 #: Largest upload the app reads [bytes]; larger files are refused before any parsing.

@@ -10,6 +10,7 @@ import math
 import os
 import sys
 import tempfile
+from importlib import metadata
 from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS
@@ -104,9 +105,18 @@ def servo_from(args: argparse.Namespace, substeps: int | None = None) -> ServoCo
     )
 
 
+def _installed_version() -> str:
+    """The version of the installed distribution (pyproject.toml's), or 'unknown' when run uninstalled."""
+    try:
+        return metadata.version("telemanip")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``telemanip`` command."""
     parser = _Parser(prog="telemanip", description="PUMA 560 endoscope telemanipulator simulator")
+    parser.add_argument("--version", action="version", version=f"telemanip {_installed_version()}")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
     run = commands.add_parser("run", help="run one headless experiment and print its metrics")
     run.add_argument("--controller", default="pd_ctc", help=f"control law: {', '.join(CONTROLLERS)} (default pd_ctc)")
@@ -578,7 +588,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             return run_command(args)
         if args.command == "serve":
-            from app.main import serve  # the viewer is imported only by this command
+            from telemanip_app.main import serve  # the viewer is imported only by this command
 
             return serve(args.host, args.port)
         if args.command == "sweep":

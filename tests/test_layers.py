@@ -27,17 +27,23 @@ RANKS = {
 }
 
 
+#: The repository's app/ folder is installed as this package (pyproject.toml's package-dir).
+APP_PACKAGE = "telemanip_app"
+
+
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
+    if parts[0] == "app":
+        parts[0] = APP_PACKAGE
     return ".".join(parts)
 
 
 def group_of(module: str) -> str | None:
     """The layer a module belongs to, or None for the package root and foreign modules."""
     parts = module.split(".")
-    if parts[0] == "app":
+    if parts[0] == APP_PACKAGE:
         return "app"
     if parts[0] != "telemanip" or len(parts) < 2:
         return None
@@ -93,6 +99,17 @@ def test_every_module_is_in_a_layer():
     assert strays == [], f"modules outside every layer: {strays}"
 
 
+def test_nothing_imports_the_app_by_the_folders_generic_name():
+    # `app` is only the repository's folder name; installed, it is telemanip_app
+    generic = [
+        f"{module_name(path)}:{line} imports {target}"
+        for path in sources()
+        for target, _, line, _ in imports_of(path)
+        if target == "app" or target.startswith("app.")
+    ]
+    assert generic == []
+
+
 def test_no_import_runs_up_a_layer():
     bad = [line for path in sources() for line in upward_imports(module_name(path), imports_of(path))]
     assert bad == []
@@ -104,7 +121,7 @@ def test_no_import_runs_up_a_layer():
         ("telemanip.model.fake", "from telemanip.loop import Simulation", ["model -> loop"]),
         ("telemanip.sim.fake", "from telemanip.controllers import base", ["sim -> controllers"]),
         ("telemanip.teleop.fake", "def f():\n    from telemanip.studies import compare", ["teleop -> studies"]),
-        ("telemanip.cli", "import app.main", ["cli -> app"]),
+        ("telemanip.cli", "import telemanip_app.main", ["cli -> app"]),
         ("telemanip.sim.fake", "from ..model import robot\nfrom . import plant", []),
         ("telemanip.model.fake", "from ..sim import plant", ["model -> sim"]),
     ],

@@ -36,7 +36,7 @@ def main() -> None:
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
-    from app.telemanip_app import TelemanipApp
+    from telemanip_app.telemanip_app import TelemanipApp
 
     app = TelemanipApp(port=0)
     app.start()

@@ -67,7 +67,7 @@ def main() -> None:
         if os.environ.get("RELOAD_PROBE_REFERRERS"):
             import gc
 
-            from app.console_panel import ConsolePanel
+            from telemanip_app.console_panel import ConsolePanel
 
             panels = [o for o in gc.get_objects() if isinstance(o, ConsolePanel)]
             live = set(app.panels.values())

@@ -130,9 +130,9 @@ def start_app_and_pages(trace_frames: int | None = None):
         trace_frames: start tracemalloc first, keeping this many frames per trace (None: do not).
 
     Returns:
-        The running :class:`app.telemanip_app.TelemanipApp` and its :class:`Pages`.
+        The running :class:`telemanip_app.telemanip_app.TelemanipApp` and its :class:`Pages`.
     """
-    from app.telemanip_app import TelemanipApp
+    from telemanip_app.telemanip_app import TelemanipApp
 
     if trace_frames:
         tracemalloc.start(trace_frames)

@@ -29,10 +29,10 @@ from scipy.spatial import cKDTree
 
 from telemanip.errors import ConfigurationError
 from telemanip.model.anatomy import SPHERE_SUBDIVISIONS, Anatomy, build_anatomy
-from telemanip.model.robot import ASSET_DIR
+from telemanip.model.asset_files import ASSET_ROOT, is_source_checkout
 
 #: The cached grid of the default anatomy (seed 0); ``python -m telemanip.model.distance_grid`` rebuilds it.
-CACHE_PATH = ASSET_DIR.parent / "anatomy" / "distance_grid_seed0.npz"
+CACHE_PATH = ASSET_ROOT / "anatomy" / "distance_grid_seed0.npz"
 
 #: Bound on how much the grid over-states the distance to tissue in the free space, within 12 mm
 #: of a surface [m]. Measured: 0.12 mm at most over 4000 random free points against trimesh's
@@ -396,8 +396,7 @@ def default_grid() -> DistanceGrid:
 if __name__ == "__main__":
     anatomy = build_anatomy(0)
     grid = DistanceGrid.build(anatomy)
-    save_grid(grid, grid_key(anatomy.seed))
-    print(
-        f"wrote {CACHE_PATH}: {grid.shape} samples, {grid.spacing * 1e3:g} mm apart, "
-        f"built in {grid.build_seconds:.1f} s"
-    )
+    # the shipped cache is rewritten only in a checkout; an installed package is never written to
+    target = CACHE_PATH if is_source_checkout(ASSET_ROOT) else user_cache_path(0)
+    save_grid(grid, grid_key(anatomy.seed), target)
+    print(f"wrote {target}: {grid.shape} samples, {grid.spacing * 1e3:g} mm apart, built in {grid.build_seconds:.1f} s")

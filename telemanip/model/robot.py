@@ -1,7 +1,7 @@
 """The PUMA 560 robot model: pinocchio dynamics plus drive armature and friction.
 
-``puma560()`` loads ``assets/puma560/puma560.urdf`` with pinocchio, adds the reflected
-motor inertia (as pinocchio armature, so ``crba``, ``rnea`` and ``aba`` all see it),
+``puma560()`` loads ``puma560/puma560.urdf`` of the package data (:mod:`telemanip.model.asset_files`)
+with pinocchio, adds the reflected motor inertia (as pinocchio armature, so ``crba``, ``rnea`` and ``aba`` all see it),
 and optionally the endoscope. Friction is not a pinocchio concept and is added here.
 
 Example:
@@ -12,17 +12,17 @@ Example:
 
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from telemanip.errors import ConfigurationError
 from telemanip.model import puma560_parameters as P
+from telemanip.model.asset_files import ASSET_ROOT
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
 
-ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "puma560"
+ASSET_DIR = ASSET_ROOT / "puma560"
 URDF_PATH = ASSET_DIR / "puma560.urdf"
 DRIVE_PATH = ASSET_DIR / "drive.json"
 

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from telemanip.model import puma560_parameters as P
+from telemanip.model.asset_files import ASSET_ROOT
 from telemanip.model.endoscope import Endoscope
 from telemanip.model.meshes import link_meshes
 
-ASSET_DIR = Path(__file__).resolve().parents[2] / "assets" / "puma560"
+ASSET_DIR = ASSET_ROOT / "puma560"
 ARM_URDF = "puma560.urdf"
 ENDOSCOPE_URDF = "puma560_endoscope.urdf"
 DRIVE_FILE = "drive.json"

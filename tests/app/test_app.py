@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 import viser
 
-from app.event_log import coalesce
-from app.number_field import format_values, parse_values
-from app.scene import shaft_color
-from app.telemanip_app import TelemanipApp
 from telemanip.errors import ConfigurationError
 from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyEvent
+from telemanip_app.event_log import coalesce
+from telemanip_app.number_field import format_values, parse_values
+from telemanip_app.scene import shaft_color
+from telemanip_app.telemanip_app import TelemanipApp
 
 HOLDER, WATCHER = 11, 22
 
@@ -317,7 +317,7 @@ def test_endoscope_camera_looks_along_the_shaft(app):
 
 
 def test_beyond_loopback_take_control_needs_the_token(app):
-    from app.access import AccessToken, is_loopback
+    from telemanip_app.access import AccessToken, is_loopback
 
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.4")

@@ -38,8 +38,8 @@ def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.02):
 
 @pytest.fixture(scope="module")
 def app():
-    from app.telemanip_app import TelemanipApp
     from telemanip.teleop.engine_process import RemoteSession
+    from telemanip_app.telemanip_app import TelemanipApp
 
     application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
     application.start()
@@ -54,8 +54,8 @@ def fresh_app(app):
     The module's engine is paused meanwhile: two engines take 1.3 of the machine's 2 cores
     (measured), which left the software-rendered page a frame every few seconds.
     """
-    from app.telemanip_app import TelemanipApp
     from telemanip.teleop.engine_process import RemoteSession
+    from telemanip_app.telemanip_app import TelemanipApp
 
     app.session.pause()
     application = TelemanipApp(session=RemoteSession(), port=0)

@@ -17,7 +17,7 @@ def test_glibc_takes_the_arena_count_and_the_fixed_mmap_threshold():
         """
         import sys
         sys.path.insert(0, sys.argv[1])
-        from app.heap import configure_heap, release_free_heap
+        from telemanip_app.heap import configure_heap, release_free_heap
 
         first, second = configure_heap(), configure_heap()
         release_free_heap()

@@ -7,8 +7,8 @@ import numpy as np
 from test_app import HOLDER, WATCHER, FakePage, fire, take, type_and_enter
 from waiting import wait_until
 
-from app.telemanip_app import TelemanipApp
 from telemanip.teleop.engine_process import RemoteSession
+from telemanip_app.telemanip_app import TelemanipApp
 
 
 def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be_retaken():
