@@ -13,7 +13,7 @@ and Task (the camera-navigation task).
 """
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import viser
@@ -25,8 +25,34 @@ from telemanip_app.number_field import NumberField
 from telemanip_app.session_log_download import HINT as SESSION_LOG_HINT
 from telemanip_app.session_log_download import LABEL as SESSION_LOG_LABEL
 
-if TYPE_CHECKING:
-    from telemanip_app.telemanip_app import TelemanipApp
+
+class PanelCallbacks(Protocol):
+    """What a panel forwards its page's events to (the app: :class:`telemanip_app.telemanip_app.TelemanipApp`).
+
+    Each receives the panel the event came from; the app decides what the event may do.
+    """
+
+    def on_take(self, panel: "ConsolePanel", event) -> None:
+        """*Take control* pressed."""
+
+    def on_release(self, panel: "ConsolePanel", event) -> None:
+        """*Release control* pressed."""
+
+    def on_upload(self, panel: "ConsolePanel", event) -> None:
+        """A master path uploaded."""
+
+    def on_view(self, panel: "ConsolePanel", event) -> None:
+        """The endoscope view or its optics changed."""
+
+    def on_input(self, panel: "ConsolePanel", key: str, event) -> None:
+        """A setting changed."""
+
+    def on_button(self, panel: "ConsolePanel", key: str, event) -> None:
+        """A button pressed."""
+
+    def on_number(self, panel: "ConsolePanel", key: str, event, values) -> None:
+        """A number field submitted."""
+
 
 #: Shown under the control strip until the page's first drag.
 HINT = (
@@ -59,7 +85,7 @@ class ConsolePanel:
 
     def __init__(
         self,
-        app: "TelemanipApp",
+        app: PanelCallbacks,
         client: viser.ClientHandle,
         values: dict,
         gains: dict[str, np.ndarray],

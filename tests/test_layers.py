@@ -54,6 +54,10 @@ def imported_modules(source: str, module: str, is_package: bool = False) -> list
     """(module, names, line, at_top_level) of every import in a source text, relative ones resolved."""
     tree = ast.parse(source)
     top_level = {id(node) for node in tree.body}
+    # imports for type checking only still tie the modules together: a cycle through them is a cycle
+    for node in tree.body:
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING"):
+            top_level |= {id(child) for child in node.body}
     package = module if is_package else module.rpartition(".")[0]
     found = []
     for node in ast.walk(tree):
@@ -180,3 +184,31 @@ def test_app_imports_only_public_names(path):
         if exported is not None:
             private += [f"line {line}: {target}.{n} is not in __all__" for n in names if n not in exported]
     assert private == []
+
+
+#: The ``batch_*.py`` modules that still stand beside the module of their one-trial form (issue 21
+#: takes them out one by one; ``batch_dynamics`` and ``batch_kinematics`` are the batched forms of
+#: Robot's dynamics and the tip kinematics). The laws have none: each law is one class, for one trial
+#: or a batch. This list may only shrink: a new batched form goes into the module it batches.
+KNOWN_BATCH_MODULES = {
+    "telemanip/loop/batch_simulation.py",
+    "telemanip/model/batch_dynamics.py",
+    "telemanip/model/batch_signals.py",
+    "telemanip/sim/batch_disturbance.py",
+    "telemanip/sim/batch_kinematics.py",
+    "telemanip/sim/batch_metrics.py",
+    "telemanip/sim/batch_plant.py",
+    "telemanip/sim/batch_reference.py",
+    "telemanip/studies/batch_bench.py",
+    "telemanip/studies/batch_experiment.py",
+}
+
+
+def batch_modules() -> set[str]:
+    """Every ``batch_*.py`` of the library, as a path from the root."""
+    return {str(path.relative_to(ROOT)) for path in (ROOT / "telemanip").rglob("batch_*.py")}
+
+
+def test_no_new_batch_twin_of_a_module():
+    assert batch_modules() - KNOWN_BATCH_MODULES == set(), "write the batched form in the module itself, not beside it"
+    assert KNOWN_BATCH_MODULES - batch_modules() == set(), "a batch module is gone: take it off KNOWN_BATCH_MODULES"

@@ -1,4 +1,9 @@
-"""Control laws, by name. ``CONTROLLERS`` is what the CLI and the app offer."""
+"""Control laws, by name. ``CONTROLLERS`` is what the CLI and the app offer.
+
+Every law runs one trial or a batch of trials (:class:`Controller`, :func:`batch_controller`).
+"""
+
+from collections.abc import Sequence
 
 from telemanip.controllers.afsmc_ctc import AdaptiveFuzzySlidingComputedTorque
 from telemanip.controllers.base import ComputedTorqueController, Controller, Gain
@@ -8,6 +13,7 @@ from telemanip.controllers.pd_gravity import PDGravity
 from telemanip.controllers.slotine_li import SlotineLiAdaptive
 from telemanip.controllers.smc_ctc import SlidingModeComputedTorque
 from telemanip.errors import ConfigurationError
+from telemanip.model.batch_dynamics import BatchDynamics
 from telemanip.model.robot import Robot
 
 #: Registered laws in the order the CLI and the app list them.
@@ -43,6 +49,22 @@ def make_controller(name: str, model: Robot, dt: float = 1e-3, **gains: float) -
     return cls(model, dt=dt, **gains)
 
 
+def batch_controller(controllers: Sequence[Controller], dynamics: BatchDynamics | None = None) -> Controller:
+    """One controller running N single-trial controllers of one law, one trial each (:meth:`Controller.batch`).
+
+    Args:
+        controllers: the single controllers, all of one law.
+        dynamics: the batch's nominal dynamics; built from the first controller's model if None.
+
+    Raises:
+        ConfigurationError: no controllers, mixed laws or control periods.
+    """
+    controllers = list(controllers)
+    if not controllers:
+        raise ConfigurationError("a batched law needs at least one controller")
+    return type(controllers[0]).batch(controllers, dynamics)
+
+
 __all__ = [
     "CONTROLLERS",
     "AdaptiveFuzzySlidingComputedTorque",
@@ -54,5 +76,6 @@ __all__ = [
     "PDGravity",
     "SlidingModeComputedTorque",
     "SlotineLiAdaptive",
+    "batch_controller",
     "make_controller",
 ]

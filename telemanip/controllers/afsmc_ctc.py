@@ -38,12 +38,7 @@ when the ideal parameters lie inside them.
 import numpy as np
 
 from telemanip.controllers.base import Gain
-from telemanip.controllers.fuzzy.basis import (
-    NormalisedGaussianBasis,
-    sum_of_terms,
-    symmetric_centres,
-    widths_from_spacing,
-)
+from telemanip.controllers.fuzzy.basis import normalised_gaussian_terms, symmetric_centres, widths_from_spacing
 from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, saturation
 from telemanip.controllers.tuning import adaptation_gain, boundary_layer, coulomb_adaptation_gain, switching_gain
 from telemanip.model.signals import JointReference, Measurement
@@ -59,7 +54,12 @@ VELOCITY_CENTRES = symmetric_centres(scale=0.005, ratio=3.0, count=5)
 
 
 class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
-    """AFSMC-CTC: sliding computed torque plus an adaptive fuzzy estimate of the unmodelled torque."""
+    """AFSMC-CTC: sliding computed torque plus an adaptive fuzzy estimate of the unmodelled torque.
+
+    Attributes:
+        theta: fuzzy weights [N m], terms first: (terms, 6), or (terms, 6, N) for a batch.
+        coulomb: learned Coulomb levels [N m], (6,) or (6, N).
+    """
 
     name = "afsmc_ctc"
     gains_spec = (
@@ -75,36 +75,41 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         ),
     )
 
-    def __init__(self, model, **gains) -> None:
-        centres = np.tile(VELOCITY_CENTRES, (model.nq, 1))
-        self.basis = NormalisedGaussianBasis([centres], [widths_from_spacing(centres)])
-        super().__init__(model, **gains)
+    def __init__(self, model, dt: float = 1e-3, **kwargs) -> None:
+        super().__init__(model, dt=dt, **kwargs)
+
+    @property
+    def terms(self) -> int:
+        """Fuzzy sets of each joint's velocity partition."""
+        return len(VELOCITY_CENTRES)
 
     def reset(self) -> None:
         """Forget the learned fuzzy weights and Coulomb levels (both 0)."""
         super().reset()
-        self.theta = np.zeros((6, self.basis.size))
-        self.coulomb = np.zeros(6)
-        self._last_f = np.zeros(6)
-        self._compensation = np.zeros(6)
+        # the partition, terms first: (terms, 6), or (terms, 6, 1) to broadcast over a batch's trials
+        centres = np.tile(VELOCITY_CENTRES[:, None], (1, 6)).reshape((self.terms, 6) + (1,) * (len(self.shape) - 1))
+        self._basis = (centres, 0.5 / widths_from_spacing(centres.T).T ** 2)
+        self.theta = self.zeros(self.terms)
+        self.coulomb = self.zeros()
+        self._last_f = self.zeros()
+        self._compensation = self.zeros()
 
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         g = self.gains
         sv = self.surface(measurement, reference)
-        xi = self.basis(reference.qd)
+        xi = normalised_gaussian_terms(reference.qd, *self._basis)
         direction = np.tanh(reference.qd / g["coulomb_smoothing"])
-        f_hat = sum_of_terms(self.theta * xi) + self.coulomb * direction  # in the batched law's order
-        tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
-        robust = g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi"))
-        compensation = robust + f_hat
+        f_hat = (self.theta * xi).sum(axis=0) + self.coulomb * direction
+        tau = self.rnea(measurement.q, measurement.qd, sv.qdd_r) + g["K_D"] * sv.s
+        compensation = g["W"] * saturation(sv.s, g["phi"], self.slope_of("phi")) + f_hat
         tau += compensation
         self._compensation = compensation
         # adaptation over the step that follows (explicit Euler), then projection onto the box
-        self.theta += (self.dt * g["Gamma"] * sv.s)[:, None] * xi
+        self.theta += (self.dt * g["Gamma"] * sv.s) * xi
         self.coulomb += self.dt * g["gamma_coulomb"] * sv.s * direction
-        np.minimum(self.coulomb, g["theta_max"], out=self.coulomb)  # projection onto [0, theta_max]
+        bound = g["theta_max"]
+        np.minimum(self.coulomb, bound, out=self.coulomb)  # projection onto [0, theta_max]
         np.maximum(self.coulomb, 0.0, out=self.coulomb)
-        bound = g["theta_max"][:, None]
         np.minimum(self.theta, bound, out=self.theta)
         np.maximum(self.theta, -bound, out=self.theta)
         self._last_f = f_hat
@@ -120,5 +125,5 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
         return {
             "s": self._last_s.copy(),
             "fuzzy_torque": self._last_f.copy(),
-            "theta_norm": np.linalg.norm(self.theta, axis=1),
+            "theta_norm": np.linalg.norm(self.theta, axis=0),
         }

@@ -2,11 +2,21 @@
 
 A controller sees only what a real one sees: the measured joints, the reference and
 its own *nominal* robot model. It never sees the plant's true parameters.
+
+One law, one equation, for one trial or many: a controller built for one trial works
+on (6,) arrays; one built for N trials (``trials=N``, or :meth:`Controller.batch` of N
+single controllers) on (6, N) arrays, one column per trial, each trial with its own
+gains (a column of each (6, N) gain). The law's ``__call__`` is written once, in
+elementwise numpy that reads the same for both shapes, and reaches the nominal model
+through :meth:`Controller.rnea` and :meth:`Controller.gravity`: pinocchio's ``rnea`` on
+a single trial, ``rneaInParallel`` on a batch
+(:class:`~telemanip.model.batch_dynamics.BatchDynamics`), with the same bits per trial.
 """
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Self
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +24,7 @@ import pinocchio as pin
 from telemanip.controllers.estimators.base import VelocityEstimator
 from telemanip.controllers.tuning import OBSERVER_BANDWIDTH
 from telemanip.errors import ConfigurationError
+from telemanip.model.batch_dynamics import BatchDynamics
 from telemanip.model.robot import Robot
 from telemanip.model.signals import JointReference, Measurement
 
@@ -38,30 +49,44 @@ class Gain:
     unit: str
     description: str
 
-    def validate(self, value: float | np.ndarray) -> np.ndarray:
-        """The gain as a (6,) array, or a ConfigurationError naming the bad value."""
+    def validate(self, value: float | np.ndarray, trials: int | None = None) -> np.ndarray:
+        """The gain as a (6,) array (or (6, trials), column-major, for a batch), or a ConfigurationError.
+
+        Args:
+            value: one number, six per-joint numbers, or for a batch a (6, trials) array.
+            trials: None for one trial; else the batch's size, which one or six numbers are spread over.
+        """
         array = np.asarray(value, float)
         if array.ndim == 0:
             array = np.full(6, float(array))
-        if array.shape != (6,):
-            raise ConfigurationError(f"gain {self.name} must be one or six numbers, got {value!r}")
+        shapes = [(6,)] if trials is None else [(6,), (6, trials)]
+        if array.shape not in shapes:
+            wanted = "one or six numbers" if trials is None else f"one, six or 6 x {trials} numbers"
+            raise ConfigurationError(f"gain {self.name} must be {wanted}, got {value!r}")
         bad = ~np.isfinite(array) | (array < self.low) | (array > self.high)
         if np.any(bad):
-            j = int(np.argmax(bad))
+            where = np.unravel_index(int(np.argmax(bad)), bad.shape)
+            trial = f" of trial {int(where[1])}" if array.ndim == 2 else ""
             raise ConfigurationError(
-                f"gain {self.name} = {float(array[j])!r} {self.unit} at joint {j + 1} "
+                f"gain {self.name} = {float(array[where])!r} {self.unit} at joint {int(where[0]) + 1}{trial} "
                 f"is outside [{self.low:g}, {self.high:g}]"
             )
+        if trials is not None:
+            array = np.asfortranarray(np.broadcast_to(array.reshape(6, -1), (6, trials)))
         return array
 
 
 class Controller(ABC):
-    """A joint-torque control law.
+    """A joint-torque control law, for one trial or for a batch of trials.
 
     Args:
         model: the controller's nominal robot model.
         dt: control period [s] (laws with internal dynamics integrate over it).
+        trials: None for one trial ((6,) arrays); N for a batch ((6, N) arrays).
+        dynamics: a batch's nominal dynamics (shared with the batch's observer); built from
+            ``model`` if None. Only for a batch.
         **gains: values for the gains in :attr:`gains_spec`; omitted ones take their default.
+            A batch's gains may be (6, N), one column per trial.
     """
 
     name: ClassVar[str] = ""
@@ -72,13 +97,28 @@ class Controller(ABC):
     #: The loop's velocity estimator (set by the loop; None in the ideal loop): a law may read its state.
     estimator: "VelocityEstimator | None" = None
 
-    def __init__(self, model: Robot, dt: float = 1e-3, **gains: float | np.ndarray) -> None:
+    def __init__(
+        self,
+        model: Robot,
+        dt: float = 1e-3,
+        *,
+        trials: int | None = None,
+        dynamics: BatchDynamics | None = None,
+        **gains: float | np.ndarray,
+    ) -> None:
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigurationError(f"control period {dt!r} s must be positive")
+        if trials is not None and not (isinstance(trials, int) and trials >= 1):
+            raise ConfigurationError(f"a batch needs a positive whole number of trials, got {trials!r}")
+        if trials is None and dynamics is not None:
+            raise ConfigurationError("batched dynamics were given to a single-trial controller (set trials)")
         self.model = model
         self.dt = float(dt)
+        self.trials = trials
         self._pin_model = model.model
         self._pin_data = model.model.createData()  # our own workspace, not shared with the plant
+        #: A batch's nominal dynamics (``rneaInParallel``); None for one trial (pinocchio's ``rnea``).
+        self.dynamics = None if trials is None else (dynamics if dynamics is not None else BatchDynamics(model))
         known = {gain.name: gain for gain in self.gains_spec}
         unknown = sorted(set(gains) - set(known))
         if unknown:
@@ -87,14 +127,70 @@ class Controller(ABC):
             )
         self.gains: dict[str, np.ndarray] = {}
         for gain in self.gains_spec:
-            self.gains[gain.name] = gain.validate(gains.get(gain.name, gain.default))
+            self.gains[gain.name] = gain.validate(gains.get(gain.name, gain.default), trials)
         self.reset()
+
+    @classmethod
+    def batch(cls, controllers: Sequence["Controller"], dynamics: BatchDynamics | None = None) -> Self:
+        """One controller running N single-trial controllers of this law, with their gains, one trial each.
+
+        Args:
+            controllers: the single controllers (same law, same control period).
+            dynamics: the batch's nominal dynamics; built from the first controller's model if None.
+
+        Raises:
+            ConfigurationError: no controllers, another law, a batch among them, or another control period.
+        """
+        controllers = list(controllers)
+        if not controllers:
+            raise ConfigurationError("a batched law needs at least one controller")
+        for n, controller in enumerate(controllers):
+            if controller.name != cls.name:
+                raise ConfigurationError(f"trial {n} runs {controller.name!r}; this batch runs {cls.name!r}")
+            if controller.trials is not None:
+                raise ConfigurationError(f"trial {n} is itself a batch of {controller.trials} trials")
+            if controller.dt != controllers[0].dt:
+                raise ConfigurationError(
+                    f"trial {n} has control period {controller.dt!r} s, trial 0 {controllers[0].dt!r} s"
+                )
+        gains = {name: np.column_stack([c.gains[name] for c in controllers]) for name in controllers[0].gains}
+        first = controllers[0]
+        return cls(first.model, first.dt, trials=len(controllers), dynamics=dynamics, **gains)
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Nominal inverse dynamics M_hat(q) a + N_hat(q, v) [N m], armature included, no friction.
+
+        (6,) arrays for one trial, (6, N) for a batch; each trial's torque is the same bits either way.
+        """
+        if self.dynamics is None:
+            return pin.rnea(self._pin_model, self._pin_data, q, v, a)
+        return self.dynamics.rnea(q, v, a)
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Nominal gravity torque g_hat(q) [N m], of this controller's shape."""
+        if self.dynamics is None:
+            return pin.computeGeneralizedGravity(self._pin_model, self._pin_data, q)
+        return self.dynamics.gravity(q)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The shape of this controller's joint arrays: (6,) for one trial, (6, N) for a batch."""
+        return (6,) if self.trials is None else (6, self.trials)
+
+    @property
+    def size(self) -> int:
+        """Trials this controller runs (1 for a single one)."""
+        return 1 if self.trials is None else self.trials
+
+    def zeros(self, *leading: int) -> np.ndarray:
+        """Zeros of this controller's joint shape, after ``leading`` axes (e.g. fuzzy terms)."""
+        return np.zeros(leading + self.shape)
 
     def set_gain(self, name: str, value: float | np.ndarray) -> None:
         """Change one gain while running (validated like the constructor's)."""
         for gain in self.gains_spec:
             if gain.name == name:
-                self.gains[name] = gain.validate(value)
+                self.gains[name] = gain.validate(value, self.trials)
                 return
         raise ConfigurationError(f"{self.name} has no gain {name!r}")
 
@@ -103,7 +199,7 @@ class Controller(ABC):
 
     @abstractmethod
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
-        """Joint torque command [N m] for the measured state and the reference."""
+        """Joint torque command [N m] for the measured state and the reference, of :attr:`shape`."""
 
     @property
     def signals(self) -> dict[str, np.ndarray]:
@@ -124,10 +220,6 @@ class Controller(ABC):
 class ComputedTorqueController(Controller):
     """Base of the computed-torque laws: tau = M_hat(q) qdd_r + N_hat(q, qd) + feedback.
 
-    The model part is evaluated with one ``pin.rnea(q, qd, qdd_r)``, which is
-    ``M_hat qdd_r + N_hat`` without assembling M (DESIGN.md section 7).
+    The model part is one :attr:`rnea` (q, qd, qdd_r), which is ``M_hat qdd_r + N_hat``
+    without assembling M (DESIGN.md section 7).
     """
-
-    def computed_torque(self, q: np.ndarray, qd: np.ndarray, qdd_r: np.ndarray) -> np.ndarray:
-        """Nominal inverse dynamics M_hat(q) qdd_r + N_hat(q, qd) [N m], armature included, no friction."""
-        return pin.rnea(self._pin_model, self._pin_data, q, qd, qdd_r)

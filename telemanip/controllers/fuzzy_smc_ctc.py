@@ -69,18 +69,18 @@ class FuzzySlidingComputedTorque(SlidingSurfaceController):
     #: The tabulated rule base, shared by every instance (it has no gains of its own).
     _surface: LookupSurface | None = None
 
-    def __init__(self, model, dt: float = 1e-3, **gains) -> None:
+    def __init__(self, model, dt: float = 1e-3, **kwargs) -> None:
         if FuzzySlidingComputedTorque._surface is None:
             FuzzySlidingComputedTorque._surface = LookupSurface(sliding_rule_base(), (-1.0, 1.0), (-1.0, 1.0), 81)
-        super().__init__(model, dt=dt, **gains)
+        super().__init__(model, dt=dt, **kwargs)
 
     def reset(self) -> None:
         """Forget the s_dot filter's state."""
         super().reset()
         self._s_prev: np.ndarray | None = None
         self._t_prev = -np.inf
-        self._s_dot = np.zeros(6)
-        self._u = np.zeros(6)
+        self._s_dot = self.zeros()
+        self._u = self.zeros()
 
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         g = self.gains
@@ -88,15 +88,22 @@ class FuzzySlidingComputedTorque(SlidingSurfaceController):
         self._update_rate(sv.s, measurement.t)
         u = self._surface(sv.s / np.maximum(g["phi"], 1e-12), self._s_dot / g["phi_dot"])
         self._u = u
-        tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r)
+        tau = self.rnea(measurement.q, measurement.qd, sv.qdd_r)
         return tau + g["K_D"] * sv.s + g["K"] * u
 
+    def _filter_weight(self, cutoff: np.ndarray) -> np.ndarray:
+        """The s_dot low-pass's weight of a new sample, 1 - exp(-cutoff dt)."""
+        return 1.0 - np.exp(-cutoff * self.dt)
+
     def _update_rate(self, s: np.ndarray, t: float) -> None:
-        """Filtered backward difference of s; restarts from 0 after a gap (e.g. the law was switched out)."""
+        """Filtered backward difference of s; restarts from 0 after a gap (e.g. the law was switched out).
+
+        A batch's trials share the clock, so they restart together.
+        """
         if self._s_prev is None or abs(t - self._t_prev - self.dt) > 0.5 * self.dt:
-            self._s_dot = np.zeros(6)
+            self._s_dot = self.zeros()
         else:
-            alpha = 1.0 - np.exp(-self.gains["derivative_cutoff"] * self.dt)
+            alpha = self.derived("derivative_cutoff", self._filter_weight)
             self._s_dot = self._s_dot + alpha * ((s - self._s_prev) / self.dt - self._s_dot)
         self._s_prev = s
         self._t_prev = t

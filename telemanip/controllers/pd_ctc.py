@@ -26,4 +26,4 @@ class PDComputedTorque(ComputedTorqueController):
         e = reference.q - measurement.q
         e_dot = reference.qd - measurement.qd
         qdd_command = reference.qdd + self.gains["Kv"] * e_dot + self.gains["Kp"] * e
-        return self.computed_torque(measurement.q, measurement.qd, qdd_command)
+        return self.rnea(measurement.q, measurement.qd, qdd_command)

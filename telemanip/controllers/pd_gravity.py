@@ -6,7 +6,6 @@ shared loop shape (``controllers/tuning.py``) on the nominal inertia at home.
 """
 
 import numpy as np
-import pinocchio as pin
 
 from telemanip.controllers.base import Controller, Gain
 from telemanip.controllers.tuning import NOMINAL_INERTIA_AT_HOME, pd_gains
@@ -31,5 +30,4 @@ class PDGravity(Controller):
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         e = reference.q - measurement.q
         e_dot = reference.qd - measurement.qd
-        gravity = pin.computeGeneralizedGravity(self._pin_model, self._pin_data, measurement.q)
-        return self.gains["Kp"] * e + self.gains["Kd"] * e_dot + gravity
+        return self.gains["Kp"] * e + self.gains["Kd"] * e_dot + self.gravity(measurement.q)

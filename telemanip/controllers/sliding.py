@@ -7,6 +7,7 @@ M_hat qdd_r + N_hat; with K_D s in torque units the Lyapunov function
 V = 1/2 s^T M s decreases as V' = -s^T K_D s - (robustness terms) (Slotine & Li).
 """
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -20,20 +21,20 @@ DAMPING_GAIN = Gain("K_D", damping_gain(), 0.0, 1e4, "N m s/rad", "linear feedba
 
 
 class SurfaceState(NamedTuple):
-    """The sliding variables of one control step.
+    """The sliding variables of one control step, of the controller's shape ((6,) or (6, N)).
+
+    (The reference velocity qd_r = qd_d + lambda e is left to the one law that needs it.)
 
     Attributes:
         e: joint error q_d - q [rad].
         e_dot: joint rate error [rad/s].
         s: sliding variable e_dot + lambda e [rad/s].
-        qd_r: reference velocity qd_d + lambda e [rad/s].
         qdd_r: reference acceleration qdd_d + lambda e_dot [rad/s^2].
     """
 
     e: np.ndarray
     e_dot: np.ndarray
     s: np.ndarray
-    qd_r: np.ndarray
     qdd_r: np.ndarray
 
 
@@ -67,22 +68,27 @@ class SlidingSurfaceController(ComputedTorqueController):
         lam = self.gains["lambda"]
         e = reference.q - measurement.q
         e_dot = reference.qd - measurement.qd
-        state = SurfaceState(e, e_dot, e_dot + lam * e, reference.qd + lam * e, reference.qdd + lam * e_dot)
+        state = SurfaceState(e, e_dot, e_dot + lam * e, reference.qdd + lam * e_dot)
         self._last_s = state.s
         return state
 
     def slope_of(self, name: str) -> np.ndarray:
         """:func:`saturation_slope` of the boundary-layer gain ``name``, kept until that gain changes."""
-        phi = self.gains[name]
-        cached = self._slopes.get(name)
-        if cached is None or cached[0] is not phi:
-            cached = (phi, saturation_slope(phi))
-            self._slopes[name] = cached
+        return self.derived(name, saturation_slope)
+
+    def derived(self, name: str, of: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """``of(gain)`` for the gain ``name``, computed once and kept until the gain is set again."""
+        gain = self.gains[name]
+        key = (name, of)
+        cached = self._derived.get(key)
+        if cached is None or cached[0] is not gain:
+            cached = (gain, of(gain))
+            self._derived[key] = cached
         return cached[1]
 
     def reset(self) -> None:
-        self._last_s = np.zeros(6)
-        self._slopes: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._last_s = self.zeros()
+        self._derived: dict[tuple[str, Callable], tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def signals(self) -> dict[str, np.ndarray]:

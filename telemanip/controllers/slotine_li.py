@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.controllers.base import Gain
-from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController
+from telemanip.controllers.sliding import DAMPING_GAIN, LAMBDA_GAIN, SlidingSurfaceController, SurfaceState
 from telemanip.controllers.tuning import adaptation_gain
 from telemanip.model.robot import Robot
 from telemanip.model.signals import JointReference, Measurement
@@ -43,22 +43,24 @@ class SlotineLiAdaptive(SlidingSurfaceController):
         Gain("gamma_friction", adaptation_gain(), 0.0, 1e7, "N m/rad", "adaptation rate of the Coulomb coefficients"),
     )
 
-    def __init__(self, model: Robot, dt: float = 1e-3, **gains) -> None:
+    def __init__(self, model: Robot, dt: float = 1e-3, **kwargs) -> None:
         pin_model = model.model
         self._nominal_theta = np.concatenate(
             [pin_model.inertias[i].toDynamicParameters() for i in range(1, pin_model.njoints)]
             + [np.zeros(2 * pin_model.nv)]
         )
         self._armature = np.array(pin_model.armature)
-        super().__init__(model, dt=dt, **gains)
+        super().__init__(model, dt=dt, **kwargs)
 
     def reset(self) -> None:
-        """Back to the nominal parameters, friction 0."""
+        """Back to the nominal parameters, friction 0: theta is (parameters,), or (parameters, N) for a batch."""
         super().reset()
-        self.theta = self._nominal_theta.copy()
+        self.theta = (
+            self._nominal_theta.copy() if self.trials is None else np.tile(self._nominal_theta[:, None], self.size)
+        )
 
     def regressor(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray, qd_d: np.ndarray):
-        """Y with Y theta = M qdd_r + C(q, qd) qd_r + g + B qd_d + Fc tanh(qd_d / eps), armature excluded."""
+        """One trial's Y: Y theta = M qdd_r + C(q, qd) qd_r + g + B qd_d + Fc tanh(qd_d / eps), armature excluded."""
         m, d, n = self._pin_model, self._pin_data, self._pin_model.nv
         zero = np.zeros(n)
         inertial = pin.computeJointTorqueRegressor(m, d, q, zero, qdd_r).copy()
@@ -72,20 +74,55 @@ class SlotineLiAdaptive(SlidingSurfaceController):
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         g = self.gains
         sv = self.surface(measurement, reference)
-        Y = self.regressor(measurement.q, measurement.qd, sv.qd_r, sv.qdd_r, reference.qd)
-        tau = Y @ self.theta + self._armature * sv.qdd_r + g["K_D"] * sv.s
-        n = self._pin_model.nv
-        rates = np.concatenate([np.repeat(g["gamma_inertial"], 10), g["gamma_friction"] * 1e-3, g["gamma_friction"]])
-        self.theta += self.dt * rates * (Y.T @ sv.s)
-        del n
+        qd_r = reference.qd + g["lambda"] * sv.e
+        rates = np.concatenate(
+            [np.repeat(g["gamma_inertial"], 10, axis=0), g["gamma_friction"] * 1e-3, g["gamma_friction"]]
+        )
+        if self.trials is None:
+            return self._trial(measurement.q, measurement.qd, qd_r, sv, reference.qd, self.theta, g["K_D"], rates)
+        # pinocchio has no batched regressor: the same law, trial by trial (its cost is the regressor's, per
+        # trial). Each trial's vectors are made contiguous: BLAS may round a strided product differently.
+        tau = np.empty(self.shape, order="F")
+        column = np.ascontiguousarray
+        qd_d_all = np.broadcast_to(reference.qd, self.shape)
+        for n in range(self.size):
+            trial = SurfaceState(*(column(x[:, n]) for x in sv))
+            tau[:, n] = self._trial(
+                column(measurement.q[:, n]),
+                column(measurement.qd[:, n]),
+                column(qd_r[:, n]),
+                trial,
+                column(qd_d_all[:, n]),
+                self.theta[:, n],
+                g["K_D"][:, n],
+                column(rates[:, n]),
+            )
+        return tau
+
+    def _trial(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qd_r: np.ndarray,
+        sv: SurfaceState,
+        qd_d: np.ndarray,
+        theta: np.ndarray,
+        K_D: np.ndarray,
+        rates: np.ndarray,
+    ) -> np.ndarray:
+        """One trial's torque [N m]; adapts ``theta`` (a view into the law's) in place over the step that follows."""
+        Y = self.regressor(q, qd, qd_r, sv.qdd_r, qd_d)
+        tau = Y @ theta + self._armature * sv.qdd_r + K_D * sv.s
+        theta += self.dt * rates * (Y.T @ sv.s)
         return tau
 
     @property
     def signals(self) -> dict[str, np.ndarray]:
         n = self._pin_model.nv
-        inertial = self.theta[: 10 * n] - self._nominal_theta[: 10 * n]
+        nominal = self._nominal_theta[: 10 * n].reshape((10 * n,) + (1,) * (self.theta.ndim - 1))
+        inertial = self.theta[: 10 * n] - nominal
         return {
             "s": self._last_s.copy(),
-            "theta_change_norm": np.linalg.norm(inertial.reshape(n, 10), axis=1),
+            "theta_change_norm": np.linalg.norm(inertial.reshape((n, 10) + inertial.shape[1:]), axis=1),
             "coulomb_estimate": self.theta[-n:].copy(),
         }

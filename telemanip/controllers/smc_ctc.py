@@ -30,5 +30,5 @@ class SlidingModeComputedTorque(SlidingSurfaceController):
     def __call__(self, measurement: Measurement, reference: JointReference) -> np.ndarray:
         g = self.gains
         sv = self.surface(measurement, reference)
-        tau = self.computed_torque(measurement.q, measurement.qd, sv.qdd_r)
+        tau = self.rnea(measurement.q, measurement.qd, sv.qdd_r)
         return tau + g["K_D"] * sv.s + g["K"] * saturation(sv.s, g["phi"], self.slope_of("phi"))

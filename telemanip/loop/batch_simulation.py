@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from telemanip.controllers.batch_laws import BatchLaw
+from telemanip.controllers import Controller
 from telemanip.controllers.estimators import VelocityEstimator
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.sim.batch_kinematics import BatchTipKinematics
@@ -34,7 +34,7 @@ class BatchSimulation:
 
     Args:
         plant: the N plants.
-        law: the batched law (one column of gains per trial).
+        law: the law, built for the batch (``trials=N`` or :meth:`Controller.batch`; one column of gains per trial).
         reference: the N references.
         kinematics: vectorised tip kinematics of the nominal robot (for the metrics).
         servo: the servo loop around ``plant``; None: the ideal loop (sensors read, torque at once).
@@ -45,12 +45,14 @@ class BatchSimulation:
     def __init__(
         self,
         plant: BatchPlant,
-        law: BatchLaw,
+        law: Controller,
         reference: BatchReference,
         kinematics: BatchTipKinematics,
         servo: ServoLoop | None = None,
         estimator: VelocityEstimator | None = None,
     ) -> None:
+        if law.trials is None:
+            raise ConfigurationError(f"the law {law.name} was built for one trial; build it with trials={plant.size}")
         if not (law.size == plant.size == reference.size):
             raise ConfigurationError(
                 f"batch sizes differ: plant {plant.size}, law {law.size}, reference {reference.size} trials"

@@ -26,7 +26,7 @@ from telemanip.model.robot import Robot
 from telemanip.sim.batch_disturbance import BatchDisturbance
 from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import PlantConfig, integrate_substeps
-from telemanip.sim.servo import per_trial
+from telemanip.sim.trial_columns import per_trial
 
 #: PlantConfig fields every trial of a batch must share (they fix the integration, not the trial).
 SHARED_FIELDS = (

@@ -33,25 +33,26 @@ the same loop drives one :class:`~telemanip.sim.plant.Plant` or a
 
 from collections import deque
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from telemanip.errors import ConfigurationError
 from telemanip.model.drive import DriveData
-from telemanip.sim.plant import Plant
-
-if TYPE_CHECKING:
-    from telemanip.sim.batch_plant import BatchPlant
+from telemanip.model.robot import Robot
+from telemanip.sim.trial_columns import per_trial
 
 
-def per_trial(values: np.ndarray, size: int) -> np.ndarray:
-    """A per-joint constant repeated for every trial, a column-major (6, N) array.
+class DrivenPlant(Protocol):
+    """What the servo loop drives: a :class:`~telemanip.sim.plant.Plant`, or a batch of N
+    plants in lockstep (:class:`~telemanip.sim.batch_plant.BatchPlant`), whose arrays are (6, N)."""
 
-    Elementwise operations between two column-major (6, N) arrays run 2-4 times faster
-    than against a broadcast (6, 1) column (measured: 0.9 against 2-4.5 us at N = 64).
-    """
-    return np.asfortranarray(np.repeat(np.asarray(values, float).reshape(-1, 1), size, axis=1))
+    robot: Robot
+    q: np.ndarray
+
+    @property
+    def config(self):
+        """The plant's integration settings (``dt``, ``substeps``, ...)."""
 
 
 PROFILES = ("ideal", "realistic")
@@ -264,7 +265,7 @@ class ServoLoop:
         config: a resolved :class:`ServoConfig` (no None left).
     """
 
-    def __init__(self, plant: "Plant | BatchPlant", config: ServoConfig) -> None:
+    def __init__(self, plant: DrivenPlant, config: ServoConfig) -> None:
         if config.substeps != plant.config.substeps:
             raise ConfigurationError(
                 f"servo substeps {config.substeps!r} differ from the plant's {plant.config.substeps!r}"
@@ -285,7 +286,7 @@ class ServoLoop:
         self.reset_saturation()
 
     @classmethod
-    def ideal(cls, plant: "Plant | BatchPlant") -> "ServoLoop":
+    def ideal(cls, plant: DrivenPlant) -> "ServoLoop":
         """The ideal loop around ``plant``: sensors read as they are, the torque acts at once."""
         return cls(plant, ServoConfig("ideal", substeps=plant.config.substeps).resolved(plant.robot.drive))
 

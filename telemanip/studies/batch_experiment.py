@@ -23,7 +23,7 @@ from functools import partial
 
 import numpy as np
 
-from telemanip.controllers.batch_laws import BATCH_LAWS, batch_law
+from telemanip.controllers import batch_controller
 from telemanip.controllers.estimators import make_estimator
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.loop.batch_simulation import BatchSimulation
@@ -59,11 +59,6 @@ def batch_key(config: ExperimentConfig) -> tuple:
     )
 
 
-def batchable(config: ExperimentConfig) -> bool:
-    """Whether the run's law has a batched form (the others run one by one)."""
-    return config.controller in BATCH_LAWS
-
-
 def reference_key(config: ExperimentConfig) -> tuple:
     """What fixes the joint reference: the scenario, its geometry or path file (and link), and the control period [s].
 
@@ -96,15 +91,13 @@ def group_into_batches(configs: Sequence[ExperimentConfig], max_size: int = 64) 
 
     Returns:
         Lists of indices into ``configs``: every run in exactly one list, each list sharing
-        :func:`batch_key` and at most ``max_size`` long, in order of first appearance. A run
-        of a law without a batched form (:func:`batchable`) is a list of its own.
+        :func:`batch_key` and at most ``max_size`` long, in order of first appearance.
     """
     if not (isinstance(max_size, int) and max_size >= 1):
         raise ConfigurationError(f"batch size {max_size!r} must be a positive integer")
     groups: dict[tuple, list[int]] = {}
     for index, config in enumerate(configs):
-        # a law without a batched form runs one by one: each of its runs is a batch of its own
-        groups.setdefault(batch_key(config) if batchable(config) else ("single", index), []).append(index)
+        groups.setdefault(batch_key(config), []).append(index)
     return [members[i : i + max_size] for members in groups.values() for i in range(0, len(members), max_size)]
 
 
@@ -119,7 +112,7 @@ def build_batch_simulation(
         threads: pinocchio threads (1: one core).
 
     Raises:
-        ConfigurationError: no runs, runs that cannot share a batch, or a law without a batched form.
+        ConfigurationError: no runs, or runs that cannot share a batch.
     """
     configs = list(configs)
     if not configs:
@@ -139,7 +132,7 @@ def build_batch_simulation(
     dynamics = BatchDynamics(nominal, threads)
     reference = BatchReference([s.reference for s in singles])
     plant = BatchPlant(true_robot, [s.plant.config for s in singles], reference.initial_q, threads=threads)
-    law = batch_law([s.controller for s in singles], dynamics)
+    law = batch_controller([s.controller for s in singles], dynamics)
     servo_config = first.servo.config
     servo = ServoLoop(plant, replace(servo_config, estimator_params=()))
     estimator = None
@@ -160,9 +153,8 @@ def run_batch(
 ) -> list[RunMetrics | None]:
     """Run a batch of runs (sharing a :func:`batch_key`) and return each run's metrics.
 
-    One run, or runs of a law without a batched form (:func:`batchable`), run one by one on
-    the single-trial :class:`~telemanip.loop.simulation.Simulation`; the others in lockstep
-    (their numbers equal the single runs' to 1e-9, a test).
+    One run runs on the single-trial :class:`~telemanip.loop.simulation.Simulation`; more
+    run in lockstep (each trial's numbers are its single run's to the last bit, a test).
 
     Args:
         configs: the runs.
@@ -179,7 +171,7 @@ def run_batch(
     references = _REFERENCES if references is None else references
     results: list[RunMetrics | None] = [None] * len(configs)
     pending = list(range(len(configs)))
-    while len(pending) > 1 and batchable(configs[0]):
+    while len(pending) > 1:
         try:
             metrics = build_batch_simulation([configs[i] for i in pending], references).run(configs[0].duration)
         except PlantDivergenceError as error:

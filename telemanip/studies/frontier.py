@@ -57,7 +57,6 @@ def run_frontier(
     A law's bandwidths run in lockstep (:func:`~telemanip.studies.batch_experiment.run_all`:
     they share the true robot, gains and observer bandwidths differ per trial; a diverged
     point leaves the batch, which runs again without it), spread over ``workers`` processes.
-    ``slotine_li`` has no batched form and runs one point at a time.
 
     Args:
         base: the scenario and servo loop (the realistic loop on the paper's circle by default).

@@ -137,7 +137,7 @@ def test_afsmc_lyapunov_function_decreases_outside_the_boundary_layer():
     plant, law = simulation.plant, simulation.controller
     plant.reset(plant.q + np.array([0.004, -0.003, 0.004, 0.004, -0.004, 0.004]))
     gamma, gamma_c, phi = law.gains["Gamma"], law.gains["gamma_coulomb"], law.gains["phi"]
-    theta_star = -d[:, None] * np.ones_like(law.theta)
+    theta_star = -d * np.ones_like(law.theta)  # (terms, 6): every set of joint j at -d_j
 
     def lyapunov():
         k = plant.steps
@@ -146,7 +146,7 @@ def test_afsmc_lyapunov_function_decreases_outside_the_boundary_layer():
         s = e_dot + law.gains["lambda"] * e
         M = plant.robot.mass_matrix(plant.q)
         tilde = law.theta - theta_star
-        return 0.5 * s @ M @ s + 0.5 * np.sum(tilde**2 / gamma[:, None]) + 0.5 * np.sum(law.coulomb**2 / gamma_c), s
+        return 0.5 * s @ M @ s + 0.5 * np.sum(tilde**2 / gamma) + 0.5 * np.sum(law.coulomb**2 / gamma_c), s
 
     v_previous, s = lyapunov()
     v_start, checked = v_previous, 0

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from metrics_equality import assert_same_metrics
 
-from telemanip.controllers import make_controller
-from telemanip.controllers.batch_laws import BATCH_LAWS, batch_law
+from telemanip.controllers import CONTROLLERS, batch_controller, make_controller
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.loop.batch_simulation import BatchSimulation
 from telemanip.loop.simulation import Simulation
@@ -60,7 +59,7 @@ def nominal_robot():
     return _NOMINAL[0]
 
 
-@pytest.mark.parametrize("law", sorted(BATCH_LAWS))
+@pytest.mark.parametrize("law", sorted(CONTROLLERS))
 @pytest.mark.parametrize("robot_seed", [3, 11])
 def test_each_batched_trial_equals_its_single_run(kinematics, circles, law, robot_seed):
     nominal = nominal_robot()
@@ -74,7 +73,7 @@ def test_each_batched_trial_equals_its_single_run(kinematics, circles, law, robo
     batch_cases = trials(law)
     reference = BatchReference([circles[circle] for circle, _, _ in batch_cases])
     plant = BatchPlant(true_robot, [config for _, config, _ in batch_cases], reference.initial_q)
-    laws = batch_law([controller for _, _, controller in batch_cases], BatchDynamics(nominal))
+    laws = batch_controller([controller for _, _, controller in batch_cases], BatchDynamics(nominal))
     simulation = BatchSimulation(plant, laws, reference, BatchTipKinematics(nominal, kinematics.trocar))
     batched = simulation.run(DURATION)
     for n, (single, trial) in enumerate(zip(singles, batched, strict=True)):
@@ -83,9 +82,26 @@ def test_each_batched_trial_equals_its_single_run(kinematics, circles, law, robo
     assert len({round(m.tip_error_max_mm, 9) for m in batched}) == len(batched)
 
 
-def test_a_law_without_a_batched_form_is_named(robot):
-    with pytest.raises(ConfigurationError, match="slotine_li"):
-        batch_law([make_controller("slotine_li", robot)], BatchDynamics(robot))
+def test_a_batch_of_mixed_laws_or_a_single_trial_law_is_refused(kinematics, circles, robot):
+    with pytest.raises(ConfigurationError, match="trial 1 runs 'smc_ctc'; this batch runs 'pd_ctc'"):
+        batch_controller([make_controller("pd_ctc", robot), make_controller("smc_ctc", robot)])
+    with pytest.raises(ConfigurationError, match="at least one controller"):
+        batch_controller([])
+    reference = BatchReference([circles[0], circles[0]])
+    plant = BatchPlant(robot, [PlantConfig(), PlantConfig()], reference.initial_q)
+    with pytest.raises(ConfigurationError, match="built for one trial; build it with trials=2"):
+        BatchSimulation(
+            plant, make_controller("pd_ctc", robot), reference, BatchTipKinematics(robot, kinematics.trocar)
+        )
+
+
+def test_a_batch_gain_names_its_joint_and_trial(robot):
+    gains = np.full((6, 3), 100.0)
+    gains[4, 2] = -1.0
+    with pytest.raises(ConfigurationError, match=r"gain Kp = -1.0 1/s\^2 at joint 5 of trial 2"):
+        make_controller("pd_ctc", robot, trials=3, Kp=gains)
+    law = make_controller("pd_ctc", robot, trials=3, Kp=100.0)
+    assert law.gains["Kp"].shape == (6, 3) and law.gains["Kp"].flags.f_contiguous and law.shape == (6, 3)
 
 
 def test_a_non_finite_law_torque_names_the_trial_and_steps_nothing(kinematics, circles, robot):
@@ -93,7 +109,7 @@ def test_a_non_finite_law_torque_names_the_trial_and_steps_nothing(kinematics, c
     plant = BatchPlant(robot, [PlantConfig(), PlantConfig()], reference.initial_q)
     # PD plus gravity: no inertia couples the joints, so only joint 3's torque is NaN
     controllers = [make_controller("pd_gravity", robot), make_controller("pd_gravity", robot)]
-    law = batch_law(controllers, BatchDynamics(robot))
+    law = batch_controller(controllers, BatchDynamics(robot))
     law.gains["Kp"][2, 1] = np.nan
     simulation = BatchSimulation(plant, law, reference, BatchTipKinematics(robot, kinematics.trocar))
     with pytest.raises(PlantDivergenceError, match="pd_gravity commanded nan N m at joint 3 of trial 1"):

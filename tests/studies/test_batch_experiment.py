@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from metrics_equality import assert_same_metrics
 
-from telemanip.controllers import make_controller
-from telemanip.controllers.batch_laws import BATCH_LAWS
+from telemanip.controllers import CONTROLLERS, make_controller
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.model.robot import puma560
 from telemanip.sim.servo import ServoConfig
@@ -111,10 +110,10 @@ def test_realistic_batches_equal_their_single_runs(law, servo, variants):
     assert len({round(m.tip_error_max_mm, 9) for m in batched}) == len(batched)  # the trials really differ
 
 
-def test_a_law_without_a_batched_form_runs_one_by_one_with_its_own_numbers():
+def test_slotine_li_runs_batched_with_its_own_numbers():
+    """pinocchio has no batched regressor: the law runs its trials one by one inside the batch."""
     configs = [ExperimentConfig(controller="slotine_li", seed=s, robot_seed=1, duration=0.3) for s in (0, 1)]
-    with pytest.raises(ConfigurationError, match="slotine_li"):
-        build_batch_simulation(configs)
+    assert build_batch_simulation(configs).law.theta.shape == (72, 2)
     for config, metrics in zip(configs, run_all(configs), strict=True):
         assert_same_metrics(metrics, build_simulation(config).run(config.duration), label="slotine_li")
 
@@ -157,15 +156,15 @@ def test_a_diverged_run_leaves_its_batch_and_the_others_keep_their_single_number
         assert_same_metrics(results[n], build_simulation(configs[n]).run(0.4), label=f"run {n}")
 
 
-def test_runs_of_a_law_without_a_batched_form_are_batches_of_one_and_a_path_key_holds_its_link():
+def test_every_law_batches_and_a_path_key_holds_its_link():
     configs = [ExperimentConfig(controller="slotine_li", seed=s, robot_seed=1) for s in range(3)]
-    assert group_into_batches(configs) == [[0], [1], [2]]
+    assert group_into_batches(configs) == [[0, 1, 2]]
     path = ExperimentConfig(scenario="path", path="p.csv", latency_ms=50.0)
     assert reference_key(path) != reference_key(replace(path, latency_ms=80.0))
     assert reference_key(path) != reference_key(replace(path, seed=1))  # the link's jitter and loss draw
 
 
-@pytest.mark.parametrize(("law", "steps"), [(name, 2000 if name == "afsmc_ctc" else 500) for name in BATCH_LAWS])
+@pytest.mark.parametrize(("law", "steps"), [(name, 2000 if name == "afsmc_ctc" else 500) for name in CONTROLLERS])
 def test_a_batched_trial_is_its_single_run_to_the_last_bit_on_the_realistic_loop(law, steps):
     """On the realistic loop (observer, encoders, delay, current loop) each trial's state, and
     the adaptive law's fuzzy weights, are its single run's, bit for bit (2 s of afsmc_ctc, 0.5 s
@@ -189,5 +188,7 @@ def test_a_batched_trial_is_its_single_run_to_the_last_bit_on_the_realistic_loop
         assert np.array_equal(batch.plant.q[:, n], single.plant.q), n
         assert np.array_equal(batch.plant.v[:, n], single.plant.v), n
         if law == "afsmc_ctc":
-            assert np.array_equal(batch.law.theta[:, :, n], single.controller.theta.T), n
+            assert np.array_equal(batch.law.theta[:, :, n], single.controller.theta), n
+        if law == "slotine_li":
+            assert np.array_equal(batch.law.theta[:, n], single.controller.theta), n
     assert not np.array_equal(batch.plant.q[:, 0], batch.plant.q[:, 1])  # the trials really differ

@@ -93,6 +93,26 @@ class NormalisedGaussianBasis:
         return product / sum_of_terms(product)[:, None]
 
 
+def normalised_gaussian_terms(x: np.ndarray, centres: np.ndarray, inv_two_var: np.ndarray) -> np.ndarray:
+    """xi(x) of a one-input normalised Gaussian basis per channel, terms first: (terms, *x.shape).
+
+    The terms run along the first axis, so every elementwise operation on weights of that
+    shape runs long inner loops over the channels (and a batch's trials), and the sum over
+    the terms adds them one after another from the first, for (6,) and (6, N) inputs alike.
+
+    Args:
+        x: (6,) or (6, N) inputs, one per channel (and trial).
+        centres: (terms, 6) Gaussian centres per channel, or (terms, 6, 1) for (6, N) inputs.
+        inv_two_var: 1 / (2 sigma^2), the shape of ``centres``.
+    """
+    d = x - centres
+    exponent = d * d * inv_two_var
+    # the smallest exponent cancels in the normalisation; subtracting it keeps far inputs finite
+    exponent -= exponent.min(axis=0)
+    grade = np.exp(-exponent)
+    return grade / grade.sum(axis=0)
+
+
 def sum_of_terms(values: np.ndarray) -> np.ndarray:
     """Per channel, the sum of a (channels, terms) array's terms, added one after another from the first.
 
