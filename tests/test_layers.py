@@ -193,7 +193,6 @@ def test_app_imports_only_public_names(path):
 KNOWN_BATCH_MODULES = {
     "telemanip/loop/batch_simulation.py",
     "telemanip/model/batch_dynamics.py",
-    "telemanip/model/batch_signals.py",
     "telemanip/sim/batch_disturbance.py",
     "telemanip/sim/batch_kinematics.py",
     "telemanip/sim/batch_metrics.py",

@@ -23,8 +23,8 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from telemanip.model.batch_signals import BatchJointReference
 from telemanip.model.robot import ABA_CONVENTION
+from telemanip.model.signals import JointReference
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_metrics import BatchMetricsAccumulator
 from telemanip.sim.servo import ServoConfig
@@ -49,7 +49,7 @@ def lean_run(simulation, steps: int) -> tuple[list, float]:
     h, dt = plant.config.substep, plant.config.dt
     floor = float((plant.config.runaway_factor * drive.velocity_limit).min())
     metrics = BatchMetricsAccumulator(BatchTipKinematics(controller.model, simulation.kinematics.trocar), 1)
-    rows = [BatchJointReference(t[0:6, None], None, None, tip[:, None]) for t, tip in zip(table, tips, strict=True)]
+    rows = [JointReference(t[0:6, None], None, None, tip[:, None]) for t, tip in zip(table, tips, strict=True)]
     q, v = reference.initial_q.copy(), np.zeros(6)
     start, start_cpu = time.perf_counter(), time.process_time()
     for k in range(steps):

@@ -10,7 +10,6 @@ and the signal types that cross every layer above (:class:`JointReference`,
 
 from telemanip.model.anatomy import Anatomy, Tissue, build_anatomy
 from telemanip.model.batch_dynamics import BatchDynamics, column_major
-from telemanip.model.batch_signals import BatchJointReference, BatchMeasurement
 from telemanip.model.distance_grid import GRID_ERROR, DistanceGrid, default_grid
 from telemanip.model.drive import DriveData
 from telemanip.model.endoscope import Endoscope
@@ -34,8 +33,6 @@ __all__ = [
     "HOME_SEED",
     "URDF_PATH",
     "BatchDynamics",
-    "BatchJointReference",
-    "BatchMeasurement",
     "Anatomy",
     "DistanceGrid",
     "DriveData",

@@ -11,7 +11,7 @@ its single run's to rounding.
 
 import numpy as np
 
-from telemanip.model.batch_signals import BatchJointReference
+from telemanip.model.signals import JointReference
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.metrics import CHUNK, RunMetrics, fold_torque_chunk
 
@@ -51,7 +51,7 @@ class BatchMetricsAccumulator:
         self._fill = 0
         self._carried = 0
 
-    def update(self, q: np.ndarray, reference: BatchJointReference, tau: np.ndarray, saturated: np.ndarray) -> None:
+    def update(self, q: np.ndarray, reference: JointReference, tau: np.ndarray, saturated: np.ndarray) -> None:
         """Add one step of every trial.
 
         Args:

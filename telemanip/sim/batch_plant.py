@@ -21,8 +21,8 @@ import numpy as np
 
 from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.model.batch_dynamics import BatchDynamics
-from telemanip.model.batch_signals import BatchMeasurement
 from telemanip.model.robot import Robot
+from telemanip.model.signals import Measurement
 from telemanip.sim.batch_disturbance import BatchDisturbance
 from telemanip.sim.normal_streams import NormalStreams
 from telemanip.sim.plant import PlantConfig, integrate_substeps
@@ -283,7 +283,7 @@ class BatchPlant:
         """Trial 0's configuration, whose :data:`SHARED_FIELDS` (dt, sub-steps, saturation...) every trial has."""
         return self.configs[0]
 
-    def measure(self) -> BatchMeasurement:
+    def measure(self) -> Measurement:
         """Every trial's sensor reading of its current state (one noise draw per call, as ``Plant.measure``)."""
         q, qd = self.q, self.v
         if self._noisy:
@@ -293,4 +293,4 @@ class BatchPlant:
         if self._any_quantized:
             rounded = np.round(q / self._resolution) * self._resolution
             q = rounded if self._all_quantized else np.where(self._quantized, rounded, q)
-        return BatchMeasurement(self.t, q, qd)
+        return Measurement(self.t, q, qd)

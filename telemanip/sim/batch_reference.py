@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from telemanip.errors import ConfigurationError
-from telemanip.model.batch_signals import BatchJointReference
+from telemanip.model.signals import JointReference
 from telemanip.sim.reference import ReferenceSource
 
 #: Columns of one sample in the table: q, qd, qdd (6 each), tip (3).
@@ -39,7 +39,7 @@ class BatchReference:
         self._shared = len(self.sources) == 1
         self._table = np.empty((0, len(self.sources), _WIDTH))
         self._last_step = -1
-        self._last: BatchJointReference | None = None
+        self._last: JointReference | None = None
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -65,7 +65,7 @@ class BatchReference:
                 rows[k - start, r] = np.concatenate([sample.q, sample.qd, sample.qdd, sample.tip])
         self._table = np.concatenate([self._table, rows]) if start else rows
 
-    def at(self, step: int) -> BatchJointReference:
+    def at(self, step: int) -> JointReference:
         """The reference of every trial at control step ``step``: (6, N) arrays, or (6, 1) if all share it."""
         if step == self._last_step:  # the loop asks for k + 1 after a step, then for k again
             return self._last
@@ -76,5 +76,5 @@ class BatchReference:
         else:
             row = self._table[step][self.index].T  # (21, N), trial-major memory: column-major views
         self._last_step = step
-        self._last = BatchJointReference(row[0:6], row[6:12], row[12:18], row[18:21])
+        self._last = JointReference(row[0:6], row[6:12], row[12:18], row[18:21])
         return self._last

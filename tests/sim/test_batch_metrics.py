@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from metrics_equality import assert_same_metrics
 
-from telemanip.model.batch_signals import BatchJointReference
 from telemanip.model.signals import JointReference
 from telemanip.sim.batch_kinematics import BatchTipKinematics
 from telemanip.sim.batch_metrics import BatchMetricsAccumulator
@@ -24,7 +23,7 @@ def test_batched_metrics_equal_single_accumulators(kinematics, robot, rng, steps
         reference_q = q0[:, None] + rng.normal(scale=1e-4, size=(6, size))
         saturated = rng.uniform(size=size) < 0.2
         tips = tip0[:, None] + rng.normal(scale=1e-3, size=(3, size))
-        batch.update(q, BatchJointReference(reference_q, 0 * q, 0 * q, tips), tau, saturated)
+        batch.update(q, JointReference(reference_q, 0 * q, 0 * q, tips), tau, saturated)
         for n, single in enumerate(singles):
             reference = JointReference(reference_q[:, n], np.zeros(6), np.zeros(6), tips[:, n])
             single.update(q[:, n], reference, tau[:, n], bool(saturated[n]))
@@ -40,8 +39,8 @@ def test_a_shared_reference_broadcasts_to_every_trial(kinematics, robot):
     """A (6, 1) reference counts for every trial, as the same reference given per trial."""
     q0 = kinematics.home()
     q = q0[:, None] + np.linspace(0.0, 1e-3, 3)[None, :]
-    shared = BatchJointReference(q0[:, None], None, None, kinematics.tip_position(q0)[:, None])
-    columns = BatchJointReference(np.tile(q0[:, None], 3), None, None, np.tile(kinematics.tip_position(q0)[:, None], 3))
+    shared = JointReference(q0[:, None], None, None, kinematics.tip_position(q0)[:, None])
+    columns = JointReference(np.tile(q0[:, None], 3), None, None, np.tile(kinematics.tip_position(q0)[:, None], 3))
     results = []
     for reference in (shared, columns):
         batch = BatchMetricsAccumulator(BatchTipKinematics(robot, kinematics.trocar), 3)
