@@ -13,7 +13,7 @@ import csv
 import io
 import math
 import tempfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -86,8 +86,53 @@ def _config(log: SessionLog, path: str) -> ExperimentConfig:
     return ExperimentConfig(**values)
 
 
-def replay(source: str | bytes) -> ReplayComparison:
-    """Replay a session log's master input and compare (see the module docstring)."""
+@dataclass(frozen=True, eq=False)
+class ReplayRun:
+    """A log and its replay, sample by sample at the logged instants.
+
+    Attributes:
+        t: the logged instants compared [s].
+        logged_q: (n, 6) logged joint angles [rad].
+        replay_q: (n, 6) replayed joint angles [rad].
+        logged_tip: (n, 3) logged tip positions, trocar frame [m].
+        replay_tip: (n, 3) replayed tip positions [m].
+        logged_tip_error_mm: (n,) logged tip error [mm].
+        replay_tip_error_mm: (n,) replayed tip error [mm].
+        logged_tip_error_max_mm: largest tip error of the whole log [mm].
+        source: ``"attachment"`` (the exact master path) or ``"master topic"``.
+        config: the run replayed (the log's, with the overrides).
+    """
+
+    t: np.ndarray
+    logged_q: np.ndarray
+    replay_q: np.ndarray
+    logged_tip: np.ndarray
+    replay_tip: np.ndarray
+    logged_tip_error_mm: np.ndarray
+    replay_tip_error_mm: np.ndarray
+    logged_tip_error_max_mm: float
+    source: str
+    config: ExperimentConfig
+
+    def comparison(self) -> ReplayComparison:
+        """The summary: largest differences and tip errors."""
+        return ReplayComparison(
+            samples=len(self.t),
+            joint_difference_max_rad=float(np.abs(self.replay_q - self.logged_q).max()),
+            tip_difference_max_mm=1e3 * float(np.linalg.norm(self.replay_tip - self.logged_tip, axis=1).max()),
+            logged_tip_error_max_mm=self.logged_tip_error_max_mm,
+            replay_tip_error_max_mm=float(self.replay_tip_error_mm.max()) if len(self.t) else math.nan,
+            source=self.source,
+        )
+
+
+def replay_run(source: str | bytes, **overrides) -> ReplayRun:
+    """Replay a session log's master input, with ``overrides`` of its run (e.g. ``controller="smc_ctc"``).
+
+    Args:
+        source: the log (path or bytes).
+        **overrides: :class:`ExperimentConfig` fields to change from the logged run's.
+    """
     log = read_session_log(source)
     logged_t = log.times("/joint_states")
     if len(logged_t) == 0:
@@ -99,7 +144,7 @@ def replay(source: str | bytes) -> ReplayComparison:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "master_path.csv"
         path.write_text(text)
-        config = _config(log, str(path))
+        config = replace(_config(log, str(path)), **overrides)
         simulation = build_simulation(config)
         rate = 1.0 / float(np.median(np.diff(logged_t))) if len(logged_t) > 1 else 100.0
         recorder = SessionRecorder(simulation, rate_hz=min(rate, 1.0 / config.dt)).attach()
@@ -111,17 +156,23 @@ def replay(source: str | bytes) -> ReplayComparison:
     matched = index[keep]
     if not np.allclose(replay_t[matched], logged_t[keep], atol=1e-9):
         raise ConfigurationError("the replay's sample times do not meet the log's (a different control period?)")
-    logged_q = log.column("/joint_states", "q")[keep]
     replay_q = replay.q[matched]
-    logged_tip = log.column("/tip", "tip")[keep]
     kinematics = simulation.kinematics
-    replay_tip = np.array([kinematics.tip_and_rcm(q)[0] for q in replay_q])
-    replay_error = np.linalg.norm(replay_tip - replay.tip_desired[matched], axis=1)
-    return ReplayComparison(
-        samples=int(keep.sum()),
-        joint_difference_max_rad=float(np.abs(replay_q - logged_q).max()),
-        tip_difference_max_mm=1e3 * float(np.linalg.norm(replay_tip - logged_tip, axis=1).max()),
+    replay_tip = np.array([kinematics.tip_and_rcm(q)[0] for q in replay_q]).reshape(-1, 3)
+    return ReplayRun(
+        t=logged_t[keep],
+        logged_q=log.column("/joint_states", "q")[keep],
+        replay_q=replay_q,
+        logged_tip=log.column("/tip", "tip")[keep],
+        replay_tip=replay_tip,
+        logged_tip_error_mm=log.column("/tip", "tip_error_mm")[keep],
+        replay_tip_error_mm=1e3 * np.linalg.norm(replay_tip - replay.tip_desired[matched], axis=1),
         logged_tip_error_max_mm=float(log.column("/tip", "tip_error_mm").max()),
-        replay_tip_error_max_mm=1e3 * float(replay_error.max()) if len(replay_error) else math.nan,
         source=origin,
+        config=config,
     )
+
+
+def replay(source: str | bytes) -> ReplayComparison:
+    """Replay a session log's master input and compare (see the module docstring)."""
+    return replay_run(source).comparison()

@@ -1,0 +1,40 @@
+"""The examples run as a newcomer runs them: as scripts, from another folder, to their last line.
+
+Each gets short arguments (a fraction of a second of simulated time, few trials) so the three
+take about 30 s together; what they print and write is checked, not only their exit status.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run_example(name: str, *args: str, cwd: Path) -> str:
+    completed = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args], cwd=cwd, capture_output=True, text=True, timeout=600
+    )
+    assert completed.returncode == 0, completed.stderr
+    return completed.stdout
+
+
+def test_add_a_law_runs_its_law_single_batched_and_in_a_sweep(tmp_path):
+    out = run_example("add_a_law.py", "--duration", "0.4", cwd=tmp_path)
+    assert "one trial:" in out and out.count("batch trial:") == 3
+    assert "sweep:       pd_ctc" in out and "sweep:       pid_ctc" in out
+
+
+def test_sweep_gains_writes_its_figure(tmp_path):
+    out = run_example(
+        "sweep_gains.py", "--robots", "1", "--omegas", "40,80", "--duration", "0.4", "--out", "f.png", cwd=tmp_path
+    )
+    assert out.count("omega ") == 2
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_replay_a_log_replays_exactly_then_under_another_law(tmp_path):
+    out = run_example("replay_a_log.py", "--duration", "0.5", "--out", "r.png", cwd=tmp_path)
+    assert "largest joint difference 0.000e+00 rad" in out.splitlines()[1]  # a headless log replays exactly
+    assert "largest joint difference 0.000e+00 rad" not in out.splitlines()[2]  # another law moves otherwise
+    assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
