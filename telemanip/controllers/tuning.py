@@ -1,4 +1,4 @@
-"""The bandwidth rule every law's default gains come from (README "How the default gains were chosen").
+"""The bandwidth rule every law's default gains come from (docs/laws.md, "How the default gains were chosen").
 
 All laws share one closed-loop shape so that the comparison measures the laws, not
 their tuning. The rule is stated for the realistic servo loop (``telemanip.sim.servo``):

@@ -261,7 +261,7 @@ def test_afsmc_meets_the_joint_error_saturation_and_chattering_targets(radius, p
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not met on the realistic loop: 0.54-0.69 mm at the rule's 60 rad/s (README, 'The paper's comparison')",
+    reason="not met on the realistic loop: 0.54-0.69 mm at the rule's 60 rad/s (docs/comparison.md)",
 )
 @pytest.mark.parametrize(("radius", "period", "depth", "seed"), TARGET_CASES)
 def test_afsmc_meets_the_tip_and_rcm_targets(radius, period, depth, seed):
