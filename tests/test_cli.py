@@ -4,9 +4,11 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from telemanip.cli import main
+from telemanip.sim.trajectory import PathTrajectory
 
 KEYS = [
     "joint_error_mean_rad",
@@ -57,7 +59,15 @@ def test_path_scenario_runs_from_csv(tmp_path, capsys):
     assert main(["run", "--scenario", "path", "--path", str(csv), "--duration", "1.0", "--json", "-"]) == 0
     record = json.loads(capsys.readouterr().out)
     assert record["configuration"]["path"] == str(csv)
-    assert record["tip_error_max_mm"] < 20.0
+    # an arm that stayed at the path's start would be off by the path's own RMS distance from its
+    # start, computed here from the CSV's spline (10 mm); pd_ctc's error under the default 20 %
+    # uncertainty and sine disturbance is 1.2-1.4 mm whatever the path (the circle's first 0.5 s,
+    # test_run_works_for_every_law; 1.41 mm RMS here): a quarter of the first tells following from not
+    path = PathTrajectory.from_csv(csv)
+    start = path.sample(0.0)[0]
+    standing = np.sqrt(np.mean([np.sum((path.sample(t)[0] - start) ** 2) for t in np.arange(1, 1001) * 1e-3]))
+    assert 1e3 * standing == pytest.approx(10.0, rel=0.15)  # the path is the one the comment describes
+    assert record["tip_error_rms_mm"] < 0.25 * 1e3 * standing
 
 
 @pytest.mark.parametrize(

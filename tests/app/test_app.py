@@ -12,7 +12,7 @@ import viser
 
 from app.event_log import coalesce
 from app.number_field import format_values, parse_values
-from app.scene import shaft_color
+from app.scene import SHAFT_AMBER, SHAFT_GREEN, SHAFT_RED, shaft_color
 from app.telemanip_app import TelemanipApp
 from telemanip.errors import ConfigurationError
 from telemanip.teleop.patient_session import PatientSession
@@ -133,11 +133,12 @@ def test_a_gain_is_typed_in_its_unit_commits_only_on_enter_and_accepts_scientifi
 def test_a_refused_gain_snaps_back_with_the_reason_under_the_field(app, gain, text, reason):
     field = app.panels[HOLDER].gain_fields[gain]
     before = field.text.value
+    in_use = app.session.controller.gains[gain].copy()
     type_and_enter(field, text, HOLDER)
     app.session.advance(2)
     assert field.text.value == before
     assert "refused" in field.note.content and reason in field.note.content
-    assert np.all(app.session.controller.gains[gain] > 0)
+    np.testing.assert_array_equal(app.session.controller.gains[gain], in_use)  # the law kept its gain
 
 
 def test_a_watcher_is_refused_told_and_its_widget_snaps_back(app):
@@ -269,6 +270,43 @@ def test_a_good_upload_replays_the_path(app):
     assert app.panels[WATCHER].inputs["scenario"].value == "path"
 
 
+def test_an_upload_from_a_watcher_is_refused_and_nothing_replays(app):
+    from viser._gui_handles import UploadedFile
+
+    panel = app.panels[WATCHER]
+    panel.upload._impl.value = UploadedFile("ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n")
+    for callback in list(panel.upload._impl.update_cb):
+        callback(event(panel.upload, WATCHER))
+    app.session.advance(10)
+    assert app.session.scenario == "teleoperation" and app.values["scenario"] == "teleoperation"
+    assert app.pages[WATCHER].notifications[-1] == ("Not in control", f"client {HOLDER} holds control.")
+    assert any(e.kind == "refused" and f"client {WATCHER} tried to" in e.message for e in app.session.events)
+
+
+def test_take_control_while_another_page_holds_it_is_refused(app):
+    take(app, WATCHER)
+    assert app.lock.holder == HOLDER
+    assert app.pages[WATCHER].notifications[-1] == ("Not in control", f"client {HOLDER} holds control")
+    assert not app.panels[HOLDER].inputs["law"].disabled and app.panels[WATCHER].inputs["law"].disabled
+
+
+def test_the_holders_page_closing_mid_drag_trips_the_watchdog_and_frees_control(app):
+    handle = app.scene.handle
+    start = np.array(handle.position, float)
+    for phase, offset in (("start", 0.0), ("update", 0.01)):  # a drag begun, never ended
+        handle._impl.position = start + np.array([offset, 0.0, 0.0])
+        for callback in list(handle._impl_aux.update_cb):
+            callback(viser.TransformControlsEvent(client=None, client_id=HOLDER, target=handle, phase=phase))
+        app.session.advance(10)
+    assert app.session.safety.drag_active
+    app._on_disconnect(app.pages[HOLDER])
+    app.session.advance(10)
+    assert app.lock.holder is None
+    assert app.session.safety.watchdog_tripped and not app.session.safety.drag_active
+    assert any(e.kind == "watchdog" and f"client {HOLDER} disconnected" in e.message for e in app.session.events)
+    assert HOLDER not in app.panels
+
+
 def test_leaving_the_endoscope_view_restores_the_camera(app):
     panel, page = app.panels[HOLDER], app.pages[HOLDER]
     page.atomic = lambda: __import__("contextlib").nullcontext()
@@ -297,8 +335,11 @@ def test_repeated_events_are_coalesced():
 
 
 def test_shaft_colour_follows_the_rcm_error():
-    assert shaft_color(0.5) != shaft_color(1.5) != shaft_color(2.5)
-    assert shaft_color(0.99) == shaft_color(0.0)
+    """Green below 1 mm, amber below 2 mm, red from 2 mm: each band one colour, the bands all different."""
+    assert shaft_color(0.0) == shaft_color(0.99) == SHAFT_GREEN
+    assert shaft_color(1.0) == shaft_color(1.99) == SHAFT_AMBER
+    assert shaft_color(2.0) == shaft_color(50.0) == SHAFT_RED
+    assert len({SHAFT_GREEN, SHAFT_AMBER, SHAFT_RED}) == 3
 
 
 def test_endoscope_camera_looks_along_the_shaft(app):

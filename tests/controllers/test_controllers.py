@@ -1,6 +1,7 @@
 """Properties every law must have, and the laws' own closed forms and identities."""
 
 import copy
+import functools
 
 import numpy as np
 import pinocchio as pin
@@ -243,7 +244,9 @@ def test_adaptive_state_is_kept_across_a_switch_and_reset_on_request():
 TARGET_CASES = [(0.020, 4.0, 0.100, 0), (0.030, 3.0, 0.080, 3)]
 
 
+@functools.cache
 def _afsmc_on(radius, period, depth, seed):
+    """The run's metrics, once per case: the joint-error, tip and RCM tests read the same run."""
     config = ExperimentConfig(controller="afsmc_ctc", radius=radius, period=period, depth=depth, seed=seed)
     assert config.servo.profile == "realistic"
     return build_simulation(config).run(config.duration)
@@ -259,15 +262,33 @@ def test_afsmc_meets_the_joint_error_saturation_and_chattering_targets(radius, p
     assert m.chattering_Nm <= 0.5
 
 
+def _finite(value: float) -> float:
+    """``value``, or a ValueError (not an AssertionError, which would pass as the expected miss) if NaN or inf."""
+    if not np.isfinite(value):
+        raise ValueError(f"the metric is {value}: the run diverged")
+    return value
+
+
+# Only a missed target is the expected failure (raises=AssertionError): a crash, a NaN or a
+# configuration error fails the test, and each target is its own test, so one met target XPASSes.
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="not met on the realistic loop: 0.54-0.69 mm at the rule's 60 rad/s (README, 'The paper's comparison')",
 )
 @pytest.mark.parametrize(("radius", "period", "depth", "seed"), TARGET_CASES)
-def test_afsmc_meets_the_tip_and_rcm_targets(radius, period, depth, seed):
-    m = _afsmc_on(radius, period, depth, seed)
-    assert m.tip_error_max_mm <= 0.25
-    assert m.rcm_error_max_mm <= 0.25
+def test_afsmc_meets_the_tip_target(radius, period, depth, seed):
+    assert _finite(_afsmc_on(radius, period, depth, seed).tip_error_max_mm) <= 0.25
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="not met on the realistic loop: 0.47-0.61 mm at the rule's 60 rad/s (README, 'The paper's comparison')",
+)
+@pytest.mark.parametrize(("radius", "period", "depth", "seed"), TARGET_CASES)
+def test_afsmc_meets_the_rcm_target(radius, period, depth, seed):
+    assert _finite(_afsmc_on(radius, period, depth, seed).rcm_error_max_mm) <= 0.25
 
 
 def test_pure_switching_law_chatters_and_the_boundary_layer_does_not():

@@ -93,6 +93,23 @@ def test_friction_follows_corke_convention(arm):
     np.testing.assert_allclose(smooth, arm.friction_torque(np.full(6, 1.0)), rtol=1e-9)
 
 
+STANDARD_GRAVITY = 9.81  # [m/s^2], pinocchio's default model gravity, along -z of the base
+
+
+def _weight_torque(robot, q, point, mass, h=1e-5):
+    """J^T m g of a ``mass`` [kg] at ``point`` in the wrist frame [m]: the torque that holds its weight [N m].
+
+    The point's Jacobian by central differences of its world position, independent of pinocchio's.
+    """
+
+    def world(q):
+        pose = robot.frame_pose(q, "wrist")
+        return pose[:3, :3] @ point + pose[:3, 3]
+
+    jacobian = np.column_stack([(world(q + h * e) - world(q - h * e)) / (2 * h) for e in np.eye(6)])
+    return jacobian.T @ (mass * np.array([0.0, 0.0, STANDARD_GRAVITY]))
+
+
 def test_endoscope_geometry_and_inertia(robot):
     scope = robot.tool
     T_wrist = robot.frame_pose(robot.q_named["qn"], "wrist")
@@ -105,10 +122,17 @@ def test_endoscope_geometry_and_inertia(robot):
     mesh = trimesh.creation.cylinder(radius=0.02, height=0.06, sections=512)
     mesh.density = 0.25 / mesh.volume
     np.testing.assert_allclose(np.diag(mesh.moment_inertia), solid_cylinder_inertia(0.25, 0.02, 0.06), rtol=1e-3)
-    # The tool adds its mass: gravity at qn differs from the bare arm's by the tool's weight moment.
+    # The tool adds its weight: at qn gravity differs from the bare arm's by J_c^T m g of each of
+    # its two cylinders, J_c the Jacobian of the cylinder's centre of mass in the wrist frame.
     arm = puma560(tool=None)
-    extra = robot.gravity(robot.q_named["qn"]) - arm.gravity(robot.q_named["qn"])
-    assert np.abs(extra).max() > 0.5
+    q = robot.q_named["qn"]
+    extra = robot.gravity(q) - arm.gravity(q)
+    expected = sum(_weight_torque(robot, q, com, mass) for mass, com, _ in scope.bodies())
+    # central differences: truncation h^2/6 times the third derivative, about 1e-11 m/rad at
+    # h = 1e-5 rad and a 1 m reach, and rounding eps |p| / h, 1e-11 m/rad; times m g (under 10 N)
+    # that is 1e-10 N m
+    np.testing.assert_allclose(extra, expected, rtol=0, atol=1e-9)
+    assert np.abs(expected).max() > 0.5  # a moment worth telling from zero
 
 
 def test_code_built_endoscope_equals_its_urdf(robot, rng):
@@ -136,7 +160,9 @@ def test_perturbed_is_reproducible_and_bounded(robot):
         assert 0.8 <= ratio <= 1.2
     assert robot.perturbed(0.0, seed=9).mass_matrix(q) == pytest.approx(robot.mass_matrix(q), abs=1e-14)
     loaded = robot.perturbed(0.0, seed=0, payload_mass=0.5)
-    assert loaded.gravity(q)[1] != pytest.approx(robot.gravity(q)[1])
+    # a point load of 0.5 kg at the tip adds J_tip^T m g (tolerance as in the tool's check)
+    tip = np.array([0.0, 0.0, robot.tool.tip_z])
+    np.testing.assert_allclose(loaded.gravity(q) - robot.gravity(q), _weight_torque(robot, q, tip, 0.5), atol=1e-9)
     with pytest.raises(ConfigurationError, match="1.5"):
         robot.perturbed(1.5)
 

@@ -63,8 +63,13 @@ def _growth_mib(which: str) -> float:
     return float(done.stdout.strip())
 
 
-def test_converting_keeps_no_memory_where_pinocchios_quaternion_does():
-    ours, theirs = _growth_mib("ours"), _growth_mib("pinocchio")
+def test_converting_keeps_no_memory():
+    """Our helper: 200 000 conversions leave the resident size as it was (pinocchio's Quaternion
+    grew by more than 5 MiB over the same loop when the helper was written: reported, not asserted,
+    so an upstream fix does not fail this test)."""
+    ours = _growth_mib("ours")
+    print(
+        f"resident growth over 200 000 conversions: ours {ours:.2f} MiB, pinocchio's {_growth_mib('pinocchio'):.2f} MiB"
+    )
+    # a leak of a single 32-byte quaternion a call would be 6 MiB; allocator noise is well under 1 MiB
     assert ours < 1.0, ours  # [MiB]
-    # what the helper avoids (if a pinocchio release fixes it, this line says so and can go)
-    assert theirs > 5.0, theirs

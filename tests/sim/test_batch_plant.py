@@ -55,10 +55,11 @@ def test_batched_trials_equal_single_plants(robot, integrator, substeps):
         applied = np.column_stack([plant.step(torques[:, n]) for n, plant in enumerate(singles)])
         batch_applied = batch.step(np.asfortranarray(torques))
         for n, (plant, measurement) in enumerate(zip(singles, measurements, strict=True)):
-            np.testing.assert_allclose(batched.q[:, n], measurement.q, rtol=0, atol=1e-9)
-            np.testing.assert_allclose(batched.qd[:, n], measurement.qd, rtol=0, atol=1e-9)
-            np.testing.assert_allclose(batch.q[:, n], plant.q, rtol=0, atol=1e-9)
-            np.testing.assert_allclose(batch.v[:, n], plant.v, rtol=0, atol=1e-9)
+            # bit for bit, as batch_plant claims: the same operations in the same order
+            np.testing.assert_array_equal(batched.q[:, n], measurement.q)
+            np.testing.assert_array_equal(batched.qd[:, n], measurement.qd)
+            np.testing.assert_array_equal(batch.q[:, n], plant.q)
+            np.testing.assert_array_equal(batch.v[:, n], plant.v)
             assert batch.last_saturated_any[n] == plant.last_saturated_any
         np.testing.assert_array_equal(batch_applied, applied)
         assert batched.t == measurements[0].t and batch.t == singles[0].t

@@ -1,5 +1,6 @@
 """The batch benchmark runs and reports every figure under the keys ``telemanip bench --json`` will carry."""
 
+from telemanip.controllers import CONTROLLERS
 from telemanip.studies.batch_bench import format_batch_bench, main, run_batch_bench
 
 
@@ -53,8 +54,11 @@ def test_without_batches_the_json_still_carries_the_single_step(tmp_path):
     )
     assert code == 0
     figures = json.loads(out.read_text())
-    assert figures["single"]["afsmc_ctc"]["us_per_step"] == figures["laws"][3]["median_us"] > 0.0
-    assert figures["laws"][3]["name"] == "afsmc_ctc" and "batched" not in figures
+    # every law's figure is filed under its own name (what --json readers look up), none missing
+    assert set(figures["single"]) == set(CONTROLLERS) == {row["name"] for row in figures["laws"]}
+    for row in figures["laws"]:
+        assert figures["single"][row["name"]]["us_per_step"] == row["median_us"] > 0.0, row["name"]
+    assert "batched" not in figures
 
 
 def test_bad_batch_sizes_exit_2(capsys):

@@ -71,6 +71,40 @@ def test_saturation_and_joint_limit_are_flagged_once_when_they_start(supervisor,
     assert [e for e in s.events if e.kind == "joint_limit"][0].message.startswith("joint 1")
 
 
+def test_saturation_and_joint_limit_flags_rearm_once_they_end(supervisor, robot, kinematics):
+    """A flag that ended and starts again is logged again: once per episode, not once per run."""
+    s, _, _, _ = supervisor
+    m, r = _state(robot, kinematics)
+    over = np.zeros(6)
+    over[1] = 1.5 * robot.drive.torque_limit[1]
+    near = m.q.copy()
+    near[0] = robot.joint_upper[0] - np.radians(1.0)  # within the 3 deg margin
+    at_near = (Measurement(0.6, near, np.zeros(6)), JointReference(near, np.zeros(6), np.zeros(6), np.zeros(3)))
+    for _ in range(3):  # three episodes: each starts, lasts two steps, ends
+        s(m, r, over)
+        s(m, r, over)
+        s(m, r, np.zeros(6))
+        s(*at_near, np.zeros(6))
+        s(*at_near, np.zeros(6))
+        s(m, r, np.zeros(6))
+    assert sum(e.kind == "saturation" for e in s.events) == 3
+    assert sum(e.kind == "joint_limit" for e in s.events) == 3
+
+
+def test_a_tripped_watchdog_is_cleared_by_the_next_input_and_says_so(supervisor):
+    s, _, clock, _ = supervisor
+    s.master_input(dragging=True)
+    s.master_lost("client 3 disconnected")
+    assert s.watchdog_tripped
+    assert s.master_input(dragging=True) is False  # the caller re-anchors
+    assert not s.watchdog_tripped and s.drag_active
+    assert s.events[-1].kind == "watchdog_clear" and "re-anchors" in s.events[-1].message
+    assert s.master_input(dragging=True) is True  # nothing to clear the second time: not logged again
+    assert sum(e.kind == "watchdog_clear" for e in s.events) == 1
+    s.master_lost("client 3 disconnected")  # and the cleared watchdog trips again
+    assert s.watchdog_tripped and sum(e.kind == "watchdog" for e in s.events) == 2
+
+
 def test_rcm_alarm_has_hysteresis(supervisor, robot, kinematics):
     s, _, _, rcm = supervisor
     m, r = _state(robot, kinematics)
