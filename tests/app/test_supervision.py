@@ -1,6 +1,7 @@
 """The engine process killed under a running app: every page is told, control is released, a new engine
 starts with the last settings within a few seconds, and nothing raises into viser's callbacks meanwhile."""
 
+import threading
 import time
 
 import numpy as np
@@ -13,6 +14,16 @@ from telemanip.teleop.engine_process import RemoteSession
 
 def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be_retaken():
     app = TelemanipApp(session=RemoteSession(), port=0)
+    # the restart waits for this test's word, so what the pages see while no engine runs is checked
+    # whatever the machine's speed (a fast restart would otherwise end that window before a check)
+    go_on = threading.Event()
+    restart = app.session.restart
+
+    def held_restart() -> None:
+        assert go_on.wait(60.0), "the test never let the restart go on"
+        restart()
+
+    app.session.restart = held_restart
     pages = {cid: FakePage(cid, app.server.gui) for cid in (HOLDER, WATCHER)}
     for page in pages.values():
         app._on_connect(page)
@@ -36,11 +47,19 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         assert wait_until(lambda: all(any("stopped" in t for t, _ in p.notifications) for p in pages.values()), 60.0)
         assert app.lock.holder is None
         assert "restarting" in app.panels[HOLDER].control_status.content
-        assert wait_until(lambda: "no simulation is running" in app.status.content or app.session.alive, 60.0)
-        assert app.session.alive or "real-time factor" not in app.status.content  # no stale figures
+        assert wait_until(lambda: "no simulation is running" in app.status.content, 60.0)
+        assert not app.session.alive and "real-time factor" not in app.status.content  # no stale figures
         # a request meanwhile is refused in the page, never raised (fire() would propagate an exception)
+        told = pages[HOLDER].notifications
         fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)
         fire(app.panels[HOLDER].buttons["reset"], True, HOLDER)
+        assert sum(t == "Not in control" and "restarting" in b for t, b in told) == 2, told
+        assert app.values["law"] == "smc_ctc" and app.panels[HOLDER].inputs["law"].value == "smc_ctc"
+        # and Take control is refused until the engine is back
+        take(app, HOLDER)
+        assert app.lock.holder is None
+        assert ("Not yet", "the simulation engine is restarting") in pages[HOLDER].notifications
+        go_on.set()
         # back within a few seconds, with the last settings, the arm at rest at home
         assert wait_until(lambda: app.engine_restarts == 1 and app.session.alive, 60.0)
         print(f"engine back {time.monotonic() - killed:.1f} s after the kill")
