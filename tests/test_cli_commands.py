@@ -1,0 +1,260 @@
+"""The CLI's flags and commands that tests/test_cli.py does not run: each reaches what it names.
+
+One invocation covers several flags where it can; long studies are shortened by passing the
+command's own study function fewer points (the flags' wiring is what is checked here, the
+studies themselves in tests/studies).
+"""
+
+import csv
+import functools
+import json
+import signal
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import telemanip.cli as cli
+from telemanip.cli import main
+from telemanip.controllers import CONTROLLERS
+from telemanip.sim.latency import LinkSettings
+from telemanip.sim.plant import SensorModel
+from telemanip.sim.trajectory import CircleTrajectory
+
+
+def _capture_simulation(monkeypatch) -> list:
+    """Make ``telemanip run`` hand back the simulation it builds (in the returned list)."""
+    built = []
+    real = cli.build_simulation
+
+    def build(config):
+        built.append(real(config))
+        return built[-1]
+
+    monkeypatch.setattr(cli, "build_simulation", build)
+    return built
+
+
+def test_run_plant_scenario_and_disturbance_flags_reach_the_simulation(monkeypatch, capsys):
+    built = _capture_simulation(monkeypatch)
+    argv = ["run", "--duration", "0.1", "--quiet", "--json", "-", "--no-friction", "--sensor-noise"]
+    argv += ["--payload", "0.3", "--substeps", "2", "--integrator", "rk4", "--disturbance-frequency", "2.5"]
+    argv += ["--period", "3", "--depth", "0.09"]
+    assert main(argv) == 0
+    record = json.loads(capsys.readouterr().out)
+    config = record["configuration"]
+    assert config["friction"] is False and config["sensor_noise"] is True and config["payload_mass"] == 0.3
+    assert config["integrator"] == "rk4" and config["disturbance_frequency"] == 2.5
+    assert config["period"] == 3.0 and config["depth"] == 0.09
+    assert record["servo"]["substeps"] == 2
+    (simulation,) = built
+    plant = simulation.plant
+    assert plant.config.friction is False and plant.config.integrator == "rk4" and plant.config.substeps == 2
+    assert plant.config.sensor == SensorModel.realistic() != SensorModel()
+    assert plant.config.disturbance.frequency == 2.5
+    assert plant.robot.payload is not None and plant.robot.payload.mass == 0.3
+    assert simulation.controller.model.payload is None  # the law never knows the payload
+    trajectory = simulation.reference.trajectory
+    assert isinstance(trajectory, CircleTrajectory) and (trajectory.period, trajectory.depth) == (3.0, 0.09)
+
+
+def test_no_subcommand_prints_the_help_and_exits_2(capsys):
+    assert main([]) == 2
+    assert "usage: telemanip" in capsys.readouterr().out
+
+
+def test_ctrl_c_during_a_run_exits_130_in_one_line_and_writes_nothing(monkeypatch, tmp_path, capsys):
+    def interrupted(config):
+        raise KeyboardInterrupt  # what Ctrl-C raises in the main thread, here while building
+
+    monkeypatch.setattr(cli, "build_simulation", interrupted)
+    out = tmp_path / "run.json"
+    assert main(["run", "--duration", "0.1", "--json", str(out)]) == 130
+    assert capsys.readouterr().err == "telemanip: interrupted\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+class _FakeApp:
+    """What ``serve`` needs of the app, without binding a socket: its URL, access and lifecycle."""
+
+    instances: list["_FakeApp"] = []
+
+    def __init__(self, host: str, port: int) -> None:
+        from app.access import AccessToken
+
+        self.host, self.port = host, port
+        self.access = AccessToken(host)
+        self.url = f"http://{host}:{port}"
+        self.started = self.stopped = False
+        _FakeApp.instances.append(self)
+
+    def start(self) -> None:
+        self.started = True
+
+    def stop(self) -> None:
+        self.stopped = True
+
+
+class _SetAtOnce:
+    """A ``threading.Event`` whose wait returns True: serve's Ctrl-C (or SIGTERM) has come."""
+
+    def set(self) -> None:
+        pass
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return True
+
+
+@pytest.mark.parametrize(("host", "warned"), [("127.0.0.1", False), ("0.0.0.0", True), ("192.168.1.20", True)])
+def test_serve_prints_the_url_and_beyond_loopback_a_warning_with_the_token(monkeypatch, capsys, host, warned):
+    """Nothing is bound (the app is a stand-in): what ``serve`` prints, and that it stops the app."""
+    import app.main
+
+    _FakeApp.instances.clear()
+    monkeypatch.setattr(app.main, "TelemanipApp", _FakeApp)
+    monkeypatch.setattr(app.main, "threading", SimpleNamespace(Event=_SetAtOnce))
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        assert main(["serve", "--host", host, "--port", "8123"]) == 0
+    finally:
+        for sig, handler in handlers.items():  # serve installs its own; give pytest's back
+            signal.signal(sig, handler)
+    (fake,) = _FakeApp.instances
+    assert (fake.host, fake.port, fake.started, fake.stopped) == (host, 8123, True, True)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"telemanip: open http://{host}:8123 in a browser (Ctrl-C stops)"
+    assert lines[-1] == "telemanip: stopped"
+    if warned:
+        assert fake.access.required and len(fake.access.token) >= 16
+        assert lines[1].startswith("telemanip: WARNING: serving beyond this machine")
+        assert lines[2] == f"telemanip: Take control asks for this token: {fake.access.token}"
+        assert len(lines) == 4
+    else:
+        assert not fake.access.required and len(lines) == 2
+
+
+def test_bench_profile_prints_where_the_step_spends_its_time_and_bad_values_are_refused(capsys):
+    quick = ["bench", "--servo", "ideal", "--steps", "100", "--repeats", "1", "--batch-sizes", ""]
+    assert main([*quick, "--profile", "pd_ctc"]) == 0
+    out = capsys.readouterr().out
+    assert "Ordered by: internal time" in out and "function calls" in out  # cProfile's table
+    assert "pd_ctc" in out.split("Ordered by")[0]  # after the timing table
+    for bad, named in (
+        (["--profile", "magic"], "'magic'"),
+        (["--steps", "50"], "--steps 50"),
+        (["--repeats", "0"], "--repeats 0"),
+        (["--batch-sizes", "1,x"], "'1,x'"),
+    ):
+        assert main([*quick, *bad]) == 2, bad  # the last value of an option wins
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("telemanip: error:") and named in err and "\n" not in err
+        assert "us/step" not in err  # refused before anything ran
+
+
+def test_compare_frontier_no_figures_writes_the_frontier_and_the_targets_block(monkeypatch, tmp_path, capsys):
+    import telemanip.studies.compare as compare
+    import telemanip.studies.frontier as frontier
+
+    # fewer points than the real study: one law in the tables, one circle and seed for the
+    # targets, one bandwidth for two laws on the frontier
+    afsmc = next(entry for entry in compare.ENTRIES if entry.controller == "afsmc_ctc")
+    monkeypatch.setattr(compare, "ROBUSTNESS_CIRCLES", ((0.020, 4.0, 0.100),))
+    monkeypatch.setattr(compare, "ROBUSTNESS_SEEDS", (0,))
+    monkeypatch.setattr(compare, "TARGET_TIP_MAX_MM", 1e-6)  # a limit no run meets: one target is missed
+    monkeypatch.setattr(compare, "run_comparison", functools.partial(compare.run_comparison, entries=(afsmc,)))
+    monkeypatch.setattr(
+        frontier, "run_frontier", functools.partial(frontier.run_frontier, omegas=(60.0,), laws=("pd_ctc", "smc_ctc"))
+    )
+    out = tmp_path / "cmp"
+    argv = ["compare", "--duration", "0.1", "--frontier", "--no-figures", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["comparison.csv", "comparison.json", "frontier.csv"]
+    with open(out / "frontier.csv") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [row["law"] for row in rows] == ["pd_ctc", "smc_ctc"]
+    record = json.loads((out / "comparison.json").read_text())
+    (circle,) = record["robustness"]
+    targets = record["targets"]
+    # per circle and seed: max tip, max RCM, mean |e| of joints 1-3, saturation, chattering
+    assert len(targets) == 7
+    for target in targets:
+        assert target["met"] == (target["measured"] <= target["limit"]), target
+    by_what = {t["what"].split(": ", 1)[1]: t for t in targets}
+    assert by_what["max tip error [mm]"]["measured"] == circle["afsmc_ctc"]["tip_error_max_mm"]
+    assert by_what["max tip error [mm]"]["limit"] == 1e-6 and not by_what["max tip error [mm]"]["met"]
+    assert by_what["max RCM error [mm]"]["limit"] == compare.TARGET_RCM_MAX_MM == 0.25
+    assert by_what["max RCM error [mm]"]["measured"] == circle["afsmc_ctc"]["rcm_error_max_mm"]
+    assert by_what["chattering mean|dtau| [N m]"]["limit"] == compare.TARGET_CHATTERING_NM
+    met = sum(t["met"] for t in targets)
+    assert f"== targets of afsmc_ctc (realistic loop, uncertain_disturbed, 1 circles x seeds): {met}/7 met" in text
+    assert met < 7 and "MISSED" in text
+    assert "frontier.csv" in text.splitlines()[-1] and ".png" not in text
+
+
+def test_task_flags_reach_the_scoring_and_the_json(monkeypatch, tmp_path, capsys):
+    import telemanip.teleop.patient as patient
+
+    calls = []
+    real = patient.score_path
+
+    def spy(path, **kwargs):
+        calls.append(kwargs)
+        return real(path, **kwargs, settle_s=0.1)
+
+    monkeypatch.setattr(patient, "score_path", spy)
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z\n0,0,0,0.1\n0.2,0.002,0,0.1\n")
+    argv = ["task", "--path", str(path), "--controller", "pd_ctc", "--optics", "30", "--latency-ms", "40"]
+    argv += ["--jitter-ms", "5", "--loss", "0.02", "--seed", "3", "--json", "-"]
+    assert main(argv) == 0
+    record = json.loads(capsys.readouterr().out)
+    (kwargs,) = calls
+    assert kwargs["controller"] == "pd_ctc" and kwargs["optics_deg"] == 30.0
+    assert kwargs["master_link"] == LinkSettings(latency=0.04, jitter=0.005, loss=0.02, seed=3)
+    assert kwargs["plant"].seed == 3
+    config = record["configuration"]
+    assert (config["controller"], config["optics"], config["latency_ms"], config["loss"]) == (
+        "pd_ctc",
+        30.0,
+        40.0,
+        0.02,
+    )
+    assert record["completed"] == 0 and record["targets"] == 5 and record["path_length_mm"] > 0.0
+    assert main(["task", "--path", str(path), "--controller", "magic"]) == 2
+    assert "'magic'" in capsys.readouterr().err
+
+
+def test_sweep_over_amplitudes_writes_trials_summary_and_box_plots(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    argv = ["sweep", "--laws", "pd_ctc", "--uncertainty", "0,0.2", "--amplitude", "0,0.5", "--robots", "1"]
+    argv += ["--seeds", "1", "--duration", "0.1", "--workers", "1", "--backend", "local", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    with open(out / "trials.csv") as stream:
+        trials = list(csv.DictReader(stream))
+    # 1 law x 2 uncertainties x 2 amplitudes x 1 robot x 1 seed
+    assert len(trials) == 4
+    assert sorted({float(row["amplitude_scale"]) for row in trials}) == [0.0, 0.5]
+    with open(out / "summary.csv") as stream:
+        summary = list(csv.DictReader(stream))
+    assert [(row["law"], float(row["uncertainty"]), int(row["trials"])) for row in summary] == [
+        ("pd_ctc", 0.0, 2),
+        ("pd_ctc", 0.2, 2),
+    ]
+    for row in summary:  # the summary is of the trials' rows
+        tips = [float(t["tip_max_mm"]) for t in trials if float(t["uncertainty"]) == float(row["uncertainty"])]
+        assert float(row["tip_max_mm_worst"]) == max(tips)
+        assert float(row["tip_max_mm_median"]) == pytest.approx(np.median(tips), rel=1e-12)
+    assert (out / "box_plots.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "4 trials run" in text and "(local)" in text and "box_plots.png" in text
+    assert main([*argv[:-3], "--backend", "slurm", "--out", str(tmp_path / "other")]) == 2
+    assert "'slurm'" in capsys.readouterr().err
+
+
+def test_every_registered_law_is_a_choice_of_the_commands_that_take_one(capsys):
+    """``--controller`` and ``--profile`` refuse a name outside the registry by naming the known ones."""
+    for argv in (["run", "--controller", "magic"], ["task", "--path", "x.csv", "--controller", "magic"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert all(name in err for name in CONTROLLERS), err
