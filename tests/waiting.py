@@ -13,6 +13,18 @@ def wait_until(condition, timeout=15.0, period=0.02):
     return False
 
 
+def keeps_stepping(steps, count=1000, timeout=30.0):
+    """True as soon as ``steps()`` has grown by ``count``, False after ``timeout`` [s].
+
+    Liveness, not speed: a real-time engine makes 1000 steps in 1 s, and even at a tenth of
+    real time on a loaded 2-core machine it gets there in 10 s; only an engine that stopped or
+    stalled (under 33 steps/s) misses 30 s. The speed itself is measured by the benchmarks
+    (tools/bench_app.py prints the achieved control rate and the late steps).
+    """
+    start = steps()
+    return wait_until(lambda: steps() >= start + count, timeout)
+
+
 def best_step_rate(steps, threshold, windows=3, seconds=1.5):
     """The best rate of ``steps()`` over up to ``windows`` windows of ``seconds`` [steps/s].
 

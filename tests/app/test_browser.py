@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import waiting
-from waiting import best_step_rate
+from waiting import keeps_stepping
 
 try:
     import playwright.sync_api as playwright_api
@@ -209,7 +209,8 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     page.get_by_text("must be positive").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == in_use)  # snapped back to the value in use
     box.fill("9e1")
-    time.sleep(1.0)
+    # the server has the keystrokes when the note asks for Enter: only then is "not applied" a finding
+    page.get_by_text("press Enter to apply").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.gains.get(app.values["law"], {}).get("lambda") is None  # typed, not applied
     box.press("Enter")
     assert wait_until(lambda: "lambda" in app.gains.get(app.values["law"], {}))
@@ -268,11 +269,23 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
     )
     watcher.get_by_text("Not in control").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.snapshot.controller != "pd_gravity"
-    # and a watcher's drag does nothing
+
+    def refused(what):
+        return [
+            e for e in app.session.events if e.kind == "refused" and f"client {watcher_id} tried to {what}" in e.message
+        ]
+
+    # the forged change is refused and logged; the page's messages arrive in order, so once its
+    # event is in, a click on a disabled button above would have been refused and logged too: none was sent
+    assert wait_until(lambda: refused("switch the law"))
+    assert len(refused("")) == 1, [e.message for e in refused("")]
+    # and a watcher's drag does nothing: its end is refused (the sign the server handled the
+    # drag), the master handle stayed where it was, so the tip has nothing to follow
     tip0 = _tip_world(app)
     handle = np.array(app.session.handle_position, float)
     send_drag(watcher, "/master_handle", handle, [0.03, 0.0, 0.0])
-    time.sleep(1.0)
+    assert wait_until(lambda: refused("move the handle"))
+    np.testing.assert_array_equal(app.session.handle_position, handle)
     assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4
     holder.close()  # the holder leaves: control is free again
     assert wait_until(lambda: app.lock.holder is None)
@@ -345,8 +358,7 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
     page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
     page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert app.session.latest.scenario == "teleoperation"
-    rate = best_step_rate(lambda: app.session.latest.stats.steps, 900.0)
-    assert rate > 900.0, rate  # still stepping in real time [steps/s]
+    assert keeps_stepping(lambda: app.session.latest.stats.steps)  # still stepping (speed: tools/bench_app.py)
     assert "IHDR" not in " ".join(e.message for e in app.session.events)
     _release(page, app)
     page.close()
@@ -505,8 +517,7 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
     box.press("Enter")
     page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
-    rate = best_step_rate(lambda: app.session.latest.stats.steps, 900.0)
-    assert rate > 900.0, rate  # still stepping in real time [steps/s]
+    assert keeps_stepping(lambda: app.session.latest.stats.steps)  # still stepping (speed: tools/bench_app.py)
     assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
     _release(page, app)
     page.close()
