@@ -4,18 +4,30 @@ The trocar frame has its origin at the incision (the remote centre of motion, RC
 and z pointing into the patient. Tip targets are given in this frame [m].
 
 For a tip target ``p`` the shaft direction is fixed, ``u = p / |p|``, and the roll
-about the shaft is free. :class:`TrocarKinematics` solves the five constraints
+about the shaft is free. The five constraints are
 
 * ``tip(q) = p``                         (three rows), and
 * ``h(q) = (c - tip(q)) x z(q) = 0``     (the trocar point ``c`` lies on the shaft
   line; only the two components across the shaft are independent, so the rows
-  used are ``x(q) . h`` and ``y(q) . h`` with the tool's own x and y axes),
+  used are ``x(q) . h`` and ``y(q) . h`` with the tool's own x and y axes).
 
-by Newton steps of minimum joint-space norm, seeded with the current joints. The
-sixth degree of freedom (roll) therefore moves as little as it can: it stays
-continuous and the solver never jumps to another IK branch. Joint velocities and
-accelerations come from the same 5x6 constraint Jacobian, so ``q``, ``qd`` and
-``qdd`` are consistent without any finite differences.
+Two solvers meet them, each with its own rule for the free roll:
+
+* the live one, :meth:`TrocarKinematics.solve_report`, in closed form: the tip and the
+  trocar fix the shaft line, hence the wrist centre; the roll is the seed's, carried to
+  the new shaft by the smallest rotation (the scope does not spin about its shaft as it
+  moves), and :class:`~telemanip.model.puma_ik.PumaInverseKinematics` gives the joints
+  on the seed's branch, in microseconds. :meth:`TrocarKinematics.trocar_rates` gives the
+  matching rates (no spin about the shaft but the commanded roll) from one factorisation
+  of the 6x6 trocar Jacobian, which also gives the spin direction;
+* the offline one, :meth:`TrocarKinematics.reference` (and :meth:`home`,
+  :meth:`solve_report_newton`), by Newton steps of minimum joint-space norm seeded with
+  the current joints, with :meth:`joint_reference`'s minimum-norm rates. It is kept for
+  the trajectory references, whose figures are pinned, and as the independent reference
+  the closed form is tested against.
+
+Either way the roll stays continuous and the solver never jumps to another IK branch,
+and ``q``, ``qd`` and ``qdd`` are consistent without any finite differences.
 """
 
 import math
@@ -26,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
+from telemanip.model.puma_ik import PumaInverseKinematics
 from telemanip.model.robot import Robot
 from telemanip.model.signals import JointReference
 
@@ -154,7 +167,7 @@ class TrocarSolution(NamedTuple):
         limits_acted: names of the limits that moved the target (empty when reachable).
         rcm_error: distance from the trocar point to the shaft line at ``q`` [m].
         tip_error: distance from the tip to ``target`` at ``q`` [m].
-        iterations: Newton iterations of the last solve.
+        iterations: Newton iterations of the last solve (0 for the closed form).
     """
 
     q: np.ndarray
@@ -200,6 +213,10 @@ class TrocarKinematics:
         self._lower = robot.joint_lower + margin
         self._upper = robot.joint_upper - margin
         self._wrist_margin = np.radians(trocar.limits.wrist_margin_deg)
+        self._sin_wrist_margin = math.sin(self._wrist_margin)
+        self._ik = PumaInverseKinematics(robot)
+        self._tip_z = robot.tool.tip_z
+        self._origin_list = self._origin.tolist()
 
     # ---- geometry at a configuration -----------------------------------------------
 
@@ -291,25 +308,71 @@ class TrocarKinematics:
 
     def _feasible(self, q: np.ndarray) -> str | None:
         """Name of the joint-space limit ``q`` violates, or None."""
-        if np.any(q < self._lower) or np.any(q > self._upper):
+        if (q < self._lower).any() or (q > self._upper).any():
             return "joint_limit"
-        if abs(np.sin(q[4])) < np.sin(self._wrist_margin):
+        if abs(math.sin(q[4])) < self._sin_wrist_margin:
             return "singular"
         return None
 
     def _attempt(self, target: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, str | None, int]:
+        """Newton's attempt at a trocar-frame target: (q, the limit it violates or None, iterations)."""
         q, converged, iterations = self._newton(self.trocar.to_world(target), q_seed)
         if not converged:
             return q, "workspace", iterations
         return q, self._feasible(q), iterations
 
+    def _tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """The (4, 4) tip pose at ``q``, base frame (one copy out of pinocchio)."""
+        pin.forwardKinematics(self._model, self._data, q)
+        return pin.updateFramePlacement(self._model, self._data, self._tip_id).homogeneous
+
+    def _closed_form(self, target: np.ndarray, q_seed: np.ndarray) -> tuple[np.ndarray, str | None, int]:
+        """The closed-form attempt at a trocar-frame target [m]: (q, the limit it violates or None, 0).
+
+        The shaft runs from the trocar point through the target; the tool's x axis is the seed's,
+        turned by the smallest rotation that takes the seed's shaft onto the new one. Plain floats:
+        on 3-vectors numpy's per-call cost is ten times the arithmetic.
+        """
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._trocar_rotation.tolist()
+        px, py, pz = target.tolist()
+        cx, cy, cz = self._origin_list
+        sx, sy, sz = r00 * px + r01 * py + r02 * pz, r10 * px + r11 * py + r12 * pz, r20 * px + r21 * py + r22 * pz
+        length = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if length == 0.0:
+            return q_seed.copy(), "workspace", 0
+        zx, zy, zz = sx / length, sy / length, sz / length
+        # the seed's x and z axes: columns 0 and 2 of its tool rotation
+        (xsx, _, zsx, _), (xsy, _, zsy, _), (xsz, _, zsz, _), _ = self._tool_pose(q_seed).tolist()
+        cosine = zsx * zx + zsy * zy + zsz * zz
+        if cosine <= -0.5:  # the shaft would turn by more than 120 deg: no continuation of the seed
+            return q_seed.copy(), "workspace", 0
+        # Rodrigues with k = z_seed x z: R v = v + k x v + k x (k x v) / (1 + z_seed . z)
+        kx, ky, kz = zsy * zz - zsz * zy, zsz * zx - zsx * zz, zsx * zy - zsy * zx
+        ux, uy, uz = ky * xsz - kz * xsy, kz * xsx - kx * xsz, kx * xsy - ky * xsx
+        f = 1.0 / (1.0 + cosine)
+        xx = xsx + ux + f * (ky * uz - kz * uy)
+        xy = xsy + uy + f * (kz * ux - kx * uz)
+        xz = xsz + uz + f * (kx * uy - ky * ux)
+        along = xx * zx + xy * zy + xz * zz  # the rounding's component along the shaft, removed
+        xx, xy, xz = xx - along * zx, xy - along * zy, xz - along * zz
+        norm = math.sqrt(xx * xx + xy * xy + xz * xz)
+        xx, xy, xz = xx / norm, xy / norm, xz / norm
+        rotation = np.array([[xx, zy * xz - zz * xy, zx], [xy, zz * xx - zx * xz, zy], [xz, zx * xy - zy * xx, zz]])
+        tip_z = self._tip_z
+        wrist = np.array([cx + sx - tip_z * zx, cy + sy - tip_z * zy, cz + sz - tip_z * zz])
+        q = self._ik.solve(wrist, rotation, q_seed)
+        if q is None:
+            return q_seed.copy(), "workspace", 0
+        return q, self._feasible(q), 0
+
     def solve_report(self, tip_target: np.ndarray, q_seed: np.ndarray) -> TrocarSolution:
-        """Joints that put the tip on a target with the shaft through the trocar, with a report.
+        """Joints that put the tip on a target with the shaft through the trocar, with a report (closed form).
 
         An unreachable target is replaced by the nearest feasible one: first the depth
         and cone limits are applied, then, if the joints would leave their limits, come
         too close to the wrist singularity or find no solution, the target is moved
         back along the segment from the seed's tip to it, to the last feasible point.
+        The roll is the seed's carried to the new shaft without spin (module docstring).
 
         Args:
             tip_target: tip target in the trocar frame [m].
@@ -318,6 +381,17 @@ class TrocarKinematics:
         Returns:
             The solution; ``limits_acted`` names every limit that moved the target.
         """
+        return self._solve_report(tip_target, q_seed, self._closed_form)
+
+    def solve_report_newton(self, tip_target: np.ndarray, q_seed: np.ndarray) -> TrocarSolution:
+        """:meth:`solve_report` by minimum-norm Newton steps: the roll moves as little as the joints can.
+
+        The same limit handling and report; used by :meth:`home` and as the tests' reference.
+        """
+        return self._solve_report(tip_target, q_seed, self._attempt)
+
+    def _solve_report(self, tip_target: np.ndarray, q_seed: np.ndarray, attempt) -> TrocarSolution:
+        """:meth:`solve_report` with ``attempt(target, seed) -> (q, failure, iterations)`` as the solver."""
         target = np.asarray(tip_target, float)
         if target.shape != (3,) or not np.all(np.isfinite(target)):
             raise ConfigurationError(f"tip target {tip_target!r} must be three finite numbers [m]")
@@ -325,11 +399,11 @@ class TrocarKinematics:
         if q_seed.shape != (6,) or not np.all(np.isfinite(q_seed)):
             raise ConfigurationError(f"q_seed {q_seed!r} must be six finite joint angles [rad]")
         target, acted = self.trocar.clamp(target)
-        q, failure, iterations = self._attempt(target, q_seed)
+        q, failure, iterations = attempt(target, q_seed)
         if failure is not None:
             acted = acted + (failure,)
             start = self.tip_position(q_seed)
-            start_q, start_failure, _ = self._attempt(start, q_seed)
+            start_q, start_failure, _ = attempt(start, q_seed)
             if start_failure is not None or self.rcm_error(q_seed) > 1e-6:
                 raise UnreachableTargetError(
                     f"tip target {np.round(target, 4).tolist()} m (trocar frame) is unreachable ({failure}) and the "
@@ -339,19 +413,20 @@ class TrocarKinematics:
             low, high = 0.0, 1.0
             for _ in range(20):  # bisection to 1e-6 of the step
                 middle = 0.5 * (low + high)
-                q_mid, failure_mid, iterations = self._attempt(start + middle * (target - start), good_q)
+                q_mid, failure_mid, iterations = attempt(start + middle * (target - start), good_q)
                 if failure_mid is None:
                     low, good_fraction, good_q = middle, middle, q_mid
                 else:
                     high = middle
             target = start + good_fraction * (target - start)
             q = good_q
+        tip, rcm = self.tip_and_rcm(q)  # one forward kinematics for both errors
         return TrocarSolution(
             q=q,
             target=target,
             limits_acted=acted,
-            rcm_error=self.rcm_error(q),
-            tip_error=self.tip_error(q, target),
+            rcm_error=rcm,
+            tip_error=float(np.linalg.norm(tip - target)),
             iterations=iterations,
         )
 
@@ -363,8 +438,8 @@ class TrocarKinematics:
         return self.solve_report(tip_target, q_seed).q
 
     def home(self) -> np.ndarray:
-        """Joints [rad] at the trocar's home target, solved from :data:`HOME_SEED`."""
-        solution = self.solve_report(self.trocar.home_target, HOME_SEED)
+        """Joints [rad] at the trocar's home target, solved from :data:`HOME_SEED` by Newton (the pinned start)."""
+        solution = self.solve_report_newton(self.trocar.home_target, HOME_SEED)
         if solution.limits_acted:
             raise UnreachableTargetError(
                 f"home target {self.trocar.home_target.tolist()} m is not reachable: {solution.limits_acted}"
@@ -384,11 +459,10 @@ class TrocarKinematics:
     # ---- roll about the shaft --------------------------------------------------------
 
     def roll_about_shaft(self, q: np.ndarray, angle: float) -> tuple[np.ndarray, str | None]:
-        """Joints that turn the scope by ``angle`` about its own shaft, tip and shaft line fixed.
+        """Joints that turn the scope by ``angle`` about its own shaft, tip and shaft line fixed (closed form).
 
-        Roll is the one degree of freedom the trocar and the tip position leave free. Newton
-        steps on the six equations [tip = tip(q); the trocar point on the shaft (two rows);
-        the tool's x axis turned by ``angle`` about the shaft], from ``q``.
+        Roll is the one degree of freedom the trocar and the tip position leave free: the wrist
+        centre stays, the tool frame turns about its z axis, and the joints follow on ``q``'s branch.
 
         Args:
             q: joints on the constraint [rad].
@@ -399,30 +473,14 @@ class TrocarKinematics:
             ``"joint_limit"``, ``"singular"`` or ``"workspace"``).
         """
         q = np.asarray(q, float)
-        tip0, R0, _ = self._kinematics(q)
+        pose = self._tool_pose(q)
         c, s = math.cos(angle), math.sin(angle)
-        x_goal = c * R0[:, 0] + s * R0[:, 1]
-        q_new = q.copy()
-        for _ in range(self.max_iterations):
-            tip, R, J = self._kinematics(q_new)
-            residual = np.empty(6)
-            residual[:5] = self._residual(tip, R, tip0)
-            residual[5] = math.atan2(float(np.cross(R[:, 0], x_goal) @ R[:, 2]), float(R[:, 0] @ x_goal))
-            if abs(residual[:5]).max() < self.tolerance and abs(residual[5]) < 1e-12:
-                break
-            A = np.empty((6, 6))
-            A[:5] = self._constraint_jacobian(tip, R, J)
-            A[5] = R[:, 2] @ J[3:]
-            rhs = np.concatenate([-residual[:5], [residual[5]]])
-            try:
-                step = np.linalg.solve(A, rhs)
-            except np.linalg.LinAlgError:
-                return q.copy(), "workspace"
-            largest = np.abs(step).max()
-            if largest > self.max_step:
-                step *= self.max_step / largest
-            q_new += step
-        else:
+        rotation = np.empty((3, 3))
+        rotation[:, 0] = c * pose[:3, 0] + s * pose[:3, 1]
+        rotation[:, 1] = c * pose[:3, 1] - s * pose[:3, 0]
+        rotation[:, 2] = pose[:3, 2]
+        q_new = self._ik.solve(pose[:3, 3] - self._tip_z * pose[:3, 2], rotation, q)
+        if q_new is None:
             return q.copy(), "workspace"
         failure = self._feasible(q_new)
         return (q.copy(), failure) if failure else (q_new, None)
@@ -509,6 +567,60 @@ class TrocarKinematics:
         rhs = np.concatenate([self.trocar.vector_to_world(tip_acceleration) - a0, -R[:, :2].T @ h_drift])
         qdd = A.T @ np.linalg.solve(A @ A.T, rhs)
         return qd, qdd
+
+    def trocar_rates(
+        self,
+        q: np.ndarray,
+        tip_velocity: np.ndarray,
+        tip_acceleration: np.ndarray,
+        roll_rate: float = 0.0,
+        roll_acceleration: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint velocity, acceleration and spin direction of :meth:`solve_report`'s motion, from one LU.
+
+        The 6x6 trocar Jacobian ``M`` stacks the five constraint rows and the tool's angular
+        velocity about its shaft, ``z . Jw``. The closed form carries the roll without spin, so
+        ``M qd = [v; 0; 0; roll rate]``; differentiating (``z' = omega x z`` is normal to
+        ``omega``, so ``d(z . omega)/dt = z . omega'``) gives
+        ``M qdd = [a - a0; -(x, y) . h0''; roll acceleration - z . alpha0]`` with the qdd-free
+        drifts ``a0``, ``alpha0`` and ``h0''`` at ``(q, qd)``. ``M^-1 e6`` is the spin direction.
+
+        Args:
+            q: joints on the constraint [rad].
+            tip_velocity: tip velocity in the trocar frame [m/s].
+            tip_acceleration: tip acceleration in the trocar frame [m/s^2].
+            roll_rate: commanded roll rate about the shaft [rad/s].
+            roll_acceleration: its derivative [rad/s^2].
+
+        Returns:
+            (qd [rad/s], qdd [rad/s^2], spin direction [rad per rad of roll]).
+        """
+        tip, R, J = self._kinematics(q)  # copies: they outlive the next forwardKinematics
+        M = np.empty((6, 6))
+        M[:5] = self._constraint_jacobian(tip, R, J)
+        z = R[:, 2]
+        M[5] = z @ J[3:]
+        inverse = np.linalg.inv(M)  # the one factorisation: two right-hand sides and the spin column
+        rhs = np.zeros(6)
+        rhs[:3] = self.trocar.vector_to_world(tip_velocity)
+        rhs[5] = roll_rate
+        qd = inverse @ rhs
+        model, data = self._model, self._data
+        pin.forwardKinematics(model, data, q, qd, np.zeros(6))
+        pin.updateFramePlacement(model, data, self._tip_id)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        velocity = pin.getFrameVelocity(model, data, self._tip_id, frame)
+        drift = pin.getFrameClassicalAcceleration(model, data, self._tip_id, frame)
+        v, omega = velocity.linear, velocity.angular
+        a0, alpha0 = drift.linear, drift.angular
+        w = self.trocar.origin - tip
+        z_dot = _cross(omega, z)
+        # h'' = -a x z - 2 v x z' + w x (alpha x z + omega x z'); the qdd-free part is the drift.
+        h_drift = -_cross(a0, z) - 2.0 * _cross(v, z_dot) + _cross(w, _cross(alpha0, z) + _cross(omega, z_dot))
+        rhs[:3] = self.trocar.vector_to_world(tip_acceleration) - a0
+        rhs[3:5] = -R[:, :2].T @ h_drift
+        rhs[5] = roll_acceleration - z @ alpha0
+        return qd, inverse @ rhs, inverse[:, 5].copy()
 
     def reference(
         self, q_seed: np.ndarray, tip: np.ndarray, tip_velocity: np.ndarray, tip_acceleration: np.ndarray

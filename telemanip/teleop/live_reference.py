@@ -19,9 +19,11 @@ Optional stages, each off until set (:mod:`telemanip.teleop.patient` switches th
 * roll: :meth:`add_roll` turns the scope about its shaft (relative, from the master's
   handle rotation). The roll command has its own critically damped filter and speed
   limit; the roll is applied after the tip solve by :meth:`TrocarKinematics.roll_about_shaft`
-  (tip and RCM unchanged), and its rate enters qd along the spin direction. The
-  acceleration reference omits the term (d n / dt) * roll rate, second order in the
-  joint and roll rates.
+  (tip and RCM unchanged), and its rate and acceleration enter the sixth row of
+  :meth:`TrocarKinematics.trocar_rates` (exact: the spin about the shaft is commanded).
+
+The tip solve is the closed form (:meth:`TrocarKinematics.solve_report`): the scope
+moves without spinning about its shaft, and qd and qdd say the same.
 
 Thread safety: :meth:`set_target` may be called from any thread (it swaps one array);
 everything else belongs to the control loop's thread.
@@ -182,27 +184,29 @@ class TeleopReference(ReferenceSource):
             sample = self._fixture_on_command(fixture, sample, goal.acted)
         if not rolling and not sample.velocity.any() and np.array_equal(sample.position, previous.tip):
             return previous  # at rest on the target: nothing to solve
-        solution = self.kinematics.solve_report(sample.position, previous.q)
+        kinematics = self.kinematics
+        solution = kinematics.solve_report(sample.position, previous.q)
         acted = solution.limits_acted
         q = solution.q
+        roll_rate = roll_acceleration = 0.0
+        refused = None
+        if rolling:
+            q_rolled, refused = kinematics.roll_about_shaft(q, roll.position[0] - self._roll_applied)
+            if refused is None:
+                q = q_rolled
+                self._roll_applied = float(roll.position[0])
+                roll_rate, roll_acceleration = float(roll.velocity[0]), float(roll.acceleration[0])
+            else:
+                self._roll_command = self._roll_applied  # the roll waits at the limit, no wind-up
+                self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
         if acted:
             self.filter.reset(solution.target)  # the filter waits at the limit instead of winding up
             qd, qdd = np.zeros(6), np.zeros(6)
         else:
-            qd, qdd = self.kinematics.joint_reference(q, sample.velocity, sample.acceleration)
-        if rolling:
-            q_rolled, refused = self.kinematics.roll_about_shaft(q, roll.position[0] - self._roll_applied)
-            if refused is None:
-                q = q_rolled
-                self._roll_applied = float(roll.position[0])
-                if not acted:
-                    spin = self.kinematics.spin_direction(q)
-                    qd = qd + spin * roll.velocity[0]
-                    qdd = qdd + spin * roll.acceleration[0]
-            else:
-                acted = acted + ("roll_" + refused,)
-                self._roll_command = self._roll_applied  # the roll waits at the limit, no wind-up
-                self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
+            # one factorisation at the final joints: tip motion and roll rate together
+            qd, qdd, _ = kinematics.trocar_rates(q, sample.velocity, sample.acceleration, roll_rate, roll_acceleration)
+        if refused is not None:
+            acted = acted + ("roll_" + refused,)
         if self.fixture_acting:
             acted = acted + ("fixture",)
         self.limits_acted = acted
