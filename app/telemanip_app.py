@@ -23,6 +23,7 @@ recorder ends in a browser download and a replay starts from an upload parsed in
 
 import gc
 import html
+import math
 import sys
 import threading
 import time
@@ -797,6 +798,7 @@ class TelemanipApp:
             f"sim time {snap.t:.2f} s · real-time factor {stats.real_time_factor:.2f} · "
             f"control rate {stats.control_rate_hz:.0f} Hz",
             f"late steps {stats.late_steps} ({100 * stats.late_fraction:.2f} %) · resyncs {stats.resyncs} · "
+            f"lag p50/p99/p99.9 {_lags(stats.lag_percentiles_ms)} ms · "
             f"longest lag {stats.max_lag_ms:.1f} ms",
         ]
         if state.fault:
@@ -823,3 +825,8 @@ def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:
         f"<div style='height:{1.35 * lines:.2f}em;overflow:hidden;line-height:1.35em;white-space:nowrap;"
         f"text-overflow:ellipsis;{font}padding:0 0.5em'>{inner}</div>"
     )
+
+
+def _lags(percentiles: tuple[float, ...]) -> str:
+    """Start-lag percentiles [ms] as ``a/b/c``, a dash for one not measured yet (headless steps have no lag)."""
+    return "/".join("-" if math.isnan(lag) else f"{lag:.2f}" for lag in percentiles)

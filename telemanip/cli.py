@@ -174,6 +174,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N,N",
         help="batch sizes of the batched loop's figures (default 1,16,64,256; '' for none)",
     )
+    bench.add_argument(
+        "--teleop",
+        action="store_true",
+        help="time the live teleoperation step (afsmc_ctc, pd_ctc; fixture, 150 ms link, roll, master strokes) "
+        "and run the headless real-time loop",
+    )
+    bench.add_argument(
+        "--seconds", type=float, default=20.0, help="with --teleop: seconds of the real-time loop per law (20)"
+    )
     _add_servo_arguments(bench)
 
     sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
@@ -446,6 +455,8 @@ def bench_command(args: argparse.Namespace) -> int:
         raise _UsageError(f"--batch-sizes {args.batch_sizes!r} must be integers >= 1")
     servo = servo_from(args)
     say = lambda line: print(line, file=sys.stderr)  # noqa: E731 - progress on stderr, the table on stdout
+    if args.teleop:
+        return _teleop_bench(args, say)
     result = run_bench(steps=args.steps, repeats=args.repeats, progress=say, servo=servo)
     print(format_bench(result))
     if sizes:
@@ -472,6 +483,21 @@ def bench_command(args: argparse.Namespace) -> int:
         print(format_batched_beside_toolbox(result))
     if args.profile:
         print(profile_law(args.profile, servo=servo))
+    if args.json_out:
+        _write_json_atomically(Path(args.json_out), _finite(result))
+    return 0
+
+
+def _teleop_bench(args: argparse.Namespace, say) -> int:
+    """``telemanip bench --teleop``: the live step of each law and its real-time loop (realistic servo loop)."""
+    from telemanip.teleop.step_bench import format_teleop_bench, run_teleop_bench
+
+    if not (math.isfinite(args.seconds) and 0.0 <= args.seconds <= 600.0):
+        raise _UsageError(f"--seconds {args.seconds!r} must lie in [0, 600]")
+    if getattr(args, "servo", "realistic") != "realistic":
+        raise _UsageError("bench --teleop runs the live session's servo loop, the realistic one: drop --servo")
+    result = run_teleop_bench(steps=max(args.steps, 1000), seconds=args.seconds, progress=say)
+    print(format_teleop_bench(result))
     if args.json_out:
         _write_json_atomically(Path(args.json_out), _finite(result))
     return 0

@@ -9,6 +9,7 @@ it resynchronises instead of racing to catch up.
 """
 
 import bisect
+import math
 import os
 import queue
 import threading
@@ -20,6 +21,54 @@ from telemanip.errors import ConfigurationError
 
 #: Upper edges of the start-lag histogram's bins [ms]; one more bin holds everything above.
 LAG_BINS_MS = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+#: The fine lag histogram behind the percentiles: bins of equal width in log10(lag), from
+#: :data:`FINE_LAG_LOW_MS` up, :data:`FINE_LAG_PER_DECADE` a decade (each bin's upper edge is
+#: 10^(1/20) = 1.122 times its lower one: a percentile is read to 12 %); bin 0 holds every lag
+#: below the lowest edge, the last bin every lag above the highest.
+FINE_LAG_LOW_MS = 0.001
+FINE_LAG_PER_DECADE = 20
+FINE_LAG_DECADES = 7  # 1 us to 10 s
+FINE_LAG_BINS = FINE_LAG_PER_DECADE * FINE_LAG_DECADES + 2
+
+#: The quantiles the loop reports its start lag at.
+LAG_QUANTILES = (0.5, 0.99, 0.999)
+
+
+def fine_lag_bin(lag_ms: float) -> int:
+    """Index of the fine-histogram bin that holds a start lag [ms]."""
+    if lag_ms < FINE_LAG_LOW_MS:
+        return 0
+    index = 1 + int(FINE_LAG_PER_DECADE * math.log10(lag_ms / FINE_LAG_LOW_MS))
+    return min(index, FINE_LAG_BINS - 1)
+
+
+def fine_lag_upper_edge_ms(index: int) -> float:
+    """Upper edge of fine bin ``index`` [ms] (infinite for the last, open bin)."""
+    if index >= FINE_LAG_BINS - 1:
+        return math.inf
+    return FINE_LAG_LOW_MS * 10.0 ** (index / FINE_LAG_PER_DECADE)
+
+
+def lag_percentiles_ms(histogram: list[int] | tuple[int, ...], max_lag_ms: float) -> tuple[float, ...]:
+    """Start-lag percentiles [ms] at :data:`LAG_QUANTILES` from a fine histogram.
+
+    Each is the upper edge of the bin the quantile falls in (an upper bound within 12 %),
+    capped at the largest lag seen; NaN before the first step.
+    """
+    total = sum(histogram)
+    if total == 0:
+        return tuple(math.nan for _ in LAG_QUANTILES)
+    result = []
+    for quantile in LAG_QUANTILES:
+        rank = quantile * total  # the smallest bin whose running count reaches it
+        running = 0
+        for index, count in enumerate(histogram):
+            running += count
+            if running >= rank:
+                result.append(min(fine_lag_upper_edge_ms(index), max_lag_ms))
+                break
+    return tuple(result)
 
 
 @dataclass(frozen=True)
@@ -36,6 +85,8 @@ class LoopStats:
         running: the thread is alive and not paused.
         lag_histogram: steps by start lag, bins of :data:`LAG_BINS_MS` (the last bin is open).
         max_lag_ms: largest start lag seen [ms].
+        lag_percentiles_ms: start lag at the quantiles :data:`LAG_QUANTILES` (p50, p99, p99.9) [ms],
+            read from a fixed log histogram (:func:`lag_percentiles_ms`); NaN before the first step.
     """
 
     steps: int
@@ -47,6 +98,7 @@ class LoopStats:
     running: bool
     lag_histogram: tuple[int, ...] = ()
     max_lag_ms: float = 0.0
+    lag_percentiles_ms: tuple[float, ...] = (math.nan, math.nan, math.nan)
 
 
 class RealTimeRunner:
@@ -87,6 +139,7 @@ class RealTimeRunner:
         self._rate = 0.0
         self._rtf = 0.0
         self._lag_histogram = [0] * (len(LAG_BINS_MS) + 1)
+        self._fine_lag_histogram = [0] * FINE_LAG_BINS  # fixed size: the percentiles cost no memory growth
         self.realtime_priority = False
         self.priority_note = "control loop runs at normal priority"
         self._max_lag = 0.0
@@ -138,6 +191,7 @@ class RealTimeRunner:
             running=self.alive and not self.paused,
             lag_histogram=tuple(self._lag_histogram),
             max_lag_ms=1e3 * self._max_lag,
+            lag_percentiles_ms=lag_percentiles_ms(list(self._fine_lag_histogram), 1e3 * self._max_lag),
         )
 
     def request_realtime_priority(self, priority: int = 10) -> str:
@@ -171,7 +225,9 @@ class RealTimeRunner:
                 time.sleep(due - now)
                 now = clock()
             lag = now - due
-            self._lag_histogram[bisect.bisect_left(LAG_BINS_MS, 1e3 * lag)] += 1
+            lag_ms = 1e3 * lag
+            self._lag_histogram[bisect.bisect_left(LAG_BINS_MS, lag_ms)] += 1
+            self._fine_lag_histogram[fine_lag_bin(lag_ms)] += 1
             self._max_lag = max(self._max_lag, lag)
             if lag > self._resync_after:
                 self.resyncs += 1

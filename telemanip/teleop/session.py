@@ -254,11 +254,15 @@ class TeleopSession:
     def advance(self, steps: int) -> None:
         """Headless: apply queued commands and run ``steps`` control steps now, as fast as possible."""
         for _ in range(steps):
-            self.runner.drain()
-            self._tick()
-            self.runner.steps += 1
+            self.step()
         self.runner.drain()
         self.latest = self._state()
+
+    def step(self) -> None:
+        """Headless: one control step as the real-time loop runs it (queued commands first)."""
+        self.runner.drain()
+        self._tick()
+        self.runner.steps += 1
 
     def _tick(self) -> None:
         if self.scenario == "teleoperation":

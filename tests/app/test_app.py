@@ -217,6 +217,7 @@ def test_status_shows_the_numbers_with_units_and_keeps_its_height(app):
         "mm",
         "RCM",
         "longest lag",
+        "lag p50/p99/p99.9 -/-/- ms",  # headless steps keep no lag: dashes, not NaN
     ):
         assert piece in text
     assert "height:" in text and "overflow:hidden" in text

@@ -1,0 +1,187 @@
+"""``telemanip bench --teleop``: the live teleoperation step as the engine runs it, and the real-time loop.
+
+The scene is the app's with the patient on: the default session (realistic servo loop),
+the virtual fixture, the master link (150 ms delay, 20 ms jitter, 1 % loss) and the
+scope's roll. The master moves in strokes (:func:`stroke_target`): 30 mm down towards the
+bowel and back, with a sideways swing, a new handle position every 20 ms (a browser's
+drag rate), and a roll of 0.3 rad every 5 s.
+
+Two measurements per law:
+
+* the step: each control step timed on its own (commands drained, the law, the servo
+  loop, the plant, safety, fixture, link, the published state), headless, so the
+  distribution (median, p99, max) is the step's cost and not the scheduler's;
+* the loop: the same scene on the :class:`~telemanip.teleop.realtime.RealTimeRunner`
+  for ``seconds`` of wall time, the master driven from another thread as the app's is:
+  late fraction, start-lag percentiles, max lag and control rate.
+
+This lives in :mod:`telemanip.teleop` (not :mod:`telemanip.studies`): it drives a
+:class:`~telemanip.teleop.session.TeleopSession`, and studies may not import teleop.
+"""
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from telemanip.sim.latency import LinkSettings
+from telemanip.teleop.patient import Patient, attach_patient, default_patient
+from telemanip.teleop.session import TeleopSession
+
+#: The laws ``bench --teleop`` times.
+TELEOP_LAWS = ("afsmc_ctc", "pd_ctc")
+
+#: The master link of the bench: 150 ms delay, 20 ms jitter, 1 % loss.
+BENCH_LINK = LinkSettings(0.150, 0.020, 0.01)
+
+#: The master's update period [s] (a browser sends a drag about every 20 ms).
+MASTER_PERIOD_S = 0.020
+
+#: Stroke period [s], depth [m] and sideways swing [m]; roll step [rad] and its period [s].
+STROKE_PERIOD_S = 4.0
+STROKE_DEPTH_M = 0.03
+STROKE_SWING_M = 0.01
+ROLL_STEP_RAD = 0.3
+ROLL_PERIOD_S = 5.0
+
+
+def stroke_target(start: np.ndarray, t: float) -> np.ndarray:
+    """The master target at time ``t`` [s]: strokes down and back with a sideways swing, trocar frame [m].
+
+    Args:
+        start: the tip target at rest [m, trocar frame].
+        t: time since the strokes began [s].
+    """
+    phase = 2.0 * math.pi * t / STROKE_PERIOD_S
+    return start + np.array([0.0, STROKE_SWING_M * math.sin(phase), 0.5 * STROKE_DEPTH_M * (1.0 - math.cos(phase))])
+
+
+def make_session(law: str, patient: Patient) -> TeleopSession:
+    """A live session of ``law`` with the fixture, the bench link and the default (realistic) servo loop."""
+    session = TeleopSession(controller=law)
+    attach_patient(session, patient, BENCH_LINK)
+    return session
+
+
+def _percentile(sorted_values: list[float], quantile: float) -> float:
+    """Nearest-rank percentile of sorted values."""
+    index = min(len(sorted_values) - 1, max(0, math.ceil(quantile * len(sorted_values)) - 1))
+    return sorted_values[index]
+
+
+def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
+    """Each of ``steps`` live steps timed on its own while the master strokes [us].
+
+    Returns:
+        ``{"median", "p99", "max"}`` [us] and ``"steps"``.
+    """
+    reference = session.teleop_reference
+    start = reference.target.copy()
+    every = round(MASTER_PERIOD_S / session.dt)
+    roll_every = round(ROLL_PERIOD_S / session.dt)
+    clock = time.perf_counter
+    costs = []
+    for k in range(warmup + steps):
+        if k % every == 0:
+            reference.set_target(stroke_target(start, k * session.dt))
+        if k % roll_every == roll_every // 2:
+            reference.add_roll(ROLL_STEP_RAD if (k // roll_every) % 2 == 0 else -ROLL_STEP_RAD)
+        t0 = clock()
+        session.step()
+        costs.append(clock() - t0)
+    timed = sorted(1e6 * cost for cost in costs[warmup:])
+    return {
+        "median": statistics.median(timed),
+        "p99": _percentile(timed, 0.99),
+        "max": timed[-1],
+        "steps": steps,
+    }
+
+
+def run_realtime(session: TeleopSession, seconds: float) -> dict:
+    """``seconds`` of the real-time loop with the master stroking from this thread; the loop's figures.
+
+    Returns:
+        ``seconds`` [s], ``late_fraction``, ``max_lag_ms`` [ms], ``control_rate_hz`` (steps over
+        wall time) [Hz], ``lag_ms`` ({p50, p99, p99.9} [ms]), ``steps`` and ``resyncs``.
+    """
+    reference = session.teleop_reference
+    start = reference.target.copy()
+    session.start()
+    began = time.perf_counter()
+    try:
+        k = 0
+        while True:
+            elapsed = time.perf_counter() - began
+            if elapsed >= seconds:
+                break
+            reference.set_target(stroke_target(start, elapsed))  # from another thread, as the app's master
+            if k % round(ROLL_PERIOD_S / MASTER_PERIOD_S) == 0:
+                reference.add_roll(ROLL_STEP_RAD)
+            k += 1
+            time.sleep(MASTER_PERIOD_S)
+        stats = session.runner.stats()
+        wall = time.perf_counter() - began
+    finally:
+        session.stop()
+    p50, p99, p999 = stats.lag_percentiles_ms
+    return {
+        "seconds": wall,
+        "late_fraction": stats.late_fraction,
+        "max_lag_ms": stats.max_lag_ms,
+        "control_rate_hz": stats.steps / wall,
+        "lag_ms": {"p50": p50, "p99": p99, "p99.9": p999},
+        "steps": stats.steps,
+        "resyncs": stats.resyncs,
+    }
+
+
+def run_teleop_bench(
+    laws: tuple[str, ...] = TELEOP_LAWS,
+    steps: int = 5000,
+    seconds: float = 20.0,
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Time the live step of each law, then run its real-time loop for ``seconds``.
+
+    Returns:
+        ``{"teleop": {law: {"step_us": {...}, "realtime": {...}}}, "link": {...}}``.
+    """
+    say = progress or (lambda line: None)
+    patient = default_patient()
+    result = {}
+    for law in laws:
+        step_us = time_steps(make_session(law, patient), steps)
+        say(f"{law:12} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
+        realtime = run_realtime(make_session(law, patient), seconds) if seconds > 0 else None
+        if realtime is not None:
+            say(f"{law:12} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
+        result[law] = {"step_us": step_us, "realtime": realtime}
+    return {
+        "teleop": result,
+        "link": {"latency_s": BENCH_LINK.latency, "jitter_s": BENCH_LINK.jitter, "loss": BENCH_LINK.loss},
+    }
+
+
+def format_teleop_bench(result: dict) -> str:
+    """The table ``telemanip bench --teleop`` prints."""
+    lines = [
+        f"{'law':12}{'step median':>12}{'p99':>8}{'max':>9}{'late':>8}{'lag p50':>9}{'p99':>8}{'p99.9':>8}"
+        f"{'max lag':>9}{'rate':>7}{'wall':>6}",
+        f"{'':12}{'[us]':>12}{'[us]':>8}{'[us]':>9}{'[%]':>8}{'[ms]':>9}{'[ms]':>8}{'[ms]':>8}{'[ms]':>9}"
+        f"{'[Hz]':>7}{'[s]':>6}",
+    ]
+    for law, row in result["teleop"].items():
+        step = row["step_us"]
+        line = f"{law:12}{step['median']:12.1f}{step['p99']:8.1f}{step['max']:9.1f}"
+        realtime = row["realtime"]
+        if realtime is not None:
+            lag = realtime["lag_ms"]
+            line += (
+                f"{100 * realtime['late_fraction']:8.2f}{lag['p50']:9.3f}{lag['p99']:8.3f}{lag['p99.9']:8.2f}"
+                f"{realtime['max_lag_ms']:9.1f}{realtime['control_rate_hz']:7.0f}{realtime['seconds']:6.1f}"
+            )
+        lines.append(line)
+    return "\n".join(lines)
