@@ -36,6 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgetrf as _getrf
+from scipy.linalg.lapack import dgetrs as _getrs
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
 from telemanip.model.puma_ik import PumaInverseKinematics
@@ -217,6 +219,7 @@ class TrocarKinematics:
         self._ik = PumaInverseKinematics(robot)
         self._tip_z = robot.tool.tip_z
         self._origin_list = self._origin.tolist()
+        self._zero6 = np.zeros(6)
 
     # ---- geometry at a configuration -----------------------------------------------
 
@@ -575,15 +578,15 @@ class TrocarKinematics:
         tip_acceleration: np.ndarray,
         roll_rate: float = 0.0,
         roll_acceleration: float = 0.0,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint velocity, acceleration and spin direction of :meth:`solve_report`'s motion, from one LU.
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint velocity and acceleration of :meth:`solve_report`'s motion, from one LU factorisation.
 
         The 6x6 trocar Jacobian ``M`` stacks the five constraint rows and the tool's angular
-        velocity about its shaft, ``z . Jw``. The closed form carries the roll without spin, so
-        ``M qd = [v; 0; 0; roll rate]``; differentiating (``z' = omega x z`` is normal to
-        ``omega``, so ``d(z . omega)/dt = z . omega'``) gives
-        ``M qdd = [a - a0; -(x, y) . h0''; roll acceleration - z . alpha0]`` with the qdd-free
-        drifts ``a0``, ``alpha0`` and ``h0''`` at ``(q, qd)``. ``M^-1 e6`` is the spin direction.
+        velocity about its shaft, ``z . Jw`` (the same matrix as :meth:`spin_direction`'s). The
+        closed form carries the roll without spin, so ``M qd = [v; 0; 0; roll rate]``;
+        differentiating (``z' = omega x z`` is normal to ``omega``, so ``d(z . omega)/dt = z . omega'``)
+        gives ``M qdd = [a - a0; -(x, y) . h0''; roll acceleration - z . alpha0]`` with the
+        qdd-free drifts ``a0``, ``alpha0`` and ``h0''`` at ``(q, qd)``.
 
         Args:
             q: joints on the constraint [rad].
@@ -593,34 +596,48 @@ class TrocarKinematics:
             roll_acceleration: its derivative [rad/s^2].
 
         Returns:
-            (qd [rad/s], qdd [rad/s^2], spin direction [rad per rad of roll]).
+            (qd [rad/s], qdd [rad/s^2]).
         """
-        tip, R, J = self._kinematics(q)  # copies: they outlive the next forwardKinematics
-        M = np.empty((6, 6))
-        M[:5] = self._constraint_jacobian(tip, R, J)
-        z = R[:, 2]
-        M[5] = z @ J[3:]
-        inverse = np.linalg.inv(M)  # the one factorisation: two right-hand sides and the spin column
-        rhs = np.zeros(6)
-        rhs[:3] = self.trocar.vector_to_world(tip_velocity)
-        rhs[5] = roll_rate
-        qd = inverse @ rhs
         model, data = self._model, self._data
-        pin.forwardKinematics(model, data, q, qd, np.zeros(6))
-        pin.updateFramePlacement(model, data, self._tip_id)
+        J = pin.computeFrameJacobian(model, data, q, self._tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        pose = data.oMf[self._tip_id].homogeneous  # one copy; outlives the next forwardKinematics
+        R = pose[:3, :3]
+        B = R.T @ J[:3]  # the tip's velocity rows along the tool's axes
+        C = R.T @ J[3:]  # and its angular velocity rows
+        (xx, _, zx, tx), (xy, _, zy, ty), (xz, _, zz, tz), _ = pose.tolist()
+        cx, cy, cz = self._origin_list
+        wx, wy, wz = cx - tx, cy - ty, cz - tz  # from the tip to the trocar point
+        depth = -(wx * zx + wy * zy + wz * zz)
+        M = np.empty((6, 6))
+        M[:3] = J[:3]
+        M[3] = -B[1] - depth * C[0]
+        M[4] = B[0] - depth * C[1]
+        M[5] = C[2]
+        lu, pivots, _ = _getrf(M)  # the one factorisation; M is regular away from the wrist margin
+        rhs = np.zeros(6)
+        rhs[:3] = self._trocar_rotation @ tip_velocity
+        rhs[5] = roll_rate
+        qd, _ = _getrs(lu, pivots, rhs)
+        pin.forwardKinematics(model, data, q, qd, self._zero6)
         frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        velocity = pin.getFrameVelocity(model, data, self._tip_id, frame)
-        drift = pin.getFrameClassicalAcceleration(model, data, self._tip_id, frame)
-        v, omega = velocity.linear, velocity.angular
-        a0, alpha0 = drift.linear, drift.angular
-        w = self.trocar.origin - tip
-        z_dot = _cross(omega, z)
-        # h'' = -a x z - 2 v x z' + w x (alpha x z + omega x z'); the qdd-free part is the drift.
-        h_drift = -_cross(a0, z) - 2.0 * _cross(v, z_dot) + _cross(w, _cross(alpha0, z) + _cross(omega, z_dot))
-        rhs[:3] = self.trocar.vector_to_world(tip_acceleration) - a0
-        rhs[3:5] = -R[:, :2].T @ h_drift
-        rhs[5] = roll_acceleration - z @ alpha0
-        return qd, inverse @ rhs, inverse[:, 5].copy()
+        vx, vy, vz, ox, oy, oz = pin.getFrameVelocity(model, data, self._tip_id, frame).vector.tolist()
+        drift = pin.getFrameClassicalAcceleration(model, data, self._tip_id, frame).vector
+        ax, ay, az, bx, by, bz = drift.tolist()  # a0 and alpha0
+        # h'' = -a x z - 2 v x z' + w x (alpha x z + omega x z'); its qdd-free part is the drift h0''
+        dx, dy, dz = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx  # z' = omega x z
+        ex = by * zz - bz * zy + oy * dz - oz * dy  # alpha0 x z + omega x z'
+        ey = bz * zx - bx * zz + oz * dx - ox * dz
+        ez = bx * zy - by * zx + ox * dy - oy * dx
+        hx = -(ay * zz - az * zy) - 2.0 * (vy * dz - vz * dy) + (wy * ez - wz * ey)
+        hy = -(az * zx - ax * zz) - 2.0 * (vz * dx - vx * dz) + (wz * ex - wx * ez)
+        hz = -(ax * zy - ay * zx) - 2.0 * (vx * dy - vy * dx) + (wx * ey - wy * ex)
+        rhs[:3] = self._trocar_rotation @ tip_acceleration - drift[:3]
+        rhs[3] = -(xx * hx + xy * hy + xz * hz)
+        yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx  # y = z x x
+        rhs[4] = -(yx * hx + yy * hy + yz * hz)
+        rhs[5] = roll_acceleration - (zx * bx + zy * by + zz * bz)
+        qdd, _ = _getrs(lu, pivots, rhs)
+        return qd, qdd
 
     def reference(
         self, q_seed: np.ndarray, tip: np.ndarray, tip_velocity: np.ndarray, tip_acceleration: np.ndarray

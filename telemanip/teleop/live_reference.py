@@ -204,7 +204,7 @@ class TeleopReference(ReferenceSource):
             qd, qdd = np.zeros(6), np.zeros(6)
         else:
             # one factorisation at the final joints: tip motion and roll rate together
-            qd, qdd, _ = kinematics.trocar_rates(q, sample.velocity, sample.acceleration, roll_rate, roll_acceleration)
+            qd, qdd = kinematics.trocar_rates(q, sample.velocity, sample.acceleration, roll_rate, roll_acceleration)
         if refused is not None:
             acted = acted + ("roll_" + refused,)
         if self.fixture_acting:

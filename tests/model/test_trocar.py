@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
-from telemanip.model.trocar import TrocarKinematics, default_trocar
+from telemanip.model.trocar import Trocar, TrocarKinematics, default_trocar
 from telemanip.sim.trajectory import CircleTrajectory
 
 
@@ -43,13 +44,14 @@ def test_rcm_error_is_distance_from_trocar_to_shaft_line(robot, kinematics):
 
 
 def test_solution_jacobian_matches_finite_differences(kinematics, rng):
+    """The minimum-norm rates against central differences of the Newton solve they belong to."""
     home = kinematics.home()
     for target in random_targets(rng, 5):
-        q = kinematics.solve(target, home)
+        q = kinematics.solve_report_newton(target, home).q
         direction = rng.normal(size=3)
         h = 1e-6
-        q_plus = kinematics.solve(target + h * direction, q)
-        q_minus = kinematics.solve(target - h * direction, q)
+        q_plus = kinematics.solve_report_newton(target + h * direction, q).q
+        q_minus = kinematics.solve_report_newton(target - h * direction, q).q
         finite_difference = (q_plus - q_minus) / (2 * h)
         np.testing.assert_allclose(kinematics.joint_rates(q, direction), finite_difference, atol=1e-5)
 
@@ -69,9 +71,15 @@ def test_reference_rates_are_consistent_along_the_circle(kinematics):
     QDD = np.array([s.qdd for s in samples])
     fd_velocity = (Q[2:] - Q[:-2]) / (2 * dt)
     fd_acceleration = (QD[2:] - QD[:-2]) / (2 * dt)
-    # central differences are O(dt^2): with |q'''| below ~1 rad/s^3 the error stays below 1e-6
-    np.testing.assert_allclose(QD[1:-1], fd_velocity, atol=2e-5)
-    np.testing.assert_allclose(QDD[1:-1], fd_acceleration, atol=2e-4)
+    # a central difference errs by dt^2/6 |x'''|: here |q'''| <= 4.8 rad/s^3 and |q''''| <= 28.2 rad/s^4
+    # (from the samples' own qdd; the largest at the end of the 1-s ramp), so by 8.0e-7 rad/s and
+    # 4.7e-6 rad/s^2; Newton's 1e-12 rounding adds 1e-12 / dt = 1e-9
+    third = np.abs(QDD[2:] - QDD[:-2]).max() / (2 * dt)
+    jerk = (QDD[2:] - QDD[:-2]) / (2 * dt)
+    fourth = np.abs(jerk[2:] - jerk[:-2]).max() / (2 * dt)
+    assert third < 4.8 and fourth < 28.2
+    np.testing.assert_allclose(QD[1:-1], fd_velocity, atol=1.1 * dt**2 / 6 * 4.8 + 1e-9)
+    np.testing.assert_allclose(QDD[1:-1], fd_acceleration, atol=1.1 * dt**2 / 6 * 28.2 + 1e-9)
     # continuity: no IK branch jump or roll flip between two 1 ms samples
     assert np.abs(np.diff(Q, axis=0)).max() < 1e-3
     assert max(kinematics.rcm_error(s.q) for s in samples[::50]) < 1e-9
@@ -134,3 +142,181 @@ def test_bad_target_values_are_refused(kinematics):
 def test_bare_arm_is_refused(arm):
     with pytest.raises(ConfigurationError, match="endoscope"):
         TrocarKinematics(arm, default_trocar())
+
+
+# ---- the closed form against Newton --------------------------------------------------------
+
+
+def transported_x(seed_rotation, shaft):
+    """The seed's x axis turned by the smallest rotation taking its shaft onto ``shaft`` (scipy, axis-angle)."""
+    z_seed = seed_rotation[:, 2]
+    axis = np.cross(z_seed, shaft)
+    angle = np.arctan2(np.linalg.norm(axis), z_seed @ shaft)
+    rotvec = axis / np.linalg.norm(axis) * angle if angle > 0.0 else np.zeros(3)
+    return Rotation.from_rotvec(rotvec).apply(seed_rotation[:, 0])
+
+
+def newton_with_roll(kinematics, target_world, seed, x_goal, iterations=60):
+    """Today's Newton rows plus the roll row of roll_about_shaft: the closed form's roll, found by iteration."""
+    q = np.array(seed, float)
+    for _ in range(iterations):
+        tip, R, J = kinematics._kinematics(q)
+        residual = np.empty(6)
+        residual[:5] = kinematics._residual(tip, R, target_world)
+        residual[5] = np.arctan2(np.cross(R[:, 0], x_goal) @ R[:, 2], R[:, 0] @ x_goal)
+        if np.abs(residual).max() < 1e-13:
+            return q
+        A = np.empty((6, 6))
+        A[:5] = kinematics._constraint_jacobian(tip, R, J)
+        A[5] = R[:, 2] @ J[3:]
+        step = np.linalg.solve(A, np.concatenate([-residual[:5], [residual[5]]]))
+        q += step * min(1.0, 0.2 / np.abs(step).max())
+    raise AssertionError("Newton with the roll row did not converge")
+
+
+def random_case(robot, rng, kind):
+    """A joint vector, a trocar through its shaft and a seed near it on the same branch.
+
+    ``kind``: "free" (anywhere inside the margins), "wrist" (|theta5| within 1.5 deg above the
+    5-deg margin) or "limits" (one joint within 1.5 deg inside its 2-deg margin).
+    """
+    margin = np.radians(2.0)
+    lower, upper = robot.joint_lower + margin, robot.joint_upper - margin
+    while True:
+        q = rng.uniform(lower + 0.1, upper - 0.1)
+        if kind == "wrist":
+            q[4] = rng.choice((-1.0, 1.0)) * np.radians(rng.uniform(5.05, 6.5))
+        elif kind == "limits":
+            j = rng.integers(6)
+            inside = np.radians(rng.uniform(0.05, 1.5))
+            q[j] = lower[j] + inside if rng.random() < 0.5 else upper[j] - inside
+        if abs(np.sin(q[4])) > np.sin(np.radians(5.0)):
+            break
+    T = robot.frame_pose(q, "tip")
+    depth = rng.uniform(0.05, 0.2)
+    pose = np.eye(4)  # trocar frame: z tilted up to 30 deg from the shaft, origin on the shaft
+    tilt = Rotation.from_rotvec(
+        np.radians(rng.uniform(0.0, 30.0)) * np.array([np.cos(a := rng.uniform(0, 6.3)), np.sin(a), 0.0])
+    )
+    pose[:3, :3] = T[:3, :3] @ tilt.as_matrix()
+    pose[:3, 3] = T[:3, 3] - depth * T[:3, 2]
+    seed = q + rng.normal(0.0, 0.003, 6)
+    return q, Trocar(pose=pose), seed
+
+
+@pytest.mark.parametrize(("kind", "count"), [("free", 1500), ("wrist", 750), ("limits", 750)])
+def test_closed_form_agrees_with_newton_on_the_same_branch(robot, rng, kind, count):
+    """3000 seeded reachable targets (free, at the wrist margin, at the joint limits).
+
+    * the closed form puts the tip on the target and the shaft through the trocar to 1e-9 m;
+    * Newton with the closed form's roll (the seed's x axis carried without spin, from scipy's
+      axis-angle) lands on the same joints to 1e-9 rad, so the branch and the 2 pi copies agree;
+    * today's minimum-norm Newton lands on a joint vector the closed form reproduces from its
+      pose to 1e-9 rad, from the same seed (the same branch and copies).
+    """
+    worst_m = worst_rad = worst_pose_rad = 0.0
+    checked = failures = crossed = 0
+    branches = set()
+    for _ in range(count):
+        q_true, trocar, seed = random_case(robot, rng, kind)
+        kinematics = TrocarKinematics(robot, trocar)
+        target = trocar.to_trocar(robot.frame_pose(q_true, "tip")[:3, 3])
+        q, failure, _ = kinematics._closed_form(target, seed)  # the attempt solve_report makes first
+        newton_q, converged, _ = kinematics._newton(trocar.to_world(target), seed)
+        assert converged
+        # today's Newton: its own pose, solved in closed form from the seed, gives its joints back
+        T_newton = robot.frame_pose(newton_q, "wrist")
+        if kinematics._ik.branch(newton_q) == kinematics._ik.branch(seed):
+            pose_q = kinematics._ik.solve(T_newton[:3, 3], T_newton[:3, :3], seed)
+            worst_pose_rad = max(worst_pose_rad, np.abs(pose_q - newton_q).max())
+        else:
+            crossed += 1  # today's Newton crossed the stretched elbow
+        if failure is not None:  # the seed's roll carried over leaves a joint limit: Newton's must agree
+            failures += 1
+            x_goal = transported_x(
+                robot.frame_pose(seed, "tip")[:3, :3],
+                (trocar.to_world(target) - trocar.origin) / np.linalg.norm(target),
+            )
+            reference = newton_with_roll(kinematics, trocar.to_world(target), seed, x_goal)
+            assert kinematics._feasible(reference) is not None
+            continue
+        checked += 1
+        solution = kinematics.solve_report(target, seed)
+        assert solution.limits_acted == ()
+        np.testing.assert_allclose(solution.q, q, atol=1e-12)  # the same, from the clamp's rounded target
+        tip, rcm = kinematics.tip_and_rcm(q)
+        worst_m = max(worst_m, np.abs(tip - target).max(), rcm)
+        x_goal = transported_x(
+            robot.frame_pose(seed, "tip")[:3, :3], (trocar.to_world(target) - trocar.origin) / np.linalg.norm(target)
+        )
+        reference = newton_with_roll(kinematics, trocar.to_world(target), seed, x_goal)
+        if kinematics._ik.branch(reference) != kinematics._ik.branch(seed):
+            crossed += 1  # Newton's path crossed a singularity (the stretched elbow): not the seed's branch
+            continue
+        worst_rad = max(worst_rad, np.abs(reference - q).max())
+        assert kinematics._ik.branch(q) == kinematics._ik.branch(seed)
+        branches.add(kinematics._ik.branch(q))
+    print(
+        f"{kind}: {checked} solved on {len(branches)} branches, {failures} refused, {crossed} Newton off the "
+        f"branch; max {worst_m:.1e} m, {worst_rad:.1e} rad, pose {worst_pose_rad:.1e} rad"
+    )
+    assert checked > 0.6 * count and crossed < 0.02 * count and len(branches) == 8
+    assert worst_m < 1e-9 and worst_rad < 1e-9 and worst_pose_rad < 1e-9
+
+
+def test_trocar_rates_are_the_derivatives_of_the_closed_form(kinematics, rng):
+    """qd against central differences of the closed-form solve (h = 1e-6 m: error ~1e-12 h^-1 + h^2)."""
+    home = kinematics.home()
+    for target in random_targets(rng, 5):
+        q = kinematics.solve(target, home)
+        direction = rng.normal(size=3)
+        h = 1e-6
+        q_plus = kinematics.solve(target + h * direction, q)
+        q_minus = kinematics.solve(target - h * direction, q)
+        qd, _ = kinematics.trocar_rates(q, direction, np.zeros(3))
+        np.testing.assert_allclose(qd, (q_plus - q_minus) / (2 * h), atol=1e-5)
+
+
+def test_trocar_rates_follow_a_rolling_circle_to_the_central_difference_bound(kinematics):
+    """Along the circle solved in closed form, with a roll ramp: qd and qdd match central differences.
+
+    A central difference errs by dt^2/6 |x'''|; the bound uses x''' estimated from the samples
+    themselves (one more difference), times 1.5, plus the solver's rounding over 2 dt.
+    """
+    circle = CircleTrajectory(radius=0.02, period=4.0, depth=0.10, ramp_time=1.0)
+    dt = 1e-3
+    q = kinematics.home()
+    Q, QD, QDD = [], [], []
+    for k in range(1200):
+        p, v, a = circle.sample(k * dt)
+        t = k * dt
+        roll, roll_rate, roll_acceleration = 0.1 * t**2, 0.2 * t, 0.2  # a roll that speeds up
+        q = kinematics.solve(p, q)
+        if k:
+            q, refused = kinematics.roll_about_shaft(q, roll - 0.1 * (t - dt) ** 2)
+            assert refused is None
+        qd, qdd = kinematics.trocar_rates(q, v, a, roll_rate, roll_acceleration)
+        Q.append(q), QD.append(qd), QDD.append(qdd)
+    Q, QD, QDD = np.array(Q), np.array(QD), np.array(QDD)
+    fd_velocity = (Q[2:] - Q[:-2]) / (2 * dt)
+    fd_acceleration = (QD[2:] - QD[:-2]) / (2 * dt)
+    third = np.abs(QDD[2:] - QDD[:-2]).max() / (2 * dt)
+    jerk = (QDD[2:] - QDD[:-2]) / (2 * dt)
+    fourth = np.abs(jerk[2:] - jerk[:-2]).max() / (2 * dt)
+    rounding = 2e-12 / dt
+    np.testing.assert_allclose(QD[1:-1], fd_velocity, atol=1.5 * dt**2 / 6 * third + rounding)
+    np.testing.assert_allclose(QDD[1:-1], fd_acceleration, atol=1.5 * dt**2 / 6 * fourth + rounding)
+
+
+def test_the_live_roll_keeps_tip_and_shaft_and_turns_the_tool_x_axis(robot, kinematics):
+    q = kinematics.home()
+    turned, refused = kinematics.roll_about_shaft(q, 0.4)
+    assert refused is None
+    before, after = robot.frame_pose(q, "tip"), robot.frame_pose(turned, "tip")
+    np.testing.assert_allclose(after[:3, 3], before[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(after[:3, 2], before[:3, 2], atol=1e-12)
+    expected = Rotation.from_rotvec(0.4 * before[:3, 2]).apply(before[:3, 0])
+    np.testing.assert_allclose(after[:3, 0], expected, atol=1e-12)
+    # the spin direction is the 6x6 trocar Jacobian's last column: a roll rate of 1 gives it
+    qd, _ = kinematics.trocar_rates(q, np.zeros(3), np.zeros(3), 1.0, 0.0)
+    np.testing.assert_allclose(qd, kinematics.spin_direction(q), atol=1e-12)
