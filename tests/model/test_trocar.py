@@ -1,11 +1,13 @@
 """Trocar kinematics: exact RCM, consistent rates, feasible default scene, clamping of bad targets."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
-from telemanip.model.trocar import Trocar, TrocarKinematics, default_trocar
+from telemanip.model.trocar import Trocar, TrocarKinematics, TrocarLimits, default_trocar
 from telemanip.sim.trajectory import CircleTrajectory
 
 
@@ -320,3 +322,102 @@ def test_the_live_roll_keeps_tip_and_shaft_and_turns_the_tool_x_axis(robot, kine
     # the spin direction is the 6x6 trocar Jacobian's last column: a roll rate of 1 gives it
     qd, _ = kinematics.trocar_rates(q, np.zeros(3), np.zeros(3), 1.0, 0.0)
     np.testing.assert_allclose(qd, kinematics.spin_direction(q), atol=1e-12)
+
+
+# ---- failure branches (issue 25) -----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("limits", "message"),
+    [
+        ({"min_depth": 0.0}, "0 < min_depth < max_depth"),
+        ({"min_depth": 0.3, "max_depth": 0.2}, "0 < min_depth < max_depth"),
+        ({"cone_half_angle_deg": 0.0}, "cone_half_angle_deg"),
+        ({"cone_half_angle_deg": 90.0}, "cone_half_angle_deg"),
+    ],
+)
+def test_trocar_limits_refuse_bad_values(limits, message):
+    with pytest.raises(ConfigurationError, match=message):
+        TrocarLimits(**limits)
+    TrocarLimits(min_depth=0.01, max_depth=0.02, cone_half_angle_deg=89.0)  # the edges inside are fine
+
+
+@pytest.mark.parametrize("solver", ["solve_report", "solve_report_newton"])
+def test_the_wrist_margin_alone_stops_a_target(robot, kinematics, solver):
+    """A 25-deg wrist margin: home (|theta5| 49.4 deg) is fine; 20 deg off axis at azimuth 330 deg the wrist
+    comes to 17.7 deg. Only the singular check acts (the joints stay inside their limits), and the
+    target falls back along the motion to where |theta5| is 25 deg.
+    """
+    trocar = replace(default_trocar(), limits=TrocarLimits(wrist_margin_deg=25.0))
+    strict = TrocarKinematics(robot, trocar)
+    home = kinematics.home()
+    assert abs(np.degrees(home[4])) > 45.0
+    tilt, azimuth = np.radians(20.0), np.radians(330.0)
+    target = 0.1 * np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)])
+    loose = getattr(kinematics, solver)(target, home)
+    assert loose.limits_acted == () and abs(np.degrees(loose.q[4])) < 18.0
+    solution = getattr(strict, solver)(target, home)
+    assert solution.limits_acted == ("singular",)
+    assert abs(np.degrees(solution.q[4])) == pytest.approx(25.0, abs=0.01)
+    assert solution.rcm_error < 1e-9 and solution.tip_error < 1e-9
+
+
+@pytest.mark.parametrize("solver", ["solve_report", "solve_report_newton"])
+def test_no_fallback_from_a_seed_off_the_trocar(kinematics, solver):
+    """An infeasible target and a seed whose shaft misses the trocar (5 mm): nothing to fall back to."""
+    seed = kinematics.home().copy()
+    seed[0] += 0.01
+    assert kinematics.rcm_error(seed) > 1e-3
+    far = np.array([0.15, 0.0, 0.16])  # beyond the joints (see the fallback test)
+    with pytest.raises(UnreachableTargetError, match="not a feasible point to fall back to"):
+        getattr(kinematics, solver)(far, seed)
+    # a feasible target from the same seed is solved (the seed only seeds)
+    assert getattr(kinematics, solver)(np.array([0.0, 0.0, 0.1]), seed).limits_acted == ()
+
+
+def test_newton_that_does_not_converge_reports_workspace(robot):
+    """One Newton iteration cannot reach a 20 mm step: "workspace", and the fallback finds the last point it can."""
+    kinematics = TrocarKinematics(robot, default_trocar(), max_iterations=1)
+    home = TrocarKinematics(robot, default_trocar()).home()
+    q, converged, iterations = kinematics._newton(kinematics.trocar.to_world(np.array([0.02, 0.0, 0.1])), home)
+    assert not converged and iterations == 1
+    solution = kinematics.solve_report_newton(np.array([0.02, 0.0, 0.1]), home)
+    assert "workspace" in solution.limits_acted
+    assert solution.tip_error < 1e-9 and solution.rcm_error < 1e-9  # at the point it did reach
+    assert 0.0 < solution.target[0] < 0.02
+
+
+def test_newton_on_a_singular_system_reports_workspace(kinematics, monkeypatch):
+    """np.linalg.solve raising LinAlgError (an exactly singular A A^T) ends Newton unconverged."""
+    home = kinematics.home()
+
+    def singular(*args, **kwargs):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(np.linalg, "solve", singular)
+    q, converged, iterations = kinematics._newton(kinematics.trocar.to_world(np.array([0.01, 0.0, 0.1])), home)
+    assert not converged and iterations == 0
+    np.testing.assert_array_equal(q, home)  # no step taken
+    assert kinematics._attempt(np.array([0.01, 0.0, 0.1]), home)[1] == "workspace"
+
+
+def test_cone_and_depth_clamp_together(kinematics):
+    """A target 60 deg off axis and 400 mm deep comes back on the 50-deg cone at 250 mm, both named."""
+    angle = np.radians(60.0)
+    request = 0.40 * np.array([np.sin(angle), 0.0, np.cos(angle)])
+    clamped, acted = kinematics.trocar.clamp(request)
+    assert acted == ("cone", "max_depth")
+    assert np.linalg.norm(clamped) == pytest.approx(0.25, rel=1e-12)
+    assert np.degrees(np.arccos(clamped[2] / np.linalg.norm(clamped))) == pytest.approx(50.0, abs=1e-9)
+    assert clamped[1] == 0.0 and clamped[0] > 0.0  # same azimuth
+    shallow, acted = kinematics.trocar.clamp(0.01 * np.array([np.sin(angle), 0.0, np.cos(angle)]))
+    assert acted == ("cone", "min_depth") and np.linalg.norm(shallow) == pytest.approx(0.03, rel=1e-12)
+
+
+def test_the_roll_refuses_workspace_when_the_wrist_has_no_solution(kinematics, monkeypatch):
+    """The closed-form roll finds no joints (the IK returns None): q comes back unchanged with "workspace"."""
+    q = kinematics.home()
+    monkeypatch.setattr(kinematics._ik, "solve", lambda *args: None)
+    q_new, refused = kinematics.roll_about_shaft(q, 0.2)
+    assert refused == "workspace"
+    np.testing.assert_array_equal(q_new, q)

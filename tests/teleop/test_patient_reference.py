@@ -107,3 +107,19 @@ def test_live_fixture_keeps_the_reference_tip_off_the_tissue(kinematics):
     assert distance.min() >= 0.005 - GRID_ERROR
     assert events == ["fixture"] and reference.fixture_hits == 1
     assert "fixture" in reference.limits_acted
+
+
+def test_a_live_roll_the_wrist_cannot_make_is_named_and_does_not_wind_up(kinematics, monkeypatch):
+    """The roll refused for "workspace": the reference says roll_workspace, keeps its joints, forgets the command."""
+    reference = TeleopReference(kinematics, DT)
+    start = reference.at(0)
+    monkeypatch.setattr(reference.kinematics, "roll_about_shaft", lambda q, angle: (q.copy(), "workspace"))
+    samples = run(reference, 20, {1: lambda r: r.add_roll(0.5)})
+    assert "roll_workspace" in reference.limits_acted
+    assert reference.roll == 0.0 and reference._roll_command == 0.0  # the command waits at the limit
+    np.testing.assert_allclose(samples[-1].q, start.q, atol=1e-12)
+    monkeypatch.undo()
+    later = run(reference, 200)  # the refused 0.5 rad does not come back once the roll could be made
+    assert reference.roll == 0.0 and kinematics.roll_angle(later[-1].q) == pytest.approx(
+        kinematics.roll_angle(start.q), abs=1e-9
+    )
