@@ -17,6 +17,29 @@ def random_targets(rng, n, radius=0.03, centre=(0.0, 0.0, 0.10)):
     return np.asarray(centre) + radius * rng.uniform(0.0, 1.0, (n, 1)) ** (1 / 3) * directions
 
 
+class BreathingCircle:
+    """The paper's circle with the depth breathing 10 mm at 0.7 Hz: the tip also moves along the shaft.
+
+    (On the plain circle |p| is constant, so v . z = 0 and the 2 v x z' term of h'' vanishes.)
+    """
+
+    def __init__(self) -> None:
+        self.circle = CircleTrajectory(radius=0.02, period=4.0, depth=0.10, ramp_time=1.0)
+        self.amplitude, self.omega = 0.01, 2.0 * np.pi * 0.7
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p, v, a = self.circle.sample(t)
+        A, w = self.amplitude, self.omega
+        along = np.array([0.0, 0.0, 1.0])
+        return p + A * np.sin(w * t) * along, v + A * w * np.cos(w * t) * along, a - A * w**2 * np.sin(w * t) * along
+
+
+def central_difference_bounds(QDD: np.ndarray, dt: float) -> tuple[float, float]:
+    """Largest third and fourth joint derivatives [rad/s^3, rad/s^4], by central differences of qdd."""
+    jerk = (QDD[2:] - QDD[:-2]) / (2 * dt)
+    return float(np.abs(jerk).max()), float(np.abs(jerk[2:] - jerk[:-2]).max() / (2 * dt))
+
+
 def test_home_is_on_axis_with_exact_rcm(kinematics):
     q = kinematics.home()
     np.testing.assert_allclose(kinematics.tip_position(q), [0.0, 0.0, 0.10], atol=1e-12)
@@ -85,6 +108,22 @@ def test_reference_rates_are_consistent_along_the_circle(kinematics):
     # continuity: no IK branch jump or roll flip between two 1 ms samples
     assert np.abs(np.diff(Q, axis=0)).max() < 1e-3
     assert max(kinematics.rcm_error(s.q) for s in samples[::50]) < 1e-9
+
+
+def test_reference_rates_are_consistent_along_the_breathing_circle(kinematics):
+    """The same check with the tip moving along the shaft too; the bound is dt^2/6 times the next derivative."""
+    trajectory = BreathingCircle()
+    dt = 1e-3
+    q = kinematics.home()
+    samples = []
+    for k in range(1600):
+        reference = kinematics.reference(q, *trajectory.sample(k * dt))
+        samples.append(reference)
+        q = reference.q
+    Q, QD, QDD = (np.array([getattr(s, name) for s in samples]) for name in ("q", "qd", "qdd"))
+    third, fourth = central_difference_bounds(QDD, dt)
+    np.testing.assert_allclose(QD[1:-1], (Q[2:] - Q[:-2]) / (2 * dt), atol=1.5 * dt**2 / 6 * third + 1e-9)
+    np.testing.assert_allclose(QDD[1:-1], (QD[2:] - QD[:-2]) / (2 * dt), atol=1.5 * dt**2 / 6 * fourth + 1e-9)
 
 
 def test_default_scene_keeps_the_working_sphere_comfortable(robot, kinematics, rng):
@@ -280,17 +319,17 @@ def test_trocar_rates_are_the_derivatives_of_the_closed_form(kinematics, rng):
 
 
 def test_trocar_rates_follow_a_rolling_circle_to_the_central_difference_bound(kinematics):
-    """Along the circle solved in closed form, with a roll ramp: qd and qdd match central differences.
+    """Along the breathing circle solved in closed form, with a roll ramp: qd and qdd match central differences.
 
     A central difference errs by dt^2/6 |x'''|; the bound uses x''' estimated from the samples
     themselves (one more difference), times 1.5, plus the solver's rounding over 2 dt.
     """
-    circle = CircleTrajectory(radius=0.02, period=4.0, depth=0.10, ramp_time=1.0)
+    trajectory = BreathingCircle()
     dt = 1e-3
     q = kinematics.home()
     Q, QD, QDD = [], [], []
     for k in range(1200):
-        p, v, a = circle.sample(k * dt)
+        p, v, a = trajectory.sample(k * dt)
         t = k * dt
         roll, roll_rate, roll_acceleration = 0.1 * t**2, 0.2 * t, 0.2  # a roll that speeds up
         q = kinematics.solve(p, q)
@@ -302,9 +341,7 @@ def test_trocar_rates_follow_a_rolling_circle_to_the_central_difference_bound(ki
     Q, QD, QDD = np.array(Q), np.array(QD), np.array(QDD)
     fd_velocity = (Q[2:] - Q[:-2]) / (2 * dt)
     fd_acceleration = (QD[2:] - QD[:-2]) / (2 * dt)
-    third = np.abs(QDD[2:] - QDD[:-2]).max() / (2 * dt)
-    jerk = (QDD[2:] - QDD[:-2]) / (2 * dt)
-    fourth = np.abs(jerk[2:] - jerk[:-2]).max() / (2 * dt)
+    third, fourth = central_difference_bounds(QDD, dt)
     rounding = 2e-12 / dt
     np.testing.assert_allclose(QD[1:-1], fd_velocity, atol=1.5 * dt**2 / 6 * third + rounding)
     np.testing.assert_allclose(QDD[1:-1], fd_acceleration, atol=1.5 * dt**2 / 6 * fourth + rounding)
