@@ -141,7 +141,11 @@ class DistanceGrid:
     @property
     def upper(self) -> np.ndarray:
         """(3,) position of the last sample [m]."""
-        return self.origin + self.spacing * (np.array(self.shape) - 1)
+        upper = self.__dict__.get("_upper_cache")
+        if upper is None:  # computed once: the fixture asks twice a control step
+            upper = self.origin + self.spacing * (np.array(self.shape) - 1)
+            object.__setattr__(self, "_upper_cache", upper)
+        return upper.copy()
 
     def node_positions(self) -> np.ndarray:
         """(nx * ny * nz, 3) sample positions, C order [m]."""
@@ -184,7 +188,9 @@ class DistanceGrid:
 
     def contains(self, p: np.ndarray) -> bool:
         """The point lies inside the sampled box."""
-        return bool(np.all(p >= self.origin) and np.all(p <= self.upper))
+        if self.__dict__.get("_upper_cache") is None:
+            self.upper  # noqa: B018 - fills the cache
+        return bool((p >= self.origin).all() and (p <= self._upper_cache).all())
 
     def sample(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         """Trilinear signed distance [m] and gradient at one point (clamped to the box).

@@ -120,15 +120,14 @@ class Trocar:
         """
         p = np.asarray(p, float)
         acted = []
-        depth = float(np.linalg.norm(p))
+        depth = math.sqrt(p @ p)  # np.linalg.norm's own formula for a vector, without its overhead
         direction = p / depth if depth > 0.0 else np.array([0.0, 0.0, 1.0])
-        cone = np.radians(self.limits.cone_half_angle_deg)
-        angle = float(np.arccos(np.clip(direction[2], -1.0, 1.0)))
-        if angle > cone:
+        cone = math.radians(self.limits.cone_half_angle_deg)
+        if direction[2] < math.cos(cone):  # off the cone: arccos(direction z) > cone
             lateral = direction[:2]
             norm = float(np.linalg.norm(lateral))
             lateral = lateral / norm if norm > 0.0 else np.array([1.0, 0.0])
-            direction = np.array([np.sin(cone) * lateral[0], np.sin(cone) * lateral[1], np.cos(cone)])
+            direction = np.array([math.sin(cone) * lateral[0], math.sin(cone) * lateral[1], math.cos(cone)])
             acted.append("cone")
         if depth < self.limits.min_depth:
             depth = self.limits.min_depth
@@ -396,10 +395,10 @@ class TrocarKinematics:
     def _solve_report(self, tip_target: np.ndarray, q_seed: np.ndarray, attempt) -> TrocarSolution:
         """:meth:`solve_report` with ``attempt(target, seed) -> (q, failure, iterations)`` as the solver."""
         target = np.asarray(tip_target, float)
-        if target.shape != (3,) or not np.all(np.isfinite(target)):
+        if target.shape != (3,) or not np.isfinite(target).all():
             raise ConfigurationError(f"tip target {tip_target!r} must be three finite numbers [m]")
         q_seed = np.asarray(q_seed, float)
-        if q_seed.shape != (6,) or not np.all(np.isfinite(q_seed)):
+        if q_seed.shape != (6,) or not np.isfinite(q_seed).all():
             raise ConfigurationError(f"q_seed {q_seed!r} must be six finite joint angles [rad]")
         target, acted = self.trocar.clamp(target)
         q, failure, iterations = attempt(target, q_seed)
@@ -429,7 +428,7 @@ class TrocarKinematics:
             target=target,
             limits_acted=acted,
             rcm_error=rcm,
-            tip_error=float(np.linalg.norm(tip - target)),
+            tip_error=math.sqrt((tip - target) @ (tip - target)),
             iterations=iterations,
         )
 

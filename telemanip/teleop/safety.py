@@ -128,6 +128,8 @@ class SafetySupervisor:
         self.limits = limits or SafetyLimits()
         self._torque_limit = robot.drive.torque_limit
         self._lower, self._upper = robot.joint_lower, robot.joint_upper
+        self._bounds_for: SafetyLimits | None = None  # the limits _near_bounds was made for
+        self._near_bounds = (self._lower, self._upper)
         self._rcm_error = rcm_error
         self._on_hold = on_hold
         self._clock = clock
@@ -219,7 +221,8 @@ class SafetySupervisor:
             )
 
         saturated = np.abs(tau) > self._torque_limit
-        for j in np.flatnonzero(saturated & ~self._saturated):
+        newly = saturated & ~self._saturated
+        for j in np.flatnonzero(newly) if newly.any() else ():
             self.log(
                 "warning",
                 "saturation",
@@ -227,9 +230,14 @@ class SafetySupervisor:
             )
         self._saturated = saturated
 
-        margin = np.radians(self.limits.joint_margin_deg)
-        near = (measurement.q < self._lower + margin) | (measurement.q > self._upper - margin)
-        for j in np.flatnonzero(near & ~self._near_limit):
+        if self._bounds_for is not self.limits:  # once per limits object, not every step
+            margin = np.radians(self.limits.joint_margin_deg)
+            self._near_bounds = (self._lower + margin, self._upper - margin)
+            self._bounds_for = self.limits
+        low, high = self._near_bounds
+        near = (measurement.q < low) | (measurement.q > high)
+        newly = near & ~self._near_limit
+        for j in np.flatnonzero(newly) if newly.any() else ():
             self.log(
                 "warning",
                 "joint_limit",
