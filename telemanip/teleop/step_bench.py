@@ -75,28 +75,32 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
     """Each of ``steps`` live steps timed on its own while the master strokes [us].
 
     Returns:
-        ``{"median", "p99", "max"}`` [us] and ``"steps"``.
+        ``{"median", "p99", "max"}`` [us] of wall time, ``"steps"``, and ``"cpu_median"`` [us], the
+        median of this thread's CPU time a step (the figure to compare on a loaded machine).
     """
     reference = session.teleop_reference
     start = reference.target.copy()
     every = round(MASTER_PERIOD_S / session.dt)
     roll_every = round(ROLL_PERIOD_S / session.dt)
-    clock = time.perf_counter
-    costs = []
+    clock, cpu = time.perf_counter, time.thread_time
+    costs, cpu_costs = [], []
     for k in range(warmup + steps):
         if k % every == 0:
             reference.set_target(stroke_target(start, k * session.dt))
         if k % roll_every == roll_every // 2:
             reference.add_roll(ROLL_STEP_RAD if (k // roll_every) % 2 == 0 else -ROLL_STEP_RAD)
-        t0 = clock()
+        t0, c0 = clock(), cpu()
         session.step()
         costs.append(clock() - t0)
+        cpu_costs.append(cpu() - c0)
     timed = sorted(1e6 * cost for cost in costs[warmup:])
     return {
         "median": statistics.median(timed),
         "p99": _percentile(timed, 0.99),
         "max": timed[-1],
         "steps": steps,
+        # this thread's CPU time per step: what the step costs when another job takes the core away
+        "cpu_median": 1e6 * statistics.median(cpu_costs[warmup:]),
     }
 
 
