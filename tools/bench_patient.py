@@ -3,8 +3,9 @@
 * anatomy build time (meshes from the seed);
 * distance grid: build time from the meshes and load time from the cache;
 * fixture cost per query: a target in the free space, and one the fixture moves;
-* the 1 kHz teleoperation step (afsmc_ctc, live reference) without and with the fixture,
-  the master link (150 ms, 20 ms jitter, 1 % loss) and a scope roll;
+* the 1 kHz teleoperation step (afsmc_ctc, live reference, master strokes) without and with
+  the fixture, the master link (150 ms, 20 ms jitter, 1 % loss) and a scope roll
+  (:mod:`telemanip.teleop.step_bench`, as ``telemanip bench --teleop``);
 * MCAP session log size per minute of simulated time at the default 100 Hz;
 * the real-time 1 kHz loop (the engine's situation, no viewer) for 20 s with the fixture,
   the link and a roll on: late steps.
@@ -22,11 +23,11 @@ import numpy as np
 from telemanip.loop.session_log import SessionRecorder
 from telemanip.model.anatomy import build_anatomy
 from telemanip.model.distance_grid import DistanceGrid, default_grid
-from telemanip.sim.latency import LinkSettings
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 from telemanip.teleop.fixture import VirtualFixture
-from telemanip.teleop.patient import attach_patient, default_patient
+from telemanip.teleop.patient import default_patient
 from telemanip.teleop.session import TeleopSession
+from telemanip.teleop.step_bench import make_session, run_realtime, time_steps
 
 
 def median_time(function, repeats: int) -> float:
@@ -56,26 +57,14 @@ def main() -> None:
         per_query = [median_time(lambda b=batch: [fixture.project(p) for p in b], 1) / len(batch) for _ in range(5)]
         print(f"fixture query, {name}: {1e6 * statistics.median(per_query):.1f} us median of 5 x {len(batch)}")
 
-    def step_cost(configure) -> float:
-        session = TeleopSession(controller="afsmc_ctc")
-        configure(session)
-        reference = session.teleop_reference
-        start = reference.target.copy()
-        costs = []
-        for repeat in range(5):
-            # a 20 mm move down towards the bowel and back: the fixture acts near the bottom
-            reference.set_target(start + np.array([0.0, 0.0, 0.06 if repeat % 2 == 0 else 0.0]))
-            if repeat == 2:
-                reference.add_roll(0.3)
-            t0 = time.perf_counter()
-            session.advance(1000)
-            costs.append((time.perf_counter() - t0) / 1000)
-        return statistics.median(costs)
-
+    # the teleoperation step and the real-time loop are the library's (telemanip bench --teleop)
     patient = default_patient()
-    plain = step_cost(lambda s: None)
-    full = step_cost(lambda s: attach_patient(s, patient, LinkSettings(0.150, 0.020, 0.01)))
-    print(f"teleoperation step, afsmc_ctc: {1e6 * plain:.0f} us plain, {1e6 * full:.0f} us with fixture + link + roll")
+    plain = time_steps(TeleopSession(controller="afsmc_ctc"), 5000)
+    full = time_steps(make_session("afsmc_ctc", patient), 5000)
+    print(
+        f"teleoperation step, afsmc_ctc, master strokes: {plain['median']:.0f} us plain, {full['median']:.0f} us "
+        f"with fixture + link + roll (medians; p99 {plain['p99']:.0f} and {full['p99']:.0f} us)"
+    )
 
     config = ExperimentConfig(duration=10.0, controller="afsmc_ctc")
     simulation = build_simulation(config)
@@ -84,24 +73,14 @@ def main() -> None:
     size = len(recorder.to_bytes())
     print(f"MCAP session log at 100 Hz: {size / 1e6 * 60.0 / config.duration:.2f} MB per minute (zstd chunks)")
 
-    session = TeleopSession(controller="afsmc_ctc")
-    attach_patient(session, patient, LinkSettings(0.150, 0.020, 0.01))
-    reference = session.teleop_reference
-    start = reference.target.copy()
-    session.start()
-    try:
-        for second in range(20):
-            reference.set_target(start + np.array([0.0, 0.01 * np.sin(second), 0.06 if second % 4 < 2 else 0.0]))
-            if second % 5 == 0:
-                reference.add_roll(0.2)
-            time.sleep(1.0)
-        stats = session.runner.stats()
-    finally:
-        session.stop()
+    session = make_session("afsmc_ctc", patient)
+    loop = run_realtime(session, 20.0)
+    lag = loop["lag_ms"]
     print(
-        f"real-time loop, 20 s, afsmc_ctc with fixture + link + roll: {stats.steps} steps, late "
-        f"{100 * stats.late_fraction:.2f} %, rate {stats.control_rate_hz:.0f} Hz, max lag {stats.max_lag_ms:.1f} ms, "
-        f"fixture hits {reference.fixture_hits}"
+        f"real-time loop, 20 s, afsmc_ctc with fixture + link + roll: {loop['steps']} steps, late "
+        f"{100 * loop['late_fraction']:.2f} %, rate {loop['control_rate_hz']:.0f} Hz, lag p50/p99/p99.9 "
+        f"{lag['p50']:.2f}/{lag['p99']:.2f}/{lag['p99.9']:.2f} ms, max lag {loop['max_lag_ms']:.1f} ms, "
+        f"fixture hits {session.teleop_reference.fixture_hits}"
     )
 
 
