@@ -219,6 +219,7 @@ class TrocarKinematics:
         self._tip_z = robot.tool.tip_z
         self._origin_list = self._origin.tolist()
         self._zero6 = np.zeros(6)
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
 
     # ---- geometry at a configuration -----------------------------------------------
 
@@ -310,9 +311,11 @@ class TrocarKinematics:
 
     def _feasible(self, q: np.ndarray) -> str | None:
         """Name of the joint-space limit ``q`` violates, or None."""
-        if (q < self._lower).any() or (q > self._upper).any():
-            return "joint_limit"
-        if abs(math.sin(q[4])) < self._sin_wrist_margin:
+        values = q.tolist()  # six float comparisons: cheaper in Python than two numpy reductions
+        for value, low, high in zip(values, self._lower_list, self._upper_list, strict=True):
+            if value < low or value > high:
+                return "joint_limit"
+        if abs(math.sin(values[4])) < self._sin_wrist_margin:
             return "singular"
         return None
 
