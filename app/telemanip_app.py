@@ -786,20 +786,26 @@ class TelemanipApp:
 
     def _status_html(self, state) -> str:
         snap, stats = state.snapshot, state.stats
-        held = " · <b>HOLD</b>" if state.held else ""
-        held += "" if stats.running else " · <b>PAUSED</b>"
+        # the states that change what the arm does, short, so the line fits with all of them on
+        flags = [
+            name
+            for name, on in (
+                ("HOLD", state.held),
+                ("PAUSED", not stats.running),
+                ("REC", state.recording),
+                ("CLUTCH", self.values["clutch"]),
+            )
+            if on
+        ]
         alarm = " · <b style='color:#c00'>RCM alarm</b>" if state.rcm_alarm else ""
         lines = [
             f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)} · "
-            f"{html.escape(str(self.values['servo']))} servo{held}"
-            + (" · recording" if state.recording else "")
-            + (" · <b>clutch on</b>" if self.values["clutch"] else ""),
+            f"{html.escape(str(self.values['servo']))}" + (f" · <b>{' '.join(flags)}</b>" if flags else ""),
             f"tip error <b>{1e3 * snap.tip_error:.3f} mm</b> · RCM error <b>{1e3 * snap.rcm_error:.3f} mm</b>{alarm}",
             f"sim time {snap.t:.2f} s · real-time factor {stats.real_time_factor:.2f} · "
-            f"control rate {stats.control_rate_hz:.0f} Hz",
-            f"late steps {stats.late_steps} ({100 * stats.late_fraction:.2f} %) · resyncs {stats.resyncs} · "
-            f"lag p50/p99/p99.9 {_lags(stats.lag_percentiles_ms)} ms · "
-            f"longest lag {stats.max_lag_ms:.1f} ms",
+            f"{stats.control_rate_hz:.0f} Hz · resyncs {stats.resyncs}",
+            f"late {100 * stats.late_fraction:.2f} % · "
+            f"lag p50/p99/p99.9 {_lags(stats.lag_percentiles_ms)} ms · max {stats.max_lag_ms:.1f} ms",
         ]
         if state.fault:
             lines.append(f"<b style='color:#c00'>FAULT</b> {html.escape(state.fault)}")
@@ -828,5 +834,9 @@ def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:
 
 
 def _lags(percentiles: tuple[float, ...]) -> str:
-    """Start-lag percentiles [ms] as ``a/b/c``, a dash for one not measured yet (headless steps have no lag)."""
-    return "/".join("-" if math.isnan(lag) else f"{lag:.2f}" for lag in percentiles)
+    """Start-lag percentiles [ms] as ``a/b/c``, a dash for one not measured yet (headless steps have no lag).
+
+    Two decimals below 10 ms, none above (the histogram's bins are 12 % wide), so the line
+    fits the panel's width whatever the lags.
+    """
+    return "/".join("-" if math.isnan(lag) else f"{lag:.2f}" if lag < 10.0 else f"{lag:.0f}" for lag in percentiles)

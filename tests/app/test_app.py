@@ -210,18 +210,53 @@ def test_status_shows_the_numbers_with_units_and_keeps_its_height(app):
         "sim time",
         " s ",
         "real-time factor",
-        "control rate",
         "Hz",
-        "late steps",
+        "late ",
         "resyncs",
         "tip error",
         "mm",
         "RCM",
-        "longest lag",
+        "max ",
         "lag p50/p99/p99.9 -/-/- ms",  # headless steps keep no lag: dashes, not NaN
     ):
         assert piece in text
     assert "height:" in text and "overflow:hidden" in text
+
+
+def test_every_status_line_fits_the_panel_whatever_the_figures(app):
+    """The status clips a line that is too long (five fixed lines, no wrap): at the worst figures a line may
+    take, each stays within the 68 characters the 1280 x 800 panel showed before its ellipsis (measured in
+    chromium on the status as it was, whose fourth line was cut there)."""
+    import html
+    import re
+
+    stats = SimpleNamespace(
+        running=False,
+        real_time_factor=0.99,
+        control_rate_hz=1000.0,
+        late_steps=9_999_999,
+        late_fraction=1.0,
+        resyncs=9999,
+        lag_percentiles_ms=(9.99, 251.19, 251.19),
+        max_lag_ms=9999.9,
+    )
+    snapshot = SimpleNamespace(controller="fuzzy_smc_ctc", t=99_999.99, tip_error=0.09999, rcm_error=0.09999)
+    state = SimpleNamespace(
+        snapshot=snapshot,
+        stats=stats,
+        held=True,
+        rcm_alarm=True,
+        scenario="teleoperation",
+        recording=True,
+        fault=None,
+        limits_acted=("fixture",),
+    )
+    app.values["clutch"] = True
+    inner = re.search(r"'>(.*)</div>$", app._status_html(state)).group(1)
+    lines = [html.unescape(re.sub("<[^>]+>", "", line)) for line in inner.split("<br>")]
+    assert len(lines) == 5
+    for line in lines:
+        assert len(line) <= 68, line
 
 
 def test_the_recorder_sends_a_download_with_the_rows_and_writes_nothing(app, tmp_path, monkeypatch):
@@ -469,6 +504,6 @@ def test_the_servo_dropdown_switches_the_loop_shows_it_and_is_the_holders():
         assert record["profile"] == "ideal" and record["delay_steps"] == 0
         assert application.panels[WATCHER].inputs["servo"].value == "ideal"
         application.draw(slow=True)
-        assert "ideal servo" in application.status.content
+        assert "· ideal" in application.status.content
     finally:
         application.server.stop()

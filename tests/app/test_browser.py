@@ -174,7 +174,7 @@ def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit
     page.screenshot(path=str(ARTIFACTS / "console.png"))  # committed as docs/console.png
     plot = page.locator(".uplot >> visible=true").first
     assert wait_until(lambda: _inside(plot.bounding_box())), plot.bounding_box()  # the tip/RCM chart, no scrolling
-    for text in ("tip error", "real-time factor", "late steps"):
+    for text in ("tip error", "real-time factor", "late "):
         assert wait_until(lambda text=text: _inside(_text_box_in_page(page, text))), text
     _release(page, app)
     page.close()
