@@ -1,6 +1,6 @@
 """Read an MCAP session log, replay its master input headless, and plot how the replay differs.
 
-A session log (``telemanip run --log``, or *Record* in the app and the download) holds the
+A session log (``telemanip run --log``, or *Download session log* in the app) holds the
 run's configuration, the master input and the robot's joints and tip at 50-100 Hz, as
 Foxglove-readable MCAP. Replaying it drives the same master input through the pipeline
 again: a headless log replays to the last bit; a replay under another law shows what that
