@@ -75,6 +75,16 @@ def fire(handle, value, client_id):
         callback(event(handle, client_id))
 
 
+def upload(app, client_id, name, content):
+    """What a browser does with a chosen file: the upload button's value becomes it, its callbacks run."""
+    from viser._gui_handles import UploadedFile
+
+    button = app.panels[client_id].upload
+    button._impl.value = UploadedFile(name, content)
+    for callback in list(button._impl.update_cb):
+        callback(event(button, client_id))
+
+
 def type_and_enter(field, text, client_id):
     """Type ``text`` into a number field (each keystroke an update) and press Enter (the form submits)."""
     for i in range(1, len(text) + 1):
@@ -281,12 +291,7 @@ def test_the_recorder_sends_a_download_with_the_rows_and_writes_nothing(app, tmp
     ],
 )
 def test_a_bad_upload_is_refused_with_a_message_that_never_echoes_the_file(app, content, reason):
-    panel = app.panels[HOLDER]
-    from viser._gui_handles import UploadedFile
-
-    panel.upload._impl.value = UploadedFile("bad.csv", content)
-    for callback in list(panel.upload._impl.update_cb):
-        callback(event(panel.upload, HOLDER))
+    upload(app, HOLDER, "bad.csv", content)
     app.session.advance(10)
     assert app.session.scenario == "teleoperation" and app.values["scenario"] == "teleoperation"
     title, body = app.pages[HOLDER].notifications[-1]
@@ -295,24 +300,14 @@ def test_a_bad_upload_is_refused_with_a_message_that_never_echoes_the_file(app, 
 
 
 def test_a_good_upload_replays_the_path(app):
-    from viser._gui_handles import UploadedFile
-
-    panel = app.panels[HOLDER]
-    panel.upload._impl.value = UploadedFile("ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n2,0.01,0.01,0.1\n")
-    for callback in list(panel.upload._impl.update_cb):
-        callback(event(panel.upload, HOLDER))
+    upload(app, HOLDER, "ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n2,0.01,0.01,0.1\n")
     app.session.advance(10)
     assert app.session.scenario == "path"
     assert app.panels[WATCHER].inputs["scenario"].value == "path"
 
 
 def test_an_upload_from_a_watcher_is_refused_and_nothing_replays(app):
-    from viser._gui_handles import UploadedFile
-
-    panel = app.panels[WATCHER]
-    panel.upload._impl.value = UploadedFile("ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n")
-    for callback in list(panel.upload._impl.update_cb):
-        callback(event(panel.upload, WATCHER))
+    upload(app, WATCHER, "ok.csv", b"t,x,y,z\n0,0,0,0.1\n1,0.01,0,0.1\n")
     app.session.advance(10)
     assert app.session.scenario == "teleoperation" and app.values["scenario"] == "teleoperation"
     assert app.pages[WATCHER].notifications[-1] == ("Not in control", f"client {HOLDER} holds control.")
