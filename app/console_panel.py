@@ -22,6 +22,7 @@ from telemanip.controllers import CONTROLLERS
 from telemanip.sim import DISTURBANCE_KINDS, SERVO_PROFILES
 from telemanip.teleop import SCENARIOS
 from telemanip_app.number_field import NumberField
+from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS
 from telemanip_app.session_log_download import HINT as SESSION_LOG_HINT
 from telemanip_app.session_log_download import LABEL as SESSION_LOG_LABEL
 
@@ -211,8 +212,16 @@ class ConsolePanel:
             # the camera is each page's own: a watcher may look out of the endoscope too
             self.endoscope = gui.add_checkbox("Endoscope view", False, hint="look out of the endoscope tip")
             self.optics = gui.add_dropdown("Optics", ("0 deg", "30 deg"), initial_value="0 deg")
+            self.resolution = gui.add_dropdown(
+                "Picture resolution",
+                PICTURE_RESOLUTIONS,
+                initial_value=PICTURE_RESOLUTIONS[0],
+                hint="the scope picture's render scale in this page; auto: full on a GPU, 1/4 where the "
+                "browser draws WebGL in software (about 4 frames/s there instead of 1.3)",
+            )
             self.endoscope.on_update(lambda event: app.on_view(self, event))
             self.optics.on_update(lambda event: app.on_view(self, event))
+            self.resolution.on_update(lambda event: app.on_view(self, event))
             self._input(
                 "camera_frame",
                 gui.add_checkbox(

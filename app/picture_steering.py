@@ -167,7 +167,7 @@ class PictureSteering:
 
     # --- drags: pan, zoom, roll -----------------------------------------------------------
     def on_drag(self, event) -> None:
-        """A drag on the picture (its plate or its mask): pan, zoom (shift) or roll (ctrl)."""
+        """A drag on the picture (its backdrop or its mask): pan, zoom (shift) or roll (ctrl)."""
         client_id = event.client_id
         if event.phase == "start":
             if not self._steerable(client_id, "steer the scope"):

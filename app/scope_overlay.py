@@ -1,4 +1,4 @@
-"""What a page shows while it looks through the scope: the scope's lamp alone, a round field stop, a steering plate.
+"""What a page shows while it looks through the scope: the scope's lamp alone, a round field stop, a steering backdrop.
 
 All of it is client-scoped (viser 1.1.1: a client's scene nodes shadow the server's for that
 page only), so the other pages keep their room:
@@ -12,9 +12,14 @@ page only), so the other pages keep their room:
   are hidden in this page (they would float across the picture);
 * **the room as a picture-in-picture**: a live miniature of the arm, the patient and the handle
   in the picture's lower left corner (:mod:`telemanip_app.room_miniature`);
-* **steering plate**: an invisible disc filling the hole. A drag on it (or on the mask) is
-  the page's drag of the picture (:class:`telemanip_app.picture_steering.PictureSteering`):
-  it intercepts the gesture, so the page's own camera does not orbit away from the scope.
+* **steering backdrop**: a square beyond the far clip, behind everything the picture shows.
+  A drag on it (or on the mask) is the page's drag of the picture
+  (:class:`telemanip_app.picture_steering.PictureSteering`): it intercepts the gesture, so the
+  page's own camera does not orbit away from the scope. The page picks only the nodes that
+  listen to the pointer, so the tissue in front does not hide it; and beyond the far clip it is
+  never drawn. (It used to be a transparent disc in front of the picture: in software WebGL
+  that one invisible layer cost a quarter of every frame, 225 ms of 750-1300 ms measured at
+  1280 x 800, because a transparent mesh is shaded and blended even at opacity 0.)
 """
 
 from collections.abc import Callable
@@ -23,6 +28,7 @@ import numpy as np
 import viser
 
 from telemanip.model import Trocar, quaternion_wxyz
+from telemanip.model.endoscope_camera import FAR_CLIP
 from telemanip_app.room_miniature import RoomMiniature
 
 #: Distance of the field stop in front of the camera [m] (just beyond the 4 mm near clip).
@@ -31,6 +37,12 @@ STOP_DEPTH = 0.0042
 #: The mask's outer half size at that depth [m]: covers a picture up to 3.5 times as wide as high.
 STOP_HALF_SIZE = 0.0075
 
+#: Distance of the steering backdrop [m]: beyond the far clip, so it is picked but never drawn.
+BACKDROP_DEPTH = 1.2 * FAR_CLIP
+
+#: The backdrop's half size [m]: covers a picture up to 3.5 times as wide as high at that depth (70 deg view).
+BACKDROP_HALF_SIZE = 3.5 * BACKDROP_DEPTH * np.tan(np.radians(35.0))
+
 #: Ambient light left in the scope view (the cavity's light scattered back; the room's is 0.6).
 SCOPE_AMBIENT = 0.08
 
@@ -38,14 +50,14 @@ SCOPE_AMBIENT = 0.08
 #: commanded tip, the tip's trail): hidden for this page by hidden client-scoped namesakes.
 ROOM_AIDS = ("/master_handle", "/master_ball", "/master_link", "/tip_command", "/tip_trail")
 
-#: Gestures the plate listens to: (button, modifier); what they do is PictureSteering's.
+#: Gestures the mask and the backdrop listen to: (button, modifier); what they do is PictureSteering's.
 GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"))
 
 
 def field_stop_mesh(
     half_height: float, half_size: float = STOP_HALF_SIZE, sections: int = 96
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A square mask with a round hole, and the disc that fills the hole (camera axes, z = 0).
+) -> tuple[np.ndarray, np.ndarray]:
+    """A square mask with a round hole (camera axes, z = 0).
 
     Args:
         half_height: the hole's radius [m] (the picture's half height at the mask's depth).
@@ -53,7 +65,7 @@ def field_stop_mesh(
         sections: segments of the circle.
 
     Returns:
-        (mask vertices, mask faces, disc vertices, disc faces).
+        (vertices, faces).
     """
     angles = np.linspace(0.0, 2.0 * np.pi, sections, endpoint=False)
     circle = np.column_stack([np.cos(angles), np.sin(angles), np.zeros(sections)])
@@ -61,23 +73,20 @@ def field_stop_mesh(
     # each inner point's partner on the square, along the same ray
     outer = half_size * circle / np.abs(circle[:, :2]).max(axis=1, keepdims=True)
     outer[:, 2] = 0.0
-    vertices = np.vstack([inner, outer])
     faces = []
     for i in range(sections):
         j = (i + 1) % sections
         faces += [(i, sections + i, sections + j), (i, sections + j, j)]
-    disc = np.vstack([np.zeros((1, 3)), inner])
-    disc_faces = [(0, 1 + i, 1 + (i + 1) % sections) for i in range(sections)]
-    return vertices, np.array(faces, np.int32), disc, np.array(disc_faces, np.int32)
+    return np.vstack([inner, outer]), np.array(faces, np.int32)
 
 
 class ScopeOverlay:
-    """The client-scoped lighting, field stop and steering plate of one page in the scope view.
+    """The client-scoped lighting, field stop and steering backdrop of one page in the scope view.
 
     Args:
         client: the page.
         field_of_view_deg: the scope's vertical field of view [deg].
-        on_drag: called with each drag event on the plate or the mask.
+        on_drag: called with each drag event on the backdrop or the mask.
         trocar: the trocar (places the room's miniature, the picture-in-picture).
     """
 
@@ -89,26 +98,36 @@ class ScopeOverlay:
         self.hidden = [scene.add_frame(name, show_axes=False, visible=False) for name in ROOM_AIDS]
         self.frame = scene.add_frame("/scope_view", show_axes=False)
         radius = STOP_DEPTH * np.tan(0.5 * np.radians(field_of_view_deg))
-        mask_v, mask_f, disc_v, disc_f = field_stop_mesh(radius)
-        offset = np.array([0.0, 0.0, STOP_DEPTH])
+        mask_v, mask_f = field_stop_mesh(radius)
         self.mask = scene.add_mesh_simple(
-            "/scope_view/field_stop", mask_v + offset, mask_f, color=(0, 0, 0), side="double", flat_shading=True
+            "/scope_view/field_stop",
+            mask_v + [0.0, 0.0, STOP_DEPTH],
+            mask_f,
+            color=(0, 0, 0),
+            side="double",
+            flat_shading=True,
         )
-        self.plate = scene.add_mesh_simple(
-            "/scope_view/steering_plate", disc_v + offset, disc_f, color=(0, 0, 0), opacity=0.0, side="double"
+        corners = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
+        corners = corners * [BACKDROP_HALF_SIZE, BACKDROP_HALF_SIZE, 0.0] + [0.0, 0.0, BACKDROP_DEPTH]
+        self.backdrop = scene.add_mesh_simple(
+            "/scope_view/steering_backdrop",
+            corners,
+            np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+            color=(0, 0, 0),
+            side="double",
         )
-        for node in (self.mask, self.plate):
+        for node in (self.mask, self.backdrop):
             for button, modifier in GESTURES:
                 node.on_drag(button, modifier=modifier)(on_drag)
         self.miniature = RoomMiniature(scene, "/scope_view", trocar, field_of_view_deg)
 
     def follow(self, camera_pose: np.ndarray) -> None:
-        """Put the mask and the plate in front of the camera (4x4 world pose, OpenCV axes)."""
+        """Put the mask and the backdrop in front of the camera (4x4 world pose, OpenCV axes)."""
         self.frame.wxyz = tuple(quaternion_wxyz(camera_pose[:3, :3]))
         self.frame.position = tuple(camera_pose[:3, 3])
 
     def remove(self) -> None:
-        """Give the page its room back: lights on, the mask and the plate gone."""
+        """Give the page its room back: lights on, the mask and the backdrop gone."""
         scene = self.client.scene
         self.frame.remove()
         self.ambient.remove()

@@ -43,6 +43,7 @@ from telemanip_app.control_lock import ControlLock
 from telemanip_app.event_log import coalesce
 from telemanip_app.heap import configure_heap, release_free_heap
 from telemanip_app.live_plots import LivePlots
+from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_overlay import ScopeOverlay
@@ -192,6 +193,10 @@ class TelemanipApp:
         #: gains set per law [their units]; defaults for the others
         self.gains: dict[str, dict[str, np.ndarray]] = {}
         self.server.gui.configure_theme(control_width="large")
+        # the panel docked beside the picture, not over it: the scope's round picture is centred in
+        # what the page shows, and the page draws no pixels under the panel (in software WebGL the
+        # picture is bound by its pixels: 892 x 800 drawn instead of 1280 x 800)
+        self.server.gui.main_panel.dock_right()
         self.scene = ArmScene(self.server, session.nominal, session.trocar, session.handle_position)
         self.scene.set_robot(session.latest.snapshot.q)
         self.scene.handle.on_update(self._safely("move the handle", self._on_handle))
@@ -205,7 +210,7 @@ class TelemanipApp:
         self.status = self.server.gui.add_html("", order=1.0)
         self.plots = LivePlots(self.server, session.nominal.drive.torque_limit, order=2.0)
         self.events_html = self.server.gui.add_html("", order=9.0)
-        #: per page in the scope view: its lighting, field stop and steering plate, and its click callback
+        #: per page in the scope view: its lighting, field stop and steering backdrop, and its click callback
         self._overlays: dict[int, tuple[ScopeOverlay, Callable]] = {}
         self.steering = PictureSteering(self)
         self.server.on_client_connect(self._safely("connect", self._on_connect))
@@ -465,6 +470,8 @@ class TelemanipApp:
                 if not on and was_on:
                     self._leave_scope(panel.client)
                     self.anatomy.leave_scope(panel.client)
+                if on and was_on:  # the resolution (or the optics) changed
+                    set_picture_scale(panel.client, panel.resolution.value)
             if self.lock.is_holder(panel.client_id) and not self._restarting:
                 if self.task.optics_deg != angle:
                     self.task.set_optics(angle)
@@ -477,7 +484,7 @@ class TelemanipApp:
         self._safely("change the view", view)(event)
 
     def _enter_scope(self, client: viser.ClientHandle, tip_pose: np.ndarray, optics: float) -> None:
-        """The page's scope view: lamp light, field stop, steering plate and clicks."""
+        """The page's scope view: lamp light, field stop, steering backdrop and clicks."""
         overlay = ScopeOverlay(
             client,
             self.anatomy.field_of_view_deg,
@@ -491,6 +498,7 @@ class TelemanipApp:
         client.scene.on_click()(on_click)
         self._overlays[client.client_id] = (overlay, on_click)
         panel = self.panels[client.client_id]
+        set_picture_scale(client, panel.resolution.value)
         panel.hint.visible = False  # the room's hint (the orange ball) is not this view's
         panel.say(SCOPE_HINT)
 
@@ -501,6 +509,7 @@ class TelemanipApp:
             overlay, on_click = entry
             client.scene.remove_click_callback(on_click)
             overlay.remove()
+            set_picture_scale(client, None)  # the room at the page's own resolution again
 
     def _link_origins(self, q: np.ndarray) -> np.ndarray:
         """World origins of the arm's drawn links [m], base first (the room miniature's skeleton)."""

@@ -41,6 +41,34 @@ CAPTURE_SOCKETS = """
 """
 
 
+# The page's renders, counted where three.js starts each one: its clear of the canvas's WebGL
+# context (viser draws on demand, so requestAnimationFrame ticks at 60 Hz even when nothing is
+# drawn, and its count is not the picture's frame rate). Small canvases (viser's label atlas,
+# a probe's 1 x 1 context) are not counted.
+RENDER_COUNTER = """
+(() => {
+  window.__renders = [];
+  for (const Context of [window.WebGL2RenderingContext, window.WebGLRenderingContext]) {
+    if (!Context) continue;
+    const clear = Context.prototype.clear;
+    Context.prototype.clear = function (bits) {
+      if (this.canvas && this.canvas.clientWidth > 200) window.__renders.push(performance.now());
+      return clear.call(this, bits);
+    };
+  }
+})();
+"""
+
+
+def renders_per_second(page, action, *args):
+    """The page's renders per second [1/s] while ``action(*args)`` runs (needs :data:`RENDER_COUNTER`)."""
+    import time
+
+    before, start = page.evaluate("() => window.__renders.length"), time.monotonic()
+    action(*args)
+    return (page.evaluate("() => window.__renders.length") - before) / (time.monotonic() - start)
+
+
 def launch_chromium(playwright):
     """Chromium from apt. Missing: a failure under CI=true, a skip elsewhere."""
     if not (os.path.exists(CHROMIUM) or shutil.which("chromium")):

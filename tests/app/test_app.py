@@ -29,6 +29,8 @@ class FakePage:
         self.gui = gui
         self.notifications = []
         self.downloads = []
+        self.scripts = []  # scripts the app had this page run (its picture's resolution)
+        self._websock_connection = SimpleNamespace(queue_message=lambda message: self.scripts.append(message.source))
         self.camera = SimpleNamespace(
             position=(0.0, 0.0, 1.0),
             look_at=(0.0, 0.0, 0.0),
@@ -352,6 +354,24 @@ def test_leaving_the_endoscope_view_restores_the_camera(app):
     assert page.camera.position == (1.0, 2.0, 3.0) and page.camera.look_at == (0.5, 0.5, 0.5)
 
 
+def test_the_scope_view_sets_its_pages_picture_resolution_and_leaving_it_gives_the_page_its_own(app):
+    """Each page its own: a watcher's view and choice reach only the watcher's page."""
+    from telemanip_app.picture_resolution import scale_script
+
+    holder, watcher = app.pages[HOLDER], app.pages[WATCHER]
+    panel = app.panels[WATCHER]
+    fire(panel.endoscope, True, WATCHER)
+    assert watcher.scripts == [scale_script("auto")] and holder.scripts == []
+    fire(panel.resolution, "1/2", WATCHER)
+    assert watcher.scripts[-1] == scale_script("1/2")
+    fire(panel.endoscope, False, WATCHER)
+    assert watcher.scripts[-1] == scale_script(None) and holder.scripts == []
+    fire(panel.resolution, "full", WATCHER)  # the room view: the page keeps its own ratio
+    assert watcher.scripts[-1] == scale_script(None)
+    fire(panel.endoscope, True, WATCHER)
+    assert watcher.scripts[-1] == scale_script("full")
+
+
 def test_number_parsing_and_formatting():
     np.testing.assert_allclose(parse_values("1e-3", 6), [1e-3])
     np.testing.assert_allclose(parse_values(" 1, 2,3,4,5 ,6", 6), [1, 2, 3, 4, 5, 6])
@@ -590,7 +610,7 @@ def drag_picture(app, client_id, points, modifier=None):
         drag_event = SimpleNamespace(
             client=app.pages[client_id],
             client_id=client_id,
-            target=overlay.plate,
+            target=overlay.backdrop,
             phase=phase,
             end_screen_pos=point,
             modifier=modifier,

@@ -21,7 +21,16 @@ except ImportError:  # a failure in CI, a skip on a machine without the test ext
         raise
     pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
 
-from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium, send_drag  # noqa: E402
+from browser_support import (  # noqa: E402
+    ARTIFACTS,
+    CAPTURE_SOCKETS,
+    RENDER_COUNTER,
+    launch_chromium,
+    renders_per_second,
+    send_drag,
+)
+
+from telemanip_app.picture_resolution import SOFTWARE_SCALE  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -92,6 +101,7 @@ def _open(browser, app, viewport=(1280, 800)):
     page.set_default_timeout(120_000)  # each click waits for a frame of a software-rendered page
     _OPEN_PAGES.append(page)
     page.add_init_script(CAPTURE_SOCKETS)
+    page.add_init_script(RENDER_COUNTER)
     page.goto(app.url)
     # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
     page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
@@ -364,19 +374,6 @@ def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(br
     page.close()
 
 
-FRAME_COUNTER = """
-async (ms) => {
-  let frames = 0;
-  const start = performance.now();
-  await new Promise((resolve) => {
-    const tick = () => { frames++; if (performance.now() - start < ms) requestAnimationFrame(tick); else resolve(); };
-    requestAnimationFrame(tick);
-  });
-  return frames / ((performance.now() - start) / 1000);
-}
-"""
-
-
 def _canvas_pixels(page):
     """The canvas's pixels left of the control panel (its left edge measured in the page)."""
     from PIL import Image
@@ -410,7 +407,6 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # the arm settles at home (target 1 ahead at 53 mm, 22 mm off the axis); the pictures below are
     # checked against the pose of their moment, so this only keeps the room picture still
     wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)  # [rad/s]
-    room_fps = page.evaluate(FRAME_COUNTER, 2000)
     room, _ = _canvas_pixels(page)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "room_view.png"))  # committed as docs/patient/room_view.png
@@ -419,6 +415,16 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     assert wait_until(lambda: app.values["camera_frame"])  # the handle now moves the picture
     task = app.task.task
     assert task.current == 0  # the home pose does not already centre target 1
+    canvas = page.locator("canvas").first
+    canvas_width = canvas.bounding_box()["width"]  # beside the docked panel [CSS px]
+
+    def render_scale():
+        """The page's drawing-buffer pixels per CSS pixel (of viser's WebGL canvas, as its tests find it)."""
+        return page.evaluate("() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }")
+
+    # software WebGL here: "auto" draws the picture at a quarter of the page's pixels (through
+    # viser's pixel-ratio setting, app/picture_resolution.py: this fails if a viser release moves it)
+    assert wait_until(lambda: abs(render_scale() - SOFTWARE_SCALE) < 0.01), render_scale()
 
     def scope_picture():
         """The canvas, and where the scope's camera model puts target 1 in it (row, column) [px]."""
@@ -436,8 +442,8 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     def optics_circle(pixels):
         """Inside the field stop: a circle the canvas's height across, at the canvas's centre."""
         rows, cols = np.mgrid[: pixels.shape[0], : pixels.shape[1]]
-        h, w = pixels.shape[0], page.viewport_size["width"]
-        return (rows - h / 2) ** 2 + (cols - w / 2) ** 2 < (0.95 * h / 2) ** 2
+        h = pixels.shape[0]
+        return (rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 < (0.95 * h / 2) ** 2
 
     def cyan(pixels):  # the current target: blue above red, which no tissue colour is (not the axes widget)
         return (pixels[..., 2] > pixels[..., 0] + 60) & (pixels[..., 1] > 100) & optics_circle(pixels)
@@ -456,9 +462,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     while not shows_the_scope(picture) and time.monotonic() < deadline:
         picture = scope_picture()
     pixels, h, w, xy, depth, (expected_row, expected_col) = picture
-    scope_fps = page.evaluate(FRAME_COUNTER, 2000)
     page.screenshot(path=str(ARTIFACTS / "endoscope_view.png"))  # committed as docs/patient/endoscope_view.png
-    print(f"\nframes rendered: room view {room_fps:.1f} /s, endoscope view {scope_fps:.1f} /s (1280 x 800)")
     # not a flat image: strong variation and many shades of tissue
     assert pixels.std() > 15.0
     assert len(np.unique(pixels.reshape(-1, 3) // 16, axis=0)) > 40
@@ -483,8 +487,11 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
     assert yellow.sum() > 5
     # the round field stop: the corners of the picture are black, its centre is not
-    # (left of the circle, halfway down: no notification or axes widget there)
-    assert pixels[300:500, :200].max() < 8 and pixels[h // 2 - 20 : h // 2 + 20, w // 2 - 20 : w // 2 + 20].mean() > 20
+    # (right of the centre, beyond the circle: no notification or axes widget there)
+    rows, cols = np.mgrid[:h, : pixels.shape[1]]
+    beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (1.05 * h / 2) ** 2) & (cols > canvas_width / 2)
+    centre = pixels[h // 2 - 20 : h // 2 + 20, int(canvas_width) // 2 - 20 : int(canvas_width) // 2 + 20]
+    assert beyond.sum() > 1000 and pixels[beyond].max() < 8 and centre.mean() > 20
     # the task has run with the arm at rest since its start (settled within its first second): idle
     metrics = task.metrics
     assert wait_until(lambda: metrics.duration >= 6.0, 30.0)
@@ -494,6 +501,14 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     box = page.locator("canvas").first.bounding_box()
     page.mouse.click(box["x"] + expected_col, box["y"] + expected_row)
     page.get_by_text("Centring the clicked point at 50 mm", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
+
+    def the_move_runs_and_settles():
+        assert wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() > 5e-3, 10.0)  # [rad/s]
+        assert wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)
+
+    moving_rate = renders_per_second(page, the_move_runs_and_settles)
+    print(f"\nscope picture while the click's move ran: {moving_rate:.1f} renders/s, at {render_scale():.2f} of")
+    print(f"the page's {canvas_width:.0f} x {h} CSS px (software WebGL; benchmark: tools/bench_app.py --scope)")
     assert wait_until(lambda: task.current >= 1)  # centred at 40-60 mm and held there 1 s: target 1 done
 
     def target_1_in_picture():
@@ -511,6 +526,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # unticked: the page's room camera is back
     _click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
+    assert wait_until(lambda: abs(render_scale() - 1.0) < 0.01), render_scale()  # the room at the page's own
     client = app.server.get_clients()[app.lock.holder]
     assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
 

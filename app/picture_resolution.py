@@ -1,0 +1,78 @@
+"""The scope picture's render resolution, per page: full on a GPU, a quarter where WebGL runs in software.
+
+Why: a browser without a GPU draws WebGL in software (SwiftShader, llvmpipe), and there the
+scope picture is bound by its pixels. Measured on this project's 2-core machine, one chromium
+page at 1280 x 800 with the engine running, the panel docked beside a 892 x 800 picture, while
+the arm moved: 1.3 frames/s at full resolution, 2.0 at half, 4.1 at a quarter (tissue, field
+stop and the room's inset drawn every frame; docs/app.md). The picture is upscaled to the
+page's size, so a quarter looks soft but moves; on a GPU nothing is lost at full resolution.
+
+How: viser 1.1.1 has no server API for a page's pixel ratio. Its page keeps one setting for it,
+the developer setting *Device Pixel Ratio* (viser's dev panel, or ``?fixedDpr=`` in the URL),
+in a store it exposes for end-to-end tests as ``window.__viserTestpoints.devSettings``; and
+its ``RunJavascriptMessage`` runs a script in a page. :func:`set_picture_scale` sends one page
+a script that sets that store (the page decides "auto" itself, from its WebGL renderer's
+name, as viser's own "Software WebGL rendering detected" notice does). The browser test
+checks that the page's drawing buffer follows, so a viser release that moves either fails
+there, not in front of a user.
+"""
+
+import json
+
+import viser
+from viser._messages import RunJavascriptMessage
+
+#: The choices the View tab offers, "auto" first (the default).
+CHOICES = ("auto", "full", "1/2", "1/4")
+
+#: Render scale of each fixed choice (drawing-buffer pixels per CSS pixel, over the screen's own ratio).
+SCALES = {"full": 1.0, "1/2": 0.5, "1/4": 0.25}
+
+#: What "auto" picks where WebGL runs in software (on a GPU it picks full).
+SOFTWARE_SCALE = 0.25
+
+#: A WebGL renderer whose name contains one of these draws in software (viser's own list).
+SOFTWARE_RENDERERS = ("swiftshader", "llvmpipe", "softpipe", "software")
+
+_SCRIPT = """(() => {
+  const settings = window.__viserTestpoints && window.__viserTestpoints.devSettings;
+  if (!settings) return;
+  let scale = %(scale)s;
+  if (scale === "auto") {
+    if (window.__telemanipSoftwareWebgl === undefined) {
+      const gl = document.createElement("canvas").getContext("webgl");
+      const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+      const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)).toLowerCase() : "";
+      window.__telemanipSoftwareWebgl = %(software)s.some((word) => name.includes(word));
+      const lose = gl && gl.getExtension("WEBGL_lose_context");
+      if (lose) lose.loseContext();
+    }
+    scale = window.__telemanipSoftwareWebgl ? %(software_scale)s : 1.0;
+  }
+  settings.set({ fixedDpr: scale === null ? null : scale * window.devicePixelRatio });
+})();"""
+
+
+def scale_script(choice: str | None) -> str:
+    """The script that sets a page's render scale.
+
+    Args:
+        choice: one of :data:`CHOICES`, or None to give the page back its own (viser's adaptive) ratio.
+
+    Raises:
+        ValueError: an unknown choice (named in the message).
+    """
+    if choice is None:
+        scale = "null"
+    elif choice == "auto":
+        scale = '"auto"'
+    elif choice in SCALES:
+        scale = repr(SCALES[choice])
+    else:
+        raise ValueError(f"picture resolution {choice!r} is not one of {', '.join(CHOICES)}")
+    return _SCRIPT % {"scale": scale, "software": json.dumps(SOFTWARE_RENDERERS), "software_scale": SOFTWARE_SCALE}
+
+
+def set_picture_scale(client: viser.ClientHandle, choice: str | None) -> None:
+    """Set ``client``'s render scale (None: its own again), for that page only."""
+    client._websock_connection.queue_message(RunJavascriptMessage(source=scale_script(choice)))

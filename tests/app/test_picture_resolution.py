@@ -1,0 +1,71 @@
+"""The scope picture's render scale: the script each choice sends, run in a real page with a stated WebGL renderer."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from telemanip_app.picture_resolution import CHOICES, SCALES, SOFTWARE_SCALE, scale_script
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from browser_support import launch_chromium  # noqa: E402
+
+#: A page with viser's dev-settings store and a WebGL whose renderer has the given name (devicePixelRatio 2).
+STUB_PAGE = """([name, script]) => {
+  const store = { state: { fixedDpr: "untouched" }, set(patch) { Object.assign(this.state, patch); } };
+  window.__viserTestpoints = { devSettings: store };
+  delete window.__telemanipSoftwareWebgl;
+  Object.defineProperty(window, "devicePixelRatio", { value: 2, configurable: true });
+  const real = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function () {
+    return {
+      getExtension: (ext) => (ext === "WEBGL_debug_renderer_info" ? { UNMASKED_RENDERER_WEBGL: 37446 } : null),
+      getParameter: (p) => (p === 37446 ? name : null),
+    };
+  };
+  new Function(script)();
+  HTMLCanvasElement.prototype.getContext = real;
+  return store.state.fixedDpr;
+}"""
+
+
+def test_every_choice_has_a_script_and_an_unknown_one_is_refused_by_name():
+    assert CHOICES[0] == "auto" and set(CHOICES[1:]) == set(SCALES)
+    assert "let scale = 0.5;" in scale_script("1/2") and "let scale = 1.0;" in scale_script("full")
+    assert 'let scale = "auto";' in scale_script("auto") and "let scale = null;" in scale_script(None)
+    with pytest.raises(ValueError, match=r"'2x' is not one of auto, full, 1/2, 1/4"):
+        scale_script("2x")
+
+
+@pytest.fixture(scope="module")
+def page():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = launch_chromium(playwright)
+        page = browser.new_page()
+        page.goto("about:blank")
+        yield page
+        browser.close()
+
+
+@pytest.mark.parametrize(
+    ("renderer", "choice", "ratio"),
+    [
+        ("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero)), SwiftShader driver)", "auto", 2 * SOFTWARE_SCALE),
+        ("llvmpipe (LLVM 15.0.6, 256 bits)", "auto", 2 * SOFTWARE_SCALE),
+        ("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)", "auto", 2.0),
+        ("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero)), SwiftShader driver)", "full", 2.0),
+        ("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)", "1/2", 1.0),
+        ("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)", "1/4", 0.5),
+        ("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)", None, None),  # viser's own again
+    ],
+)
+def test_the_script_sets_the_pages_pixel_ratio_to_the_scale_times_the_screens(page, renderer, choice, ratio):
+    assert page.evaluate(STUB_PAGE, [renderer, scale_script(choice)]) == ratio
+
+
+def test_a_page_without_visers_settings_store_is_left_alone(page):
+    """A viser release without the store: the script does nothing rather than throw in the page."""
+    assert page.evaluate(f"() => {{ delete window.__viserTestpoints; {scale_script('auto')} return 1; }}") == 1
