@@ -3,11 +3,12 @@
 A live miniature, not a second render: the arm's links (their frames' origins joined, then the
 scope to its tip), the trocar point, the patient's outline on the table and the master handle,
 seen from the room camera's side and projected orthographically onto a dark card in the
-picture's lower left corner (the panel covers the canvas's right). It is a client-scoped line
+picture's lower left corner. It is a client-scoped line
 set under the page's scope-view frame (:mod:`telemanip_app.scope_overlay`), just in front of
 the field stop, so the page draws it in
 the very frame it draws the scope's picture in: it updates as often as the picture does, and
-costs one small line set per moved state.
+costs one small line set per moved state. (The picture's rate in software WebGL is what
+:mod:`telemanip_app.picture_resolution` raises.)
 
 Why not ``client.get_render`` (the page renders a given camera off screen): measured in this
 app with one software-rendered page at 1280 x 800 on 2 shared cores, one 320 x 180 capture took

@@ -499,15 +499,16 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
 
     # one window: a real click on target 1 in the picture re-aims the scope at it, and it stays there
     box = page.locator("canvas").first.bounding_box()
-    page.mouse.click(box["x"] + expected_col, box["y"] + expected_row)
-    page.get_by_text("Centring the clicked point at 50 mm", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
+    at_rest = lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3  # noqa: E731  [rad/s]
 
-    def the_move_runs_and_settles():
-        assert wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() > 5e-3, 10.0)  # [rad/s]
-        assert wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)
+    def click_and_let_the_move_run():
+        page.mouse.click(box["x"] + expected_col, box["y"] + expected_row)
+        page.get_by_text("Centring the clicked point at 50 mm", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
+        wait_until(lambda: not at_rest(), 5.0)  # the move has begun (or, on a slow page, is already over)
+        assert wait_until(at_rest, 30.0)
 
-    moving_rate = renders_per_second(page, the_move_runs_and_settles)
-    print(f"\nscope picture while the click's move ran: {moving_rate:.1f} renders/s, at {render_scale():.2f} of")
+    moving_rate = renders_per_second(page, click_and_let_the_move_run)  # from the click to the arm at rest
+    print(f"\nscope picture from the click to the arm at rest: {moving_rate:.1f} renders/s, at {render_scale():.2f} of")
     print(f"the page's {canvas_width:.0f} x {h} CSS px (software WebGL; benchmark: tools/bench_app.py --scope)")
     assert wait_until(lambda: task.current >= 1)  # centred at 40-60 mm and held there 1 s: target 1 done
 
@@ -523,6 +524,15 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     moved = _canvas_pixels(page)[0]
     assert np.abs(moved - pixels).mean() > 10  # the page's picture is another one
     page.screenshot(path=str(ARTIFACTS / "endoscope_clicked.png"))  # committed as docs/patient/endoscope_clicked.png
+    # a real drag on the tissue pans the picture: the backdrop behind it catches the gesture (without
+    # it the page's own camera would orbit and the handle stay where it is)
+    handle_before = np.array(app.scene.handle.position, float)
+    x, y = box["x"] + canvas_width / 2, box["y"] + h / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 0.2 * h, y, steps=8)
+    page.mouse.up()
+    assert wait_until(lambda: np.linalg.norm(np.array(app.scene.handle.position) - handle_before) > 1e-3, 30.0)
     # unticked: the page's room camera is back
     _click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
