@@ -27,8 +27,7 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
-from telemanip.model import Trocar, quaternion_wxyz
-from telemanip.model.endoscope_camera import FAR_CLIP
+from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
 from telemanip_app.room_miniature import RoomMiniature
 
 #: Distance of the field stop in front of the camera [m] (just beyond the 4 mm near clip).
@@ -38,7 +37,7 @@ STOP_DEPTH = 0.0042
 STOP_HALF_SIZE = 0.0075
 
 #: Distance of the steering backdrop [m]: beyond the far clip, so it is picked but never drawn.
-BACKDROP_DEPTH = 1.2 * FAR_CLIP
+BACKDROP_DEPTH = 1.2 * EndoscopeCamera().far
 
 #: The backdrop's half size [m]: covers a picture up to 3.5 times as wide as high at that depth (70 deg view).
 BACKDROP_HALF_SIZE = 3.5 * BACKDROP_DEPTH * np.tan(np.radians(35.0))
