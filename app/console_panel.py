@@ -217,7 +217,7 @@ class ConsolePanel:
                 PICTURE_RESOLUTIONS,
                 initial_value=PICTURE_RESOLUTIONS[0],
                 hint="the scope picture's render scale in this page; auto: full on a GPU, 1/4 where the "
-                "browser draws WebGL in software (about 4 frames/s there instead of 1.3)",
+                "browser draws WebGL in software (5-6 frames/s there instead of 1.3)",
             )
             self.endoscope.on_update(lambda event: app.on_view(self, event))
             self.optics.on_update(lambda event: app.on_view(self, event))

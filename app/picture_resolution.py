@@ -2,9 +2,10 @@
 
 Why: a browser without a GPU draws WebGL in software (SwiftShader, llvmpipe), and there the
 scope picture is bound by its pixels. Measured on this project's 2-core machine, one chromium
-page at 1280 x 800 with the engine running, the panel docked beside a 892 x 800 picture, while
-the arm moved: 1.3 frames/s at full resolution, 2.0 at half, 4.1 at a quarter (tissue, field
-stop and the room's inset drawn every frame; docs/app.md). The picture is upscaled to the
+page at 1280 x 800 with the engine running, the panel docked beside a 892 x 800 picture, during
+60 s of mouse drags on the picture (``tools/bench_app.py --scope``): 1.3 frames/s at full
+resolution, 2.4 at half, 5.6 at a quarter (tissue, field stop and the room's inset drawn every
+frame; docs/app.md). The picture is upscaled to the
 page's size, so a quarter looks soft but moves; on a GPU nothing is lost at full resolution.
 
 How: viser 1.1.1 has no server API for a page's pixel ratio. Its page keeps one setting for it,

@@ -28,6 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, RENDER_COUNTER, launch_chromium  # noqa: E402
 
+from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS  # noqa: E402
+
 #: The page's drawing-buffer pixels per CSS pixel (viser's WebGL canvas, as its own tests find it).
 RENDER_SCALE = "() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }"
 
@@ -36,7 +38,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="length of the random drag session [s]")
     parser.add_argument("--scope", action="store_true", help="look through the endoscope and drag the picture")
-    parser.add_argument("--resolution", default="auto", help="the scope picture's resolution (View tab)")
+    parser.add_argument(
+        "--resolution", default="auto", choices=PICTURE_RESOLUTIONS, help="the scope picture's (View tab)"
+    )
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
