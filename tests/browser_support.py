@@ -60,6 +60,10 @@ RENDER_COUNTER = """
 """
 
 
+#: The page's drawing-buffer pixels per CSS pixel, of viser's WebGL canvas (found as viser's own tests find it).
+RENDER_SCALE = "() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }"
+
+
 def renders_per_second(page, action, *args):
     """The page's renders per second [1/s] while ``action(*args)`` runs (needs :data:`RENDER_COUNTER`)."""
     import time

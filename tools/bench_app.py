@@ -26,12 +26,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, RENDER_COUNTER, launch_chromium  # noqa: E402
+from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, RENDER_COUNTER, RENDER_SCALE, launch_chromium  # noqa: E402
 
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS  # noqa: E402
-
-#: The page's drawing-buffer pixels per CSS pixel (viser's WebGL canvas, as its own tests find it).
-RENDER_SCALE = "() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }"
 
 
 def main() -> None:
@@ -72,9 +69,7 @@ def main() -> None:
                     page.get_by_role("option", name=args.resolution, exact=True).click(force=True)
                 time.sleep(8.0)  # the page settles into the picture
                 box = page.locator("canvas").first.bounding_box()
-                scale = page.evaluate(
-                    "() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }"
-                )
+                scale = page.evaluate(RENDER_SCALE)
             time.sleep(1.0)
             renders0 = page.evaluate("() => window.__renders.length")
             first = app.session.latest.stats

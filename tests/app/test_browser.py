@@ -25,6 +25,7 @@ from browser_support import (  # noqa: E402
     ARTIFACTS,
     CAPTURE_SOCKETS,
     RENDER_COUNTER,
+    RENDER_SCALE,
     launch_chromium,
     renders_per_second,
     send_drag,
@@ -419,8 +420,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     canvas_width = canvas.bounding_box()["width"]  # beside the docked panel [CSS px]
 
     def render_scale():
-        """The page's drawing-buffer pixels per CSS pixel (of viser's WebGL canvas, as its tests find it)."""
-        return page.evaluate("() => { const c = window.__viserMutable.canvas; return c.width / c.clientWidth; }")
+        return page.evaluate(RENDER_SCALE)
 
     # software WebGL here: "auto" draws the picture at a quarter of the page's pixels (through
     # viser's pixel-ratio setting, app/picture_resolution.py: this fails if a viser release moves it)
