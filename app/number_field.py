@@ -7,8 +7,15 @@ value. Leaving the field by using any other control of the panel commits it too
 (:meth:`NumberField.commit_pending`: the server cannot see a blur, but it sees the next
 thing the same person does). A refused value snaps back to the value in use and the
 reason stays on the line under the field.
+
+What runs is what the box shows: the page sends the typed text before its Enter
+(:mod:`telemanip_app.typed_text_flush`), and after every commit or refusal the field sends
+the page the text of the value in use even where the server believes the page has it
+already (a keystroke the page's throttle dropped would otherwise leave the box showing
+text that never ran).
 """
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -81,6 +88,8 @@ class NumberField:
         self.value = np.atleast_1d(np.asarray(value, float))
         self._pending = False
         self._programmatic = False
+        # viser runs the keystroke and the submit callbacks in a thread pool, possibly at once
+        self._lock = threading.RLock()
         self.form = gui.add_form(None)
         with self.form:
             self.text = gui.add_text(label, format_values(self.value), hint=hint)
@@ -92,38 +101,44 @@ class NumberField:
     def _on_keystroke(self, event: viser.GuiEvent) -> None:
         if event.client_id is None or self._programmatic:
             return
-        self._pending = True
-        self.note.content = "_press Enter to apply_"
+        with self._lock:
+            if self.text.value == format_values(self.value):
+                return  # the text of the value in use (a late copy of a committed keystroke): nothing to apply
+            self._pending = True
+            self.note.content = "_press Enter to apply_"
 
     def _on_submit(self, event: viser.GuiEvent) -> None:
         self.commit_pending(event)
 
     def commit_pending(self, event: viser.GuiEvent) -> None:
         """Commit the typed text if it was edited (on Enter, or when the user goes on to another control)."""
-        if not self._pending:
-            return
-        self._pending = False
-        try:
-            values = parse_values(self.text.value, self._count)
-            self._commit(event, values)
-        except Exception as error:  # noqa: BLE001 - refused, whatever the reason: shown here, never raised
-            self.refuse(str(error) if isinstance(error, TelemanipError) else f"{type(error).__name__}: {error}")
-            return
-        self.show(values)
+        with self._lock:
+            if not self._pending:
+                return
+            self._pending = False
+            try:
+                values = parse_values(self.text.value, self._count)
+                self._commit(event, values)
+            except Exception as error:  # noqa: BLE001 - refused, whatever the reason: shown here, never raised
+                self.refuse(str(error) if isinstance(error, TelemanipError) else f"{type(error).__name__}: {error}")
+                return
+            self.show(values)
 
     # --- what the server does -----------------------------------------------------------
     def show(self, value: float | np.ndarray) -> None:
         """Display the value in use (after a commit, or a change made by someone else)."""
-        self.value = np.atleast_1d(np.asarray(value, float))
-        self._pending = False
-        self._set_text(format_values(self.value))
-        self.note.content = self._note()
+        with self._lock:
+            self.value = np.atleast_1d(np.asarray(value, float))
+            self._pending = False
+            self._set_text(format_values(self.value))
+            self.note.content = self._note()
 
     def refuse(self, reason: str) -> None:
         """Snap back to the value in use and keep the reason under the field."""
-        self._pending = False
-        self._set_text(format_values(self.value))
-        self.note.content = f"**refused**: {reason}; {format_values(self.value)} is in use"
+        with self._lock:
+            self._pending = False
+            self._set_text(format_values(self.value))
+            self.note.content = f"**refused**: {reason}; {format_values(self.value)} is in use"
 
     def configure(
         self,
@@ -155,8 +170,16 @@ class NumberField:
         self.form.remove()
 
     def _set_text(self, text: str) -> None:
+        """Send ``text`` to the page, even if the server's copy already equals it.
+
+        viser sends a value only when it differs from the server's copy, and that copy is what
+        the page last *sent*: after a dropped keystroke the page shows other text. A blank first
+        makes the real text a change, so the page always receives it.
+        """
         self._programmatic = True
         try:
+            if self.text.value == text:
+                self.text.value = ""
             self.text.value = text
         finally:
             self._programmatic = False

@@ -10,18 +10,19 @@ page's size, so a quarter looks soft but moves; on a GPU nothing is lost at full
 
 How: viser 1.1.1 has no server API for a page's pixel ratio. Its page keeps one setting for it,
 the developer setting *Device Pixel Ratio* (viser's dev panel, or ``?fixedDpr=`` in the URL),
-in a store it exposes for end-to-end tests as ``window.__viserTestpoints.devSettings``; and
-its ``RunJavascriptMessage`` runs a script in a page. :func:`set_picture_scale` sends one page
-a script that sets that store (the page decides "auto" itself, from its WebGL renderer's
-name, as viser's own "Software WebGL rendering detected" notice does). The browser test
-checks that the page's drawing buffer follows, so a viser release that moves either fails
-there, not in front of a user.
+in a store it exposes for end-to-end tests as ``window.__viserTestpoints.devSettings``; and its
+``RunJavascriptMessage`` runs a script in a page (:mod:`telemanip_app.page_script`).
+:func:`set_picture_scale` sends one page a script that sets that store (the page decides "auto"
+itself, from its WebGL renderer's name, as viser's own "Software WebGL rendering detected"
+notice does). The browser test checks that the page's drawing buffer follows, so a viser
+release that moves either fails there, not in front of a user.
 """
 
 import json
 
 import viser
-from viser._messages import RunJavascriptMessage
+
+from telemanip_app.page_script import run_in_page
 
 #: The choices the View tab offers, "auto" first (the default).
 CHOICES = ("auto", "full", "1/2", "1/4")
@@ -76,4 +77,4 @@ def scale_script(choice: str | None) -> str:
 
 def set_picture_scale(client: viser.ClientHandle, choice: str | None) -> None:
     """Set ``client``'s render scale (None: its own again), for that page only."""
-    client._websock_connection.queue_message(RunJavascriptMessage(source=scale_script(choice)))
+    run_in_page(client, scale_script(choice))

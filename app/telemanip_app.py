@@ -50,6 +50,7 @@ from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.session_log_download import send_session_log
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
+from telemanip_app.typed_text_flush import install_typed_text_flush
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -296,6 +297,7 @@ class TelemanipApp:
 
     # --- the panel's events ------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
+        install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
         trocar = self.session.trocar.origin
         client.camera.position = (trocar[0] - 0.75, trocar[1] - 0.9, trocar[2] + 0.55)
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])

@@ -136,6 +136,33 @@ def test_a_gain_is_typed_in_its_unit_commits_only_on_enter_and_accepts_scientifi
     assert "(in use)" not in field.note.content
 
 
+def test_every_page_gets_the_script_that_sends_typed_text_before_its_enter(app):
+    from telemanip_app.typed_text_flush import FLUSH_SCRIPT
+
+    assert all(page.scripts[:1] == [FLUSH_SCRIPT] for page in app.pages.values())
+
+
+def test_a_commit_sends_the_page_the_text_in_use_even_where_the_server_thinks_it_has_it(app, monkeypatch):
+    """The page's throttle may drop the last keystroke (the page shows 40, the server got 4): the box must show 4."""
+    field = app.panels[HOLDER].gain_fields["lambda"]
+    sent = []
+    interface = field.text._impl.gui_api._websock_interface
+    queue = interface.queue_message
+    monkeypatch.setattr(
+        interface,
+        "queue_message",
+        lambda message: (sent.append(message), queue(message))[-1],
+    )
+    fire(field.text, "4", HOLDER)  # all the server heard of "40"
+    for callback in list(field.form._submit_cb):
+        callback(event(field.form, HOLDER))
+    app.session.advance(2)
+    np.testing.assert_allclose(app.session.controller.gains["lambda"], 4.0)
+    to_page = [m.updates["value"] for m in sent if getattr(m, "uuid", None) == field.text._impl.uuid]
+    assert to_page and to_page[-1] == "4", to_page  # the page is told what runs
+    assert "Enter" not in field.note.content
+
+
 @pytest.mark.parametrize(
     ("gain", "text", "reason"),
     [
@@ -359,6 +386,8 @@ def test_the_scope_view_sets_its_pages_picture_resolution_and_leaving_it_gives_t
     from telemanip_app.picture_resolution import scale_script
 
     holder, watcher = app.pages[HOLDER], app.pages[WATCHER]
+    for page in (holder, watcher):  # the scripts every page gets on connect are not this test's
+        page.scripts.clear()
     panel = app.panels[WATCHER]
     fire(panel.endoscope, True, WATCHER)
     assert watcher.scripts == [scale_script("auto")] and holder.scripts == []

@@ -232,6 +232,38 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     page.close()
 
 
+def _type_at_speed(page, box, text):
+    """Select the box's text with a real triple click and type ``text`` and Enter with no pause between keys."""
+    box.click(click_count=3)
+    page.keyboard.type(text)  # Playwright's default: no delay between the keys, faster than any person
+    page.keyboard.press("Enter")
+
+
+def test_a_value_typed_at_speed_runs_as_typed_and_the_box_shows_what_runs(browser, app):
+    """'40' + Enter within the page's 50 ms message throttle once ran as 4 while the box showed 40."""
+    page = _open(browser, app)
+    _take(page, app)
+    _click(page, "tab", "Law")
+    law = app.values["law"]
+    box = _text_box(page, "lambda [1/s]")
+    in_use = box.input_value()
+    for typed in ("40", "75", in_use):
+        _type_at_speed(page, box, typed)
+        ran = lambda typed=typed: np.allclose(app.gains.get(law, {}).get("lambda", np.nan), float(typed))  # noqa: E731
+        assert wait_until(ran), (typed, app.gains.get(law))
+        assert wait_until(lambda typed=typed: box.input_value() == typed)  # and no late keystroke changes it after
+        page.get_by_text("press Enter to apply").first.wait_for(state="hidden", timeout=SHOWS_WITHIN_MS)
+    _click(page, "tab", "Master")
+    cutoff = _text_box(page, "Tremor cutoff [Hz]")
+    _type_at_speed(page, cutoff, "4.5")
+    assert wait_until(lambda: app.values["cutoff"] == 4.5)
+    assert wait_until(lambda: app.session.settings.tremor_cutoff_hz == 4.5)  # what the engine was sent
+    _type_at_speed(page, cutoff, "2")
+    assert wait_until(lambda: app.values["cutoff"] == 2.0)
+    _release(page, app)
+    page.close()
+
+
 def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_told(browser, app):
     holder, watcher = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
     _take(holder, app)
