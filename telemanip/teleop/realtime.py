@@ -6,6 +6,14 @@ change to the simulation happens in this thread), and runs the step. A step that
 starts more than one period after its due time counts as *late*. If the loop falls
 more than ``resync_after`` behind (the machine was suspended, a debugger stopped it),
 it resynchronises instead of racing to catch up.
+
+Asked for real-time scheduling (:attr:`RealTimeRunner.realtime_priority`), the loop's thread
+runs SCHED_FIFO and the process holds a CPU wake-up latency request
+(:mod:`telemanip.teleop.wake_latency`), both only where the OS grants them.
+
+Besides its start lag, the loop times each step it runs (wall time from its start to its
+end, [ms]): the step as the engine runs it, beside whatever else the machine does, which is
+what decides whether the next step starts on time.
 """
 
 import bisect
@@ -18,6 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from telemanip.errors import ConfigurationError
+from telemanip.teleop.wake_latency import WakeLatencyRequest
 
 #: Upper edges of the start-lag histogram's bins [ms]; one more bin holds everything above.
 LAG_BINS_MS = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
@@ -87,6 +96,9 @@ class LoopStats:
         max_lag_ms: largest start lag seen [ms].
         lag_percentiles_ms: start lag at the quantiles :data:`LAG_QUANTILES` (p50, p99, p99.9) [ms],
             read from a fixed log histogram (:func:`lag_percentiles_ms`); NaN before the first step.
+        step_percentiles_ms: wall time of a step, start to end, at the same quantiles [ms]
+            (the same histogram, so an upper bound within 12 %); NaN before the first step.
+        max_step_ms: longest step [ms].
     """
 
     steps: int
@@ -99,6 +111,8 @@ class LoopStats:
     lag_histogram: tuple[int, ...] = ()
     max_lag_ms: float = 0.0
     lag_percentiles_ms: tuple[float, ...] = (math.nan, math.nan, math.nan)
+    step_percentiles_ms: tuple[float, ...] = (math.nan, math.nan, math.nan)
+    max_step_ms: float = 0.0
 
 
 class RealTimeRunner:
@@ -140,9 +154,12 @@ class RealTimeRunner:
         self._rtf = 0.0
         self._lag_histogram = [0] * (len(LAG_BINS_MS) + 1)
         self._fine_lag_histogram = [0] * FINE_LAG_BINS  # fixed size: the percentiles cost no memory growth
+        self._step_histogram = [0] * FINE_LAG_BINS
         self.realtime_priority = False
         self.priority_note = "control loop runs at normal priority"
+        self._wake_latency = WakeLatencyRequest()
         self._max_lag = 0.0
+        self._max_step = 0.0
 
     def submit(self, command: Callable[[], None]) -> None:
         """Run ``command`` in the loop's thread before its next step (thread safe)."""
@@ -192,6 +209,8 @@ class RealTimeRunner:
             lag_histogram=tuple(self._lag_histogram),
             max_lag_ms=1e3 * self._max_lag,
             lag_percentiles_ms=lag_percentiles_ms(list(self._fine_lag_histogram), 1e3 * self._max_lag),
+            step_percentiles_ms=lag_percentiles_ms(list(self._step_histogram), 1e3 * self._max_step),
+            max_step_ms=1e3 * self._max_step,
         )
 
     def request_realtime_priority(self, priority: int = 10) -> str:
@@ -208,7 +227,13 @@ class RealTimeRunner:
 
     def _run(self) -> None:
         if self.realtime_priority:
-            self.priority_note = self.request_realtime_priority()
+            self.priority_note = f"{self.request_realtime_priority()}; {self._wake_latency.acquire()}"
+        try:
+            self._pace()
+        finally:
+            self._wake_latency.release()
+
+    def _pace(self) -> None:
         clock, dt = time.perf_counter, self.dt
         due = clock()
         window_start, window_steps = due, 0
@@ -240,6 +265,10 @@ class RealTimeRunner:
                 self.paused = True
                 self._on_error(error)
                 continue
+            took = clock() - now
+            self._step_histogram[fine_lag_bin(1e3 * took)] += 1
+            if took > self._max_step:
+                self._max_step = took
             self.steps += 1
             window_steps += 1
             due += dt

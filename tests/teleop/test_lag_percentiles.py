@@ -2,6 +2,7 @@
 
 import math
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -61,3 +62,17 @@ def test_the_runner_counts_every_step_in_its_fine_histogram():
     assert sum(runner._fine_lag_histogram) == stats.steps
     p50, p99, p999 = stats.lag_percentiles_ms
     assert 0.0 <= p50 <= p99 <= p999 <= stats.max_lag_ms
+
+
+def test_the_runner_times_each_step_it_runs():
+    """A step that takes at least 3 ms of wall time is reported at 3 ms or more, and never more than the longest."""
+    runner = RealTimeRunner(lambda: time.sleep(3e-3), 5e-3)
+    runner.start()
+    while runner.steps < 20:
+        time.sleep(0.01)
+    runner.stop()
+    stats = runner.stats()
+    assert sum(runner._step_histogram) == stats.steps
+    p50, p99, p999 = stats.step_percentiles_ms
+    # a bin's upper edge bounds what it holds: the median step is at least the 3 ms it slept
+    assert 3.0 <= p50 <= p99 <= p999 <= stats.max_step_ms
