@@ -233,7 +233,7 @@ class RemoteSession:
         plant.validate()
         self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
         self.history = History(int(HISTORY_SECONDS * HISTORY_RATE_HZ), TeleopSession.HISTORY_CHANNELS)
-        self.events: list = []
+        self._events: list = []  # the last 500 the engine sent; read through :attr:`events`
         self._events_lock = threading.Lock()
         self.handle_position = self.home_handle_position()
         self._send_lock = threading.Lock()
@@ -319,8 +319,8 @@ class RemoteSession:
                         self.history.clear()  # a reset restarted the clock
                     self.history.extend(t, channels)
                 with self._events_lock:
-                    self.events.extend(events)
-                    del self.events[:-500]
+                    self._events.extend(events)
+                    del self._events[:-500]
                 self.latest = state
                 self._first_state.set()
                 self._new_state.set()
@@ -383,6 +383,12 @@ class RemoteSession:
 
     # --- the TeleopSession interface the app uses -----------------------------------------
     @property
+    def events(self) -> list:
+        """The engine's events, oldest first (a copy, taken under the lock the receiver appends under)."""
+        with self._events_lock:
+            return list(self._events)
+
+    @property
     def controller_name(self) -> str:
         return self.latest.snapshot.controller if self.latest is not None else self.settings.controller
 
@@ -405,7 +411,7 @@ class RemoteSession:
 
             t = self.latest.snapshot.t if self.latest is not None else 0.0
             with self._events_lock:
-                self.events.append(SafetyEvent(t, time.time(), severity, kind, message))
+                self._events.append(SafetyEvent(t, time.time(), severity, kind, message))
 
     def set_controller(self, name: str) -> None:
         self._call("set_controller", name)

@@ -1,5 +1,6 @@
 """The session in its own process: calls and errors cross the pipe, state comes back, a dead engine is noticed."""
 
+import threading
 import time
 
 import numpy as np
@@ -166,3 +167,19 @@ def test_a_pause_is_published():
         assert keeps_stepping(lambda: session.latest.stats.steps)
     finally:
         session.stop()
+
+
+def test_the_events_a_reader_gets_are_a_copy_taken_under_the_receivers_lock():
+    """The display loop reads the events while the receiver appends them: a reader gets a copy, never the list."""
+    session = RemoteSession()  # not started: no engine needed to read its own events
+    session.log("info", "test", "event 0")  # no engine: kept here
+    events = session.events
+    events.clear()
+    assert [e.message for e in session.events] == ["event 0"]  # a copy: the session keeps its events
+    with session._events_lock:  # the receiver is appending
+        reader = threading.Thread(target=lambda: session.events)
+        reader.start()
+        reader.join(timeout=0.2)
+        assert reader.is_alive()  # the read waits for the append
+    reader.join(timeout=5.0)
+    assert not reader.is_alive()
