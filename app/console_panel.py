@@ -18,10 +18,11 @@ from typing import Protocol
 import numpy as np
 import viser
 
-from telemanip.controllers import CONTROLLERS
+from telemanip.controllers import CONTROLLERS, Gain
 from telemanip.sim import DISTURBANCE_KINDS, SERVO_PROFILES
-from telemanip.teleop import SCENARIOS
-from telemanip_app.number_field import NumberField
+from telemanip.teleop import FEEDBACK_GAINS, SCENARIOS
+from telemanip_app.fixed_box import fixed_box, inline_markdown
+from telemanip_app.number_field import NumberField, format_number
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS
 from telemanip_app.session_log_download import HINT as SESSION_LOG_HINT
 from telemanip_app.session_log_download import LABEL as SESSION_LOG_LABEL
@@ -55,21 +56,34 @@ class PanelCallbacks(Protocol):
         """A number field submitted."""
 
 
-#: Shown under the control strip until the page's first drag.
-HINT = (
-    "**New here?** Press *Take control*, then drag an arrow of the **orange ball** in the 3D view: "
-    "the endoscope tip follows (at the motion scale) through the trocar ring. Drag empty space to turn the camera."
+#: The message line under the control strip: two lines high, whatever it says (the panel below never moves).
+MESSAGE_LINES = 2
+
+#: What the message line says until the page's first drag, by who holds control (each fits two lines).
+HINTS = {
+    "free": "**New here?** Press *Take control*, then drag an arrow of the **orange ball**: the endoscope tip "
+    "follows through the trocar.",
+    "holder": "**New here?** Drag an arrow of the **orange ball**: the endoscope tip follows through the trocar. "
+    "Drag empty space to turn the camera.",
+    "watcher": "**Watching**: another page moves the arm. Drag empty space to turn your camera; *Take control* "
+    "comes back when control is free.",
+}
+
+#: The telesurgery link's fields: key, label, default, the values accepted.
+LINK_FIELDS = (
+    ("m_latency", "Master-to-robot delay [ms]", 0.0, "0-500"),
+    ("m_jitter", "Master-to-robot jitter [ms]", 0.0, "0-500"),
+    ("m_loss", "Master-to-robot loss [%]", 0.0, "0-99"),
+    ("d_latency", "Robot-to-display delay [ms]", 0.0, "0-500"),
+    ("d_jitter", "Robot-to-display jitter [ms]", 0.0, "0-500"),
+    ("d_loss", "Robot-to-display loss [%]", 0.0, "0-99"),
 )
 
-#: The telesurgery link's fields: key, label, default, hint (0-500 ms each way).
-LINK_FIELDS = (
-    ("m_latency", "Master-to-robot delay [ms]", 0.0, "one-way delay of the surgeon's commands, 0-500 ms"),
-    ("m_jitter", "Master-to-robot jitter [ms]", 0.0, "standard deviation of that delay, 0-500 ms"),
-    ("m_loss", "Master-to-robot loss [%]", 0.0, "packets of the master lost, 0-99 %"),
-    ("d_latency", "Robot-to-display delay [ms]", 0.0, "one-way delay of the picture, 0-500 ms"),
-    ("d_jitter", "Robot-to-display jitter [ms]", 0.0, "standard deviation of that delay, 0-500 ms"),
-    ("d_loss", "Robot-to-display loss [%]", 0.0, "video frames lost, 0-99 %"),
-)
+
+def accepted_range(gain: Gain) -> str:
+    """The values a gain's box accepts, as the note under it says them: ``(0, 1e4]`` for a feedback gain."""
+    opening = "(" if gain.name in FEEDBACK_GAINS and gain.low <= 0.0 else "["
+    return f"{opening}{format_number(gain.low)}, {format_number(gain.high)}]"
 
 
 class ConsolePanel:
@@ -111,12 +125,15 @@ class ConsolePanel:
         self.token = gui.add_text("Token", "", hint="printed by telemanip serve", order=0.1, visible=token_required)
         self.take = gui.add_button("Take control", color="green", order=0.2)
         self.release = gui.add_button("Release control", visible=False, order=0.3)
-        self.hint = gui.add_markdown(HINT, order=0.4)
+        # one line of fixed height for the hint, then the notes and refusals: saying something never moves the panel
+        self.message = gui.add_html(fixed_box("&nbsp;", MESSAGE_LINES, wrap=True), order=0.4)
+        self._message = ""
+        self._hint_pending = True  # the hint shows (when nothing else is said) until the page's first drag
+        self._control_role = "free"
         self.take.on_click(lambda event: app.on_take(self, event))
         self.release.on_click(lambda event: app.on_release(self, event))
 
         # --- settings ---------------------------------------------------------------------
-        self.note = gui.add_markdown("", order=2.9)
         tabs = gui.add_tab_group(order=3.0)
         with tabs.add_tab("Master"):
             self._input(
@@ -131,7 +148,7 @@ class ConsolePanel:
                 values["scale"],
                 self._number_commit("scale"),
                 default=0.2,
-                hint="tip motion per handle motion, 0.1-1 (dVRK default 0.2)",
+                accepts="0.1-1",
             )
             self._button("to_tip", gui.add_button("Handle to tip", hint="put the handle back on the tip"))
             self._input(
@@ -142,11 +159,11 @@ class ConsolePanel:
             )
             self.number_fields["cutoff"] = NumberField(
                 gui,
-                "Tremor cutoff [Hz]",
+                "Cutoff [Hz]",  # beside "Tremor filter": one line, where "Tremor cutoff" took two
                 values["cutoff"],
                 self._number_commit("cutoff"),
                 default=2.0,
-                hint="cutoff of the tremor filter [Hz], 0.05-200",
+                accepts="0.05-200",
             )
         with tabs.add_tab("Law"):
             self._input(
@@ -157,6 +174,8 @@ class ConsolePanel:
             )
             self._button("reset_adaptation", gui.add_button("Reset adaptation", hint="forget the learned parameters"))
             self.gain_folder = gui.add_folder("Gains (Enter applies)")
+            with gui.add_folder("What each gain does", expand_by_default=False):
+                self.gain_descriptions = gui.add_markdown("")
             self.build_gain_fields(values["law"], gains)
         with tabs.add_tab("Plant"):
             self._input(
@@ -175,7 +194,7 @@ class ConsolePanel:
                 values["uncertainty"],
                 self._number_commit("uncertainty"),
                 default=0.2,
-                hint="relative spread of the true masses and inertias, 0 to 0.99",
+                accepts="0-0.99",
             )
             self._input(
                 "disturbance", gui.add_dropdown("Disturbance", DISTURBANCE_KINDS, initial_value=values["disturbance"])
@@ -186,7 +205,7 @@ class ConsolePanel:
                 values["amplitude"],
                 self._number_commit("amplitude"),
                 default=1.0,
-                hint="multiple of the default amplitudes 5, 5, 2, 0.5, 0.5, 0.2 N m",
+                accepts="x 5, 5, 2, 0.5, 0.5, 0.2 N m",
             )
             self._input("friction", gui.add_checkbox("Friction", values["friction"]))
             self._input("noise", gui.add_checkbox("Sensor noise", values["noise"]))
@@ -247,13 +266,13 @@ class ConsolePanel:
                 values["margin"],
                 self._number_commit("margin"),
                 default=5.0,
-                hint="distance kept from tissue surfaces [mm], 0-30",
+                accepts="0-30",
             )
             # telesurgery: the two directions of the network between surgeon and robot
             with gui.add_folder("Telesurgery link (Enter applies)"):
-                for key, label, default, hint in LINK_FIELDS:
+                for key, label, default, accepts in LINK_FIELDS:
                     self.number_fields[key] = NumberField(
-                        gui, label, values[key], self._number_commit(key), default=default, hint=hint
+                        gui, label, values[key], self._number_commit(key), default=default, accepts=accepts
                     )
         with tabs.add_tab("Task"):
             self._button(
@@ -294,11 +313,16 @@ class ConsolePanel:
                 gains[gain.name],
                 self._number_commit(f"gain:{gain.name}"),
                 default=gain.validate(gain.default),
-                hint=f"{gain.description}; one number or six (joints 1-6), in [{gain.low:g}, {gain.high:g}]",
+                accepts=accepted_range(gain),
             )
             self.gain_fields[gain.name] = field
         for field in self._gain_pool[len(spec) :]:
             field.hide()
+        # the descriptions, once, folded away: a tooltip on each box covered the boxes above it while one typed
+        self.gain_descriptions.content = "One number, or six (joints 1-6).\n\n" + "\n\n".join(
+            f"**{gain.name}** [{gain.unit}]: {gain.description}" for gain in spec
+        )
+        self.reset_adaptation_for(law)
 
     # --- what the app shows -----------------------------------------------------------------
     def show(self, key: str, value) -> None:
@@ -310,14 +334,42 @@ class ConsolePanel:
         elif key.startswith("gain:") and key[5:] in self.gain_fields:
             self.gain_fields[key[5:]].show(value)
 
+    def expire_refusals(self) -> None:
+        """Give each number field its own note back once its refusal has been shown long enough."""
+        for field in (*self.number_fields.values(), *self.gain_fields.values()):
+            field.expire_refusal()
+
     def commit_pending(self, event: viser.GuiEvent) -> None:
         """The page went on to another control: commit any number it was typing (the blur rule)."""
         for field in (*self.number_fields.values(), *self.gain_fields.values()):
             field.commit_pending(event)
 
     def say(self, text: str) -> None:
-        """The note line above the settings (a refusal's reason)."""
-        self.note.content = text
+        """Put ``text`` (markdown's bold and italic) on the message line; "" clears it (back to the hint, if due)."""
+        self._show_message(text or (HINTS[self._control_role] if self._hint_pending else ""))
+
+    @property
+    def message_text(self) -> str:
+        """What the message line says (markdown)."""
+        return self._message
+
+    def found_the_handle(self) -> None:
+        """The page dragged (the handle or the picture): the hint has done its job, and so has any note."""
+        self._hint_pending = False
+        self._show_message("")
+
+    def _show_message(self, text: str) -> None:
+        if text == self._message:
+            return
+        self._message = text
+        self.message.content = fixed_box(inline_markdown(text) if text else "&nbsp;", MESSAGE_LINES, wrap=True)
+
+    def reset_adaptation_for(self, law: str) -> None:
+        """*Reset adaptation* only for a law that adapts (and only for the holder, as every control)."""
+        button = self.buttons["reset_adaptation"]
+        button.disabled = not (self.editable and CONTROLLERS[law].adapts)
+        button.label = "Reset adaptation" if CONTROLLERS[law].adapts else "Reset adaptation (this law does not adapt)"
+        self._law = law
 
     def set_control(self, holder: int | None, engine_note: str | None) -> None:
         """Who holds control, as this page sees it; the panel is editable only for the holder."""
@@ -334,6 +386,10 @@ class ConsolePanel:
         self.take.visible = holder is None and not engine_note
         self.release.visible = mine
         self.set_editable(mine)
+        role = "holder" if mine else "free" if holder is None else "watcher"
+        if self._hint_pending and self._message in ("", HINTS[self._control_role]):
+            self._show_message(HINTS[role])  # the hint for this page's new role (a note stays)
+        self._control_role = role
 
     def set_editable(self, editable: bool) -> None:
         """Enable every setting for the holder; disable them for a watcher."""
@@ -344,3 +400,4 @@ class ConsolePanel:
             handle.disabled = not editable
         for field in (*self.number_fields.values(), *self._gain_pool):
             field.set_disabled(not editable)
+        self.reset_adaptation_for(self._law)

@@ -16,6 +16,7 @@ text that never ran).
 """
 
 import threading
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -23,13 +24,15 @@ import viser
 
 from telemanip.errors import ConfigurationError, TelemanipError
 
+#: How long a refusal's reason stays under the field before the field's own note comes back [s].
+REFUSAL_SHOWN_S = 12.0
+
 
 def format_number(value: float) -> str:
-    """Four significant digits, scientific notation outside [1e-3, 1e5)."""
+    """Four significant digits, scientific notation outside [1e-3, 1e5), written as typed (``1e4``, not ``1e+04``)."""
     value = float(value)
-    if value != 0.0 and not 1e-3 <= abs(value) < 1e5:
-        return f"{value:.3e}".replace("e+0", "e").replace("e-0", "e-").replace("e+", "e")
-    return f"{value:.4g}"
+    text = f"{value:.3e}" if value != 0.0 and not 1e-3 <= abs(value) < 1e5 else f"{value:.4g}"
+    return text.replace("e+0", "e").replace("e-0", "e-").replace("e+", "e")
 
 
 def format_values(values: np.ndarray) -> str:
@@ -69,7 +72,8 @@ class NumberField:
             ConfigurationError (or returns normally) to refuse (or accept).
         count: how many numbers may be given at once (6 for per-joint gains).
         default: the default, marked on the note line (None: no default to show).
-        hint: tooltip.
+        accepts: the values accepted, as the note line says them (``"0.1-1"``, ``"(0, 1e4]"``). A note, not
+            a tooltip: a tooltip opens where the pointer rests after one clicks the box, over what is above it.
     """
 
     def __init__(
@@ -80,11 +84,13 @@ class NumberField:
         commit: Callable[[viser.GuiEvent, np.ndarray], None],
         count: int = 1,
         default: float | np.ndarray | None = None,
-        hint: str | None = None,
+        accepts: str | None = None,
     ) -> None:
         self._commit = commit
         self._count = count
         self.default = None if default is None else np.atleast_1d(np.asarray(default, float))
+        self.accepts = accepts
+        self._refused_at: float | None = None  # monotonic time of the refusal the note shows
         self.value = np.atleast_1d(np.asarray(value, float))
         self._pending = False
         self._programmatic = False
@@ -92,7 +98,7 @@ class NumberField:
         self._lock = threading.RLock()
         self.form = gui.add_form(None)
         with self.form:
-            self.text = gui.add_text(label, format_values(self.value), hint=hint)
+            self.text = gui.add_text(label, format_values(self.value))
             self.note = gui.add_markdown(self._note())
         self.text.on_update(self._on_keystroke)
         self.form.on_submit(self._on_submit)
@@ -130,6 +136,7 @@ class NumberField:
         with self._lock:
             self.value = np.atleast_1d(np.asarray(value, float))
             self._pending = False
+            self._refused_at = None
             self._set_text(format_values(self.value))
             self.note.content = self._note()
 
@@ -137,8 +144,21 @@ class NumberField:
         """Snap back to the value in use and keep the reason under the field."""
         with self._lock:
             self._pending = False
+            self._refused_at = time.monotonic()
             self._set_text(format_values(self.value))
             self.note.content = f"**refused**: {reason}; {format_values(self.value)} is in use"
+
+    def expire_refusal(self, now: float | None = None) -> None:
+        """After :data:`REFUSAL_SHOWN_S`, the field's own note in place of a refusal's reason (the display calls it).
+
+        Args:
+            now: the monotonic clock [s] (now if None).
+        """
+        with self._lock:
+            now = time.monotonic() if now is None else now
+            if self._refused_at is not None and now - self._refused_at >= REFUSAL_SHOWN_S and not self._pending:
+                self._refused_at = None
+                self.note.content = self._note()
 
     def configure(
         self,
@@ -146,13 +166,13 @@ class NumberField:
         value: float | np.ndarray,
         commit: Callable[[viser.GuiEvent, np.ndarray], None],
         default: float | np.ndarray | None = None,
-        hint: str | None = None,
+        accepts: str | None = None,
     ) -> None:
         """Reuse the field for another quantity (a law switch): new label, value, default and target."""
         self._commit = commit
         self.default = None if default is None else np.atleast_1d(np.asarray(default, float))
+        self.accepts = accepts
         self.text.label = label
-        self.text.hint = hint
         self.show(value)
         self.form.visible = True
 
@@ -185,7 +205,8 @@ class NumberField:
             self._programmatic = False
 
     def _note(self) -> str:
+        accepts = f" · {self.accepts}" if self.accepts else ""
         if self.default is None:
-            return "&nbsp;"
+            return f"_{self.accepts}_" if self.accepts else "&nbsp;"
         same = np.allclose(self.value, self.default, rtol=1e-9, atol=0.0)
-        return f"_default {format_values(self.default)}" + (" (in use)_" if same else "_")
+        return f"_default {format_values(self.default)}" + (" (in use)" if same else "") + f"{accepts}_"

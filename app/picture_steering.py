@@ -182,7 +182,7 @@ class PictureSteering:
             app.session.set_camera_frame(self._optics(client_id))  # the picture's axes now, frozen
             panel = app.panels.get(client_id)
             if panel is not None:
-                panel.hint.visible = False
+                panel.found_the_handle()  # the picture's hint, or the last click's note, is done with
             with self._lock:
                 self._drags[client_id] = {
                     "mode": mode,

@@ -25,6 +25,10 @@ BACKGROUND = np.array([245, 245, 245], float)
 HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.025
 LINK_COLOR = (255, 120, 0)
 
+#: The ball's label and where it hangs from the ball's centre [m] (above it, clear of the ball).
+HANDLE_LABEL = "master handle"
+LABEL_OFFSET = (0.0, 0.0, 0.06)
+
 
 def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
     """Green below 1 mm of RCM error, amber below 2 mm, red above."""
@@ -100,11 +104,11 @@ class ArmScene:
         self.ball = scene.add_icosphere(
             "/master_ball", radius=HANDLE_RADIUS, color=HANDLE_COLOR, position=tuple(handle_position)
         )
-        # labels draw over everything: the handle can be found even where it sits inside the patient
-        above = (0.0, 0.0, 0.06)  # [m]: the labels sit above the ball, not over it
-        self.name_label = scene.add_label("/master_handle/name", "master handle: drag an arrow", position=above)
+        # labels draw over everything: the handle can be found even where it sits inside the patient. They
+        # hang from the ball, not the arrows: a page that may not drag has no arrows but still sees the ball's name
+        self.name_label = scene.add_label("/master_ball/name", HANDLE_LABEL, position=LABEL_OFFSET)
         self.clutch_label = scene.add_label(
-            "/master_handle/clutch", "CLUTCH ON: the tip holds", visible=False, position=above
+            "/master_ball/clutch", "CLUTCH ON: the tip holds", visible=False, position=LABEL_OFFSET
         )
         self.link = scene.add_line_segments(
             "/master_link",

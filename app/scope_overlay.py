@@ -45,9 +45,10 @@ BACKDROP_HALF_SIZE = 3.5 * BACKDROP_DEPTH * np.tan(np.radians(35.0))
 #: Ambient light left in the scope view (the cavity's light scattered back; the room's is 0.6).
 SCOPE_AMBIENT = 0.08
 
-#: The room's aids that would float inside the picture (the handle and its line to the tip, the
-#: commanded tip, the tip's trail): hidden for this page by hidden client-scoped namesakes.
-ROOM_AIDS = ("/master_handle", "/master_ball", "/master_link", "/tip_command", "/tip_trail")
+#: The room's aids that would float inside the picture (the handle's ball and its line to the tip, the
+#: commanded tip, the tip's trail): hidden for this page by hidden client-scoped namesakes. (The handle's
+#: arrows too, by :class:`telemanip_app.handle_arrows.HandleArrows`, which decides them for every page.)
+ROOM_AIDS = ("/master_ball", "/master_link", "/tip_command", "/tip_trail")
 
 #: Gestures the mask and the backdrop listen to: (button, modifier); what they do is PictureSteering's.
 GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"))

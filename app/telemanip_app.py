@@ -41,6 +41,8 @@ from telemanip_app.anatomy_view import AnatomyView
 from telemanip_app.console_panel import ConsolePanel
 from telemanip_app.control_lock import ControlLock
 from telemanip_app.event_log import coalesce
+from telemanip_app.fixed_box import fixed_box
+from telemanip_app.handle_arrows import HandleArrows
 from telemanip_app.heap import configure_heap, release_free_heap
 from telemanip_app.live_plots import LivePlots
 from telemanip_app.picture_resolution import set_picture_scale
@@ -48,6 +50,7 @@ from telemanip_app.picture_steering import PictureSteering
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.session_log_download import send_session_log
+from telemanip_app.software_webgl_notice import close_software_webgl_notice
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 from telemanip_app.typed_text_flush import install_typed_text_flush
@@ -151,6 +154,7 @@ class TelemanipApp:
         self.access = AccessToken(host, token)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.lock = ControlLock()
+        self.arrows = HandleArrows()
         self._stop = threading.Event()
         self._display_thread: threading.Thread | None = None
         self._client_left = False
@@ -276,7 +280,7 @@ class TelemanipApp:
             return
         panel = self.panels.get(client_id)
         if panel is not None:
-            panel.say(f"**{html.escape(title)}**: {html.escape(body)}")
+            panel.say(f"**{title}**: {body}")  # the message line escapes what it shows
             panel.client.add_notification(title, body, auto_close_seconds=5.0, color=color)
 
     def _allowed(self, client_id: int | None, what: str) -> bool:
@@ -298,6 +302,7 @@ class TelemanipApp:
     # --- the panel's events ------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
         install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
+        close_software_webgl_notice(client)
         trocar = self.session.trocar.origin
         client.camera.position = (trocar[0] - 0.75, trocar[1] - 0.9, trocar[2] + 0.55)
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
@@ -322,6 +327,7 @@ class TelemanipApp:
             self._overlays.pop(client.client_id, None)  # its client-scoped nodes went with the page
             self.steering.forget(client.client_id)
             self.anatomy.forget(client.client_id)
+            self.arrows.forget(client.client_id)
         self._client_left = True  # the display loop collects the page's connection (see _display_loop)
         if self.lock.client_left(client.client_id):
             self._log("info", "control", f"client {client.client_id} left; control is free")
@@ -501,8 +507,8 @@ class TelemanipApp:
         self._overlays[client.client_id] = (overlay, on_click)
         panel = self.panels[client.client_id]
         set_picture_scale(client, panel.resolution.value)
-        panel.hint.visible = False  # the room's hint (the orange ball) is not this view's
-        panel.say(SCOPE_HINT)
+        self.arrows.update(client, False)  # the handle's arrows would float inside the picture
+        panel.say(SCOPE_HINT)  # in place of the room's hint (the orange ball is not this view's)
 
     def _leave_scope(self, client: viser.ClientHandle) -> None:
         entry = self._overlays.pop(client.client_id, None)
@@ -512,6 +518,7 @@ class TelemanipApp:
             client.scene.remove_click_callback(on_click)
             overlay.remove()
             set_picture_scale(client, None)  # the room at the page's own resolution again
+        self.arrows.update(client, self._may_drag(client.client_id))
 
     def _link_origins(self, q: np.ndarray) -> np.ndarray:
         """World origins of the arm's drawn links [m], base first (the room miniature's skeleton)."""
@@ -671,6 +678,13 @@ class TelemanipApp:
         holder = self.lock.holder
         for panel in list(self.panels.values()):
             panel.set_control(holder, self._engine_note)
+            with self._view_lock:
+                self.arrows.update(panel.client, self._may_drag(panel.client_id))
+
+    def _may_drag(self, client_id: int) -> bool:
+        """The page draws the handle's arrows: it holds control and looks at the room (not through the scope)."""
+        in_scope = self._endoscope_view.get(client_id) is not None
+        return self.lock.is_holder(client_id) and not self._restarting and not in_scope
 
     # --- handle -----------------------------------------------------------------------------
     def _on_handle(self, event: viser.TransformControlsEvent) -> None:
@@ -683,7 +697,7 @@ class TelemanipApp:
         panel = self.panels.get(event.client_id)
         if panel is not None and event.phase == "start":
             panel.commit_pending(event)
-            panel.hint.visible = False  # found it
+            panel.found_the_handle()
         if event.phase == "start":
             self._probe_armed = True
             if self.values["camera_frame"]:  # the picture's axes as they are now, frozen for this drag
@@ -833,16 +847,21 @@ class TelemanipApp:
                 self.plots.update(self.session.history)
             self.status.content = self._status_html(state)
             self._sync_from_state(state)
+            for panel in list(self.panels.values()):
+                panel.expire_refusals()
             if self.task.text != self._task_text:
                 self._task_text = self.task.text
                 for panel in list(self.panels.values()):
                     panel.task_text.content = self._task_text
             lines = coalesce(self.session.events)
-            self.events_html.content = _fixed_box(
+            # each event whole (a refusal's reason must be readable): long ones wrap, older ones scroll
+            self.events_html.content = fixed_box(
                 "<b>Events</b> (newest first)<br>"
                 + ("<br>".join(html.escape(line) for line in lines) if lines else "none"),
-                lines=7,
+                lines=6,
                 monospace=True,
+                wrap=True,
+                scroll=True,
             )
 
     def _sync_from_state(self, state) -> None:
@@ -901,16 +920,7 @@ class TelemanipApp:
                 "&nbsp;",
                 "&nbsp;",
             ]
-        return _fixed_box("<br>".join(lines), lines=5)
-
-
-def _fixed_box(inner: str, lines: int, monospace: bool = False) -> str:
-    """A box of a fixed number of lines: what it shows changes, the panel below it does not move."""
-    font = "font-family:monospace;font-size:0.72em;" if monospace else "font-size:0.82em;"
-    return (
-        f"<div style='height:{1.35 * lines:.2f}em;overflow:hidden;line-height:1.35em;white-space:nowrap;"
-        f"text-overflow:ellipsis;{font}padding:0 0.5em'>{inner}</div>"
-    )
+        return fixed_box("<br>".join(lines), lines=5)
 
 
 def _lags(percentiles: tuple[float, ...]) -> str:

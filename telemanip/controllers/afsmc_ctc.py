@@ -63,6 +63,7 @@ class AdaptiveFuzzySlidingComputedTorque(SlidingSurfaceController):
     """
 
     name = "afsmc_ctc"
+    adapts = True
     gains_spec = (
         LAMBDA_GAIN,
         DAMPING_GAIN,

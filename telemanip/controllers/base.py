@@ -90,6 +90,8 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
     gains_spec: ClassVar[tuple[Gain, ...]] = ()
+    #: The law learns parameters online (its ``reset`` forgets them; the app offers *Reset adaptation*).
+    adapts: ClassVar[bool] = False
     #: The velocity estimator this law runs on in the realistic servo loop, and its parameters.
     default_estimator: ClassVar[str] = "observer"
     default_estimator_params: ClassVar[dict[str, float]] = {"bandwidth": OBSERVER_BANDWIDTH}

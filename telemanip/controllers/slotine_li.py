@@ -37,6 +37,7 @@ class SlotineLiAdaptive(SlidingSurfaceController):
     """Model-based adaptive computed torque (Slotine & Li 1987) with friction columns."""
 
     name = "slotine_li"
+    adapts = True
     gains_spec = (
         LAMBDA_GAIN,
         DAMPING_GAIN,

@@ -17,6 +17,7 @@ from telemanip.teleop.realtime import LoopStats, RealTimeRunner
 from telemanip.teleop.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
 from telemanip.teleop.scope_aim import Aim, aim_at, pick_tissue
 from telemanip.teleop.session import (
+    FEEDBACK_GAINS,
     HISTORY_RATE_HZ,
     HISTORY_SECONDS,
     MAX_PATH_CSV_BYTES,
@@ -35,6 +36,7 @@ __all__ = [
     "aim_at",
     "pick_tissue",
     "DEFAULT_MARGIN",
+    "FEEDBACK_GAINS",
     "HISTORY_RATE_HZ",
     "HISTORY_SECONDS",
     "MAX_PATH_CSV_BYTES",

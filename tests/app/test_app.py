@@ -14,7 +14,7 @@ from telemanip.errors import ConfigurationError
 from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyEvent
 from telemanip_app.event_log import coalesce
-from telemanip_app.number_field import format_values, parse_values
+from telemanip_app.number_field import format_number, format_values, parse_values
 from telemanip_app.scene import SHAFT_AMBER, SHAFT_GREEN, SHAFT_RED, shaft_color
 from telemanip_app.telemanip_app import TelemanipApp
 
@@ -49,15 +49,21 @@ class FakePage:
         self.downloads.append((name, content))
 
 
-@pytest.fixture
-def app():
-    application = TelemanipApp(session=PatientSession(), port=0)
+def connect_pages(application):
+    """A holder's and a watcher's stand-in page connected to ``application``; returns their own scenes' servers."""
     pages = {cid: FakePage(cid, application.server.gui) for cid in (HOLDER, WATCHER)}
-    own_scenes = [viser.ViserServer(port=0, verbose=False) for _ in pages]
+    own_scenes = [viser.ViserServer(host="127.0.0.1", port=0, verbose=False) for _ in pages]
     for page, own in zip(pages.values(), own_scenes, strict=True):
         page.scene = own.scene  # a page's own scene nodes, which shadow the server's for that page
         application._on_connect(page)
     application.pages = pages
+    return own_scenes
+
+
+@pytest.fixture
+def app():
+    application = TelemanipApp(session=PatientSession(), port=0)
+    own_scenes = connect_pages(application)
     take(application, HOLDER)
     yield application
     application.server.stop()
@@ -408,6 +414,7 @@ def test_number_parsing_and_formatting():
         with pytest.raises(ConfigurationError):
             parse_values(bad, 6)
     assert format_values(np.full(6, 75.0)) == "75"
+    assert [format_number(v) for v in (1e4, 12345.0, 1.5e6, 2e-4)] == ["1e4", "1.234e4", "1.500e6", "2.000e-4"]
     assert parse_values(format_values(np.array([1080.0, 1.5e6, 2e-4, 3, 4, 5])), 6)[1] == pytest.approx(1.5e6)
 
 
@@ -533,10 +540,8 @@ def test_roll_task_and_session_log_are_the_holders_and_the_log_is_an_mcap_downlo
 
 def test_the_servo_dropdown_switches_the_loop_shows_it_and_is_the_holders():
     application = TelemanipApp(session=PatientSession(), port=0)
+    own_scenes = connect_pages(application)
     try:
-        pages = {cid: FakePage(cid, application.server.gui) for cid in (HOLDER, WATCHER)}
-        for page in pages.values():
-            application._on_connect(page)
         take(application, HOLDER)
         session = application.session
         assert session.plant_settings.servo == "realistic"  # the default, the app too
@@ -555,6 +560,8 @@ def test_the_servo_dropdown_switches_the_loop_shows_it_and_is_the_holders():
         assert "· ideal" in application.status.content
     finally:
         application.server.stop()
+        for own in own_scenes:
+            own.stop()
 
 
 def click_at(app, client_id, world_point):
@@ -593,7 +600,7 @@ def test_a_click_in_the_picture_centres_that_point_and_it_stays_there_and_a_watc
         "Not in control" in app.pages[WATCHER].notifications[-1]
     )
     click_at(app, HOLDER, world)
-    assert "Centring the clicked point at 50 mm" in app.panels[HOLDER].note.content
+    assert "Centring the clicked point at 50 mm" in app.panels[HOLDER].message_text
     for _ in range(40):  # 4 s: the tip travels at most 50 mm/s, then settles
         session.advance(100)
         app.task.update(session.latest)
@@ -669,3 +676,85 @@ def test_a_drag_in_the_picture_pulls_it_with_the_pointer_and_ctrl_drag_turns_it_
     turned, _ = target_in_picture(app, target)
     change = np.angle(np.exp(1j * (np.arctan2(-turned[1], turned[0]) - angle_before)))
     assert change == pytest.approx(np.pi / 2, abs=np.radians(3.0))
+
+
+def test_only_the_holders_page_draws_the_handles_arrows_and_not_through_the_scope(app):
+    """A page that may not drag has nothing to drag: its drag could not snap back (viser keeps the offset)."""
+    arrows = app.arrows
+    assert arrows.shown(HOLDER) and not arrows.shown(WATCHER)
+    fire(app.panels[HOLDER].endoscope, True, HOLDER)  # the scope view: the arrows would float in the picture
+    assert not arrows.shown(HOLDER)
+    fire(app.panels[HOLDER].endoscope, False, HOLDER)
+    assert arrows.shown(HOLDER)
+    app.on_release(app.panels[HOLDER], event(app.panels[HOLDER].release, HOLDER))
+    assert not arrows.shown(HOLDER) and not arrows.shown(WATCHER)  # control is free: nobody drags
+    take(app, WATCHER)
+    assert arrows.shown(WATCHER) and not arrows.shown(HOLDER)
+
+
+def test_reset_adaptation_is_offered_only_for_a_law_that_adapts():
+    from telemanip.controllers import CONTROLLERS, make_controller
+    from telemanip.model.robot import puma560
+
+    robot = puma560()
+    for name, law in CONTROLLERS.items():  # the flag says what the law's signals show
+        signals = make_controller(name, robot).signals
+        assert law.adapts == any(key in signals for key in ("theta_norm", "theta_change_norm")), name
+
+
+def test_the_reset_adaptation_button_follows_the_law(app):
+    button = app.panels[HOLDER].buttons["reset_adaptation"]
+    assert app.values["law"] == "afsmc_ctc" and not button.disabled
+    fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)
+    app.session.advance(2)
+    app.draw(slow=True)
+    assert button.disabled and "does not adapt" in button.label
+    assert app.panels[WATCHER].buttons["reset_adaptation"].disabled
+    fire(app.panels[HOLDER].inputs["law"], "slotine_li", HOLDER)
+    app.session.advance(2)
+    assert not button.disabled and app.panels[WATCHER].buttons["reset_adaptation"].disabled
+
+
+def test_the_message_line_says_the_hint_for_each_role_then_notes_in_a_box_of_fixed_height(app):
+    from telemanip_app.console_panel import HINTS
+
+    holder, watcher = app.panels[HOLDER], app.panels[WATCHER]
+    assert holder.message_text == HINTS["holder"] and watcher.message_text == HINTS["watcher"]
+    heights = set()
+    for text in ("", "**Not in control**: client 11 holds control.", "x" * 400):
+        holder.say(text)
+        heights.add(holder.message.content.split("height:")[1].split(";")[0])
+    assert len(heights) == 1  # whatever it says, the panel below does not move
+    holder.say("")  # a note cleared before the page's first drag: the hint again
+    assert holder.message_text == HINTS["holder"]
+    holder.found_the_handle()  # the hint is done with once the page drags
+    assert holder.message_text == ""
+    holder.say("")
+    assert holder.message_text == ""
+
+
+def test_a_refusal_under_a_field_gives_way_to_the_fields_note_after_a_while(app):
+    from telemanip_app.number_field import REFUSAL_SHOWN_S
+
+    field = app.panels[HOLDER].gain_fields["K_D"]
+    type_and_enter(field, "0", HOLDER)
+    assert "refused" in field.note.content
+    field.expire_refusal()
+    assert "refused" in field.note.content  # just refused: the reason stays
+    field.expire_refusal(now=field._refused_at + REFUSAL_SHOWN_S)
+    assert "refused" not in field.note.content and "default" in field.note.content
+
+
+def test_a_gains_note_says_the_range_its_box_accepts(app):
+    notes = {name: field.note.content for name, field in app.panels[HOLDER].gain_fields.items()}
+    assert "(0, 1e4]" in notes["K_D"] and "(0," in notes["lambda"]  # 0 removes the feedback: refused
+    assert "[0," in notes["dob"]  # 0 turns the observer's term off: accepted
+    assert all(field.text.hint is None for field in app.panels[HOLDER].gain_fields.values())  # no tooltip
+
+
+def test_the_message_lines_markdown_is_escaped_and_a_word_with_an_underscore_stays_a_word():
+    from telemanip_app.fixed_box import inline_markdown
+
+    assert inline_markdown("**Refused**: gain K_D = 0 <b>") == "<b>Refused</b>: gain K_D = 0 &lt;b&gt;"
+    assert inline_markdown("press _Enter_ or *Tab*") == "press <i>Enter</i> or <i>Tab</i>"
+    assert inline_markdown("K_D and K_P") == "K_D and K_P"

@@ -191,6 +191,89 @@ def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit
     page.close()
 
 
+#: Where an arrow of the master handle is drawn in the page [CSS px]: the handle's world position and a
+#: point 0.16 m along the room's +x (the red arrow's middle; viser's gizmo is 0.22 m long), projected with
+#: the page's own camera.
+_HANDLE_ON_SCREEN = """(along) => {
+  const m = window.__viserMutable;
+  const node = m.nodeRefFromName["/master_ball"];
+  const Vector = node.position.constructor;
+  const centre = new Vector();
+  node.getWorldPosition(centre);
+  const axis = new Vector(1, 0, 0).transformDirection(node.parent.matrixWorld);
+  const rect = m.canvas.getBoundingClientRect();
+  const pixel = (p) => { const q = p.clone().project(m.camera);
+    return [rect.x + (q.x + 1) / 2 * rect.width, rect.y + (1 - q.y) / 2 * rect.height]; };
+  return { ball: pixel(centre), arrow: pixel(centre.clone().add(axis.multiplyScalar(along))) };
+}"""
+
+# the top of the settings tabs' strip [CSS px] (the first tab), and the bottom of the events box
+_PANEL_EDGES = """() => {
+  const tab = [...document.querySelectorAll("[role=tab]")].find((t) => t.textContent.trim() === "Master");
+  const events = [...document.querySelectorAll("b")].find((b) => b.textContent === "Events");
+  const box = events && events.parentElement.getBoundingClientRect();
+  return { tabs: tab ? tab.getBoundingClientRect().y : null, events_bottom: box ? box.y + box.height : null };
+}"""
+
+
+def _drag_with_the_mouse(page, start, offset, steps=20):
+    """A person's drag: press, move in steps, release (real mouse events)."""
+    page.mouse.move(*start)
+    page.mouse.down()
+    for i in range(1, steps + 1):
+        page.mouse.move(start[0] + offset[0] * i / steps, start[1] + offset[1] * i / steps)
+        page.wait_for_timeout(40)
+    page.mouse.up()
+
+
+def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(browser, app):
+    """The first load's hint, Take control, a note and the first drag never move the settings tabs, the
+    events fit in 1280 x 800, a watcher's page has no arrows to grab, and viser's software-WebGL notice goes."""
+    from telemanip_app.software_webgl_notice import SHOWN_S, TITLE
+
+    page = _open(browser, app)
+    page.get_by_text("New here?").wait_for(timeout=SHOWS_WITHIN_MS)
+    assert wait_until(lambda: page.evaluate(_PANEL_EDGES)["events_bottom"] is not None)
+    first = page.evaluate(_PANEL_EDGES)
+    assert first["events_bottom"] <= 800, first  # the whole events box, on the first load, hint and all
+    _take(page, app)
+    watcher = _open(browser, app)
+    watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
+    # the watcher drags where the arrow would be: nothing to grab, so nothing is sent or refused
+    time.sleep(2.0)  # the watcher's page has drawn its scene
+    spot = watcher.evaluate(_HANDLE_ON_SCREEN, 0.16)
+    _drag_with_the_mouse(watcher, spot["arrow"], (60, 20))
+    handle = np.array(app.session.handle_position, float)
+    time.sleep(1.0)
+    watcher_id = next(cid for cid in app.panels if cid != app.lock.holder)
+    assert not [e for e in app.session.events if f"client {watcher_id} tried to move the handle" in e.message]
+    np.testing.assert_array_equal(app.session.handle_position, handle)
+    # the holder: a note on the message line, then the first real drag of an arrow, which moves the tip
+    watcher.evaluate(  # a forged change from the watcher: the holder's page is not told, the watcher's is
+        "(uuid) => window.__viserSend({type: 'GuiUpdateMessage', uuid, updates: {value: true}})",
+        app.panels[watcher_id].inputs["clutch"]._impl.uuid,
+    )
+    watcher.get_by_text("Not in control").first.wait_for(timeout=SHOWS_WITHIN_MS)
+    assert page.evaluate(_PANEL_EDGES)["tabs"] == pytest.approx(first["tabs"], abs=1.0)
+    watcher_tabs = watcher.evaluate(_PANEL_EDGES)["tabs"]
+    assert watcher_tabs == pytest.approx(first["tabs"], abs=1.0)  # the watcher's note took the hint's place
+    tip0 = _tip_world(app)
+    spot = page.evaluate(_HANDLE_ON_SCREEN, 0.16)
+    _drag_with_the_mouse(page, spot["arrow"], (60, 20))
+    assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0) > 1e-3), "the holder's arrow drag moved nothing"
+    page.get_by_text("New here?").wait_for(state="hidden", timeout=SHOWS_WITHIN_MS)  # found it
+    after = page.evaluate(_PANEL_EDGES)
+    assert after["tabs"] == pytest.approx(first["tabs"], abs=1.0) and after["events_bottom"] <= 800, after
+    # viser's notice (a software-rendered page here) closes by itself
+    notice = page.get_by_text(TITLE)
+    notice.first.wait_for(state="hidden", timeout=1e3 * (SHOWN_S + 30.0))
+    ARTIFACTS.mkdir(exist_ok=True)
+    watcher.screenshot(path=str(ARTIFACTS / "watcher.png"))
+    watcher.close()
+    _release(page, app)
+    page.close()
+
+
 def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(browser, app):
     page = _open(browser, app)
     _take(page, app)
@@ -254,7 +337,7 @@ def test_a_value_typed_at_speed_runs_as_typed_and_the_box_shows_what_runs(browse
         assert wait_until(lambda typed=typed: box.input_value() == typed)  # and no late keystroke changes it after
         page.get_by_text("press Enter to apply").first.wait_for(state="hidden", timeout=SHOWS_WITHIN_MS)
     _click(page, "tab", "Master")
-    cutoff = _text_box(page, "Tremor cutoff [Hz]")
+    cutoff = _text_box(page, "Cutoff [Hz]")
     _type_at_speed(page, cutoff, "4.5")
     assert wait_until(lambda: app.values["cutoff"] == 4.5)
     assert wait_until(lambda: app.session.settings.tremor_cutoff_hz == 4.5)  # what the engine was sent

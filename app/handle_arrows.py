@@ -1,0 +1,42 @@
+"""Which pages draw the master handle's arrows: the control holder's, and only in the room view.
+
+Why: the arrows (viser's transform controls) are something to drag. On a watcher's page
+they were a false promise: its drag was refused and the server sent the handle's position
+back, but the page's gizmo keeps the drag's offset inside itself, and a position equal to the
+one the server last sent is not sent again, so the arrows stayed off the ball. A page that
+may not move the arm now shows the orange ball and its label, but no arrows to drag.
+
+How: viser 1.1.1's client-scoped scene nodes shadow the server's namesakes for that page
+only; a hidden client-scoped ``/master_handle`` hides the arrows there. One object decides,
+for every page, from both reasons to hide them (not in control, looking through the scope),
+so the two never remove each other's node.
+"""
+
+import viser
+
+#: The scene node of the handle's arrows (:class:`telemanip_app.scene.ArmScene`).
+HANDLE_NODE = "/master_handle"
+
+
+class HandleArrows:
+    """Shows the handle's arrows in the pages that may drag them, hides them in the others."""
+
+    def __init__(self) -> None:
+        self._hidden: dict[int, viser.SceneNodeHandle] = {}
+
+    def update(self, client: viser.ClientHandle, draggable: bool) -> None:
+        """Show (``draggable``) or hide the arrows in ``client``'s page."""
+        node = self._hidden.get(client.client_id)
+        if draggable and node is not None:
+            node.remove()
+            del self._hidden[client.client_id]
+        elif not draggable and node is None:
+            self._hidden[client.client_id] = client.scene.add_frame(HANDLE_NODE, show_axes=False, visible=False)
+
+    def shown(self, client_id: int) -> bool:
+        """The arrows are drawn in this page."""
+        return client_id not in self._hidden
+
+    def forget(self, client_id: int) -> None:
+        """The page left (its client-scoped nodes went with it)."""
+        self._hidden.pop(client_id, None)
