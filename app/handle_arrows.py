@@ -2,9 +2,10 @@
 
 Why: the arrows (viser's transform controls) are something to drag. On a watcher's page
 they were a false promise: its drag was refused and the server sent the handle's position
-back, but the page's gizmo keeps the drag's offset inside itself, and a position equal to the
-one the server last sent is not sent again, so the arrows stayed off the ball. A page that
-may not move the arm now shows the orange ball and its label, but no arrows to drag.
+back, yet a user saw the watcher's arrows stay about 50 px off the ball for over a minute
+(our own real-mouse drags as a watcher saw them return; the page's gizmo moves itself while
+dragged, and the server's snap-back races the drag's own messages). A page that may not
+move the arm now shows the orange ball and its label, but no arrows to drag.
 
 How: viser 1.1.1's client-scoped scene nodes shadow the server's namesakes for that page
 only; a hidden client-scoped ``/master_handle`` hides the arrows there. One object decides,

@@ -679,7 +679,7 @@ def test_a_drag_in_the_picture_pulls_it_with_the_pointer_and_ctrl_drag_turns_it_
 
 
 def test_only_the_holders_page_draws_the_handles_arrows_and_not_through_the_scope(app):
-    """A page that may not drag has nothing to drag: its drag could not snap back (viser keeps the offset)."""
+    """A page that may not drag has nothing to drag (a watcher's refused drag once left its arrows off the ball)."""
     arrows = app.arrows
     assert arrows.shown(HOLDER) and not arrows.shown(WATCHER)
     fire(app.panels[HOLDER].endoscope, True, HOLDER)  # the scope view: the arrows would float in the picture
