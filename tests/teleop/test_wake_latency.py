@@ -1,6 +1,7 @@
 """The CPU wake-up latency request: what it writes, that it is held and released, and refusals."""
 
 import os
+import time
 import struct
 
 import pytest
@@ -50,3 +51,19 @@ def test_the_kernel_applies_the_request_while_it_is_held():
     finally:
         request.release()
     assert in_force() == before
+
+
+def test_a_real_time_runner_makes_the_request_while_it_runs_and_ends_it_when_it_stops(tmp_path):
+    from telemanip.teleop.realtime import RealTimeRunner
+
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    runner = RealTimeRunner(lambda: None, 1e-3)
+    runner._wake_latency = WakeLatencyRequest(device=str(device))  # a file of ours, not the kernel's
+    runner.realtime_priority = True
+    runner.start()
+    while runner.steps < 50:
+        time.sleep(0.01)
+    assert runner._wake_latency.held and "idle CPUs kept within 0 us" in runner.priority_note
+    runner.stop()
+    assert not runner._wake_latency.held
