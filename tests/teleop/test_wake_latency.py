@@ -1,8 +1,8 @@
 """The CPU wake-up latency request: what it writes, that it is held and released, and refusals."""
 
 import os
-import time
 import struct
+import time
 
 import pytest
 
