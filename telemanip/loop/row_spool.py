@@ -6,18 +6,62 @@ removes it when the spool is closed or the process ends). Kept as Python lists o
 arrays, a 100 Hz session log grew the engine process by 7.9 MiB a minute; spooled, its memory
 is one block (37 columns x 1000 rows = 296 kB) and the disk holds 1.8 MB a minute.
 
-One thread appends (the control loop), any other may read (:meth:`RowSpool.array`): blocks
-on disk never change once written and are read by offset (``os.pread``), so only the copy of
-the block in memory is taken under the lock.
+One thread appends (the control loop), any other may read: blocks on disk never change once
+written and are read by offset (``os.pread``), so only the copy of the block in memory is
+taken under the lock. A reader in another process needs no more than that either:
+:meth:`RowSpool.extent` (the rows on file and a copy of the block in memory, at most
+``block_rows`` rows whatever the session's length) and a descriptor of the file
+(:meth:`RowSpool.fileno`, passed to the other process), and :func:`read_rows` reads the rest
+itself. That is how the app's viewer reads the engine's session log without the engine
+copying it.
 """
 
 import os
 import tempfile
 import threading
+from dataclasses import dataclass
 
 import numpy as np
 
 from telemanip.errors import ConfigurationError
+
+
+@dataclass(frozen=True)
+class SpoolExtent:
+    """The rows of a :class:`RowSpool` at one instant, all but the block in memory left on its file.
+
+    Attributes:
+        width: numbers per row.
+        rows_on_file: rows written to the file so far (they never change until a clear).
+        recent: the rows still in memory, after those on file, a copy, ``(k, width)`` with
+            ``k < block_rows``.
+    """
+
+    width: int
+    rows_on_file: int
+    recent: np.ndarray
+
+    def __len__(self) -> int:
+        return self.rows_on_file + len(self.recent)
+
+
+def read_rows(fd: int, extent: SpoolExtent) -> np.ndarray:
+    """Every row of ``extent``, as a new ``(rows, width)`` array.
+
+    Args:
+        fd: a descriptor of the spool's file (its own, or one passed from the spool's process);
+            only read, by offset.
+        extent: what :meth:`RowSpool.extent` returned.
+
+    Raises:
+        OSError: the file holds fewer rows than ``extent`` says (it was cleared meanwhile).
+    """
+    size = extent.rows_on_file * extent.width * 8
+    stored = os.pread(fd, size, 0) if size else b""
+    if len(stored) != size:
+        raise OSError(f"the row spool's file returned {len(stored)} of {size} bytes")
+    older = np.frombuffer(stored, dtype=np.float64).reshape(extent.rows_on_file, extent.width)
+    return np.concatenate([older, extent.recent])
 
 
 class RowSpool:
@@ -62,17 +106,18 @@ class RowSpool:
                 self._in_block = 0
         return True
 
+    def extent(self) -> SpoolExtent:
+        """The rows so far: how many are on file, and a copy of those in memory (at most one block)."""
+        with self._lock:
+            return SpoolExtent(self.width, self._spilled_rows, self._block[: self._in_block].copy())
+
+    def fileno(self) -> int:
+        """The descriptor of the spool's file (for :func:`read_rows`, here or in another process)."""
+        return self._file.fileno()
+
     def array(self) -> np.ndarray:
         """Every row so far, as a new ``(rows, width)`` array."""
-        with self._lock:
-            spilled = self._spilled_rows
-            recent = self._block[: self._in_block].copy()
-        size = spilled * self.width * 8
-        stored = os.pread(self._file.fileno(), size, 0) if size else b""
-        if len(stored) != size:
-            raise OSError(f"the row spool's file returned {len(stored)} of {size} bytes")
-        older = np.frombuffer(stored, dtype=np.float64).reshape(spilled, self.width)
-        return np.concatenate([older, recent])
+        return read_rows(self.fileno(), self.extent())
 
     def clear(self) -> None:
         """Drop every row (the file is truncated)."""

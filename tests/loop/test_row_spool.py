@@ -87,3 +87,30 @@ def test_memory_stays_at_one_block_while_the_rows_grow():
 def test_a_bad_shape_is_refused_with_its_values(width, max_rows, block_rows):
     with pytest.raises(ConfigurationError, match=str(width)):
         RowSpool(width, max_rows=max_rows, block_rows=block_rows)
+
+
+def test_another_reader_reads_the_rows_through_its_own_descriptor_from_a_bounded_extent():
+    """What the engine hands the viewer: the extent (a count and at most one block of rows) and the file."""
+    import os
+    import pickle
+
+    from telemanip.loop.row_spool import read_rows
+
+    rows = np.random.default_rng(8).standard_normal((5000, 37))
+    spool = RowSpool(37, block_rows=64)
+    for row in rows:
+        spool.append(row)
+    extent = spool.extent()
+    assert extent.rows_on_file + len(extent.recent) == 5000 and len(extent.recent) < 64
+    # its size is that of the block in memory, not of the session: 5000 rows are 1.48 MB
+    assert len(pickle.dumps(extent)) < 64 * 37 * 8 + 1000
+    reader = os.dup(spool.fileno())  # a descriptor of its own, as one passed to another process
+    try:
+        spool.append(np.zeros(37))  # the writer goes on: the extent still reads as it was taken
+        np.testing.assert_array_equal(read_rows(reader, pickle.loads(pickle.dumps(extent))), rows)
+        spool.clear()
+        with pytest.raises(OSError, match="returned 0 of"):
+            read_rows(reader, extent)
+    finally:
+        os.close(reader)
+        spool.close()
