@@ -4,10 +4,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Message
 
 from telemanip.cli import main
 from telemanip.errors import ConfigurationError
-from telemanip.loop.session_log import SessionRecorder, read_session_log
+from telemanip.loop.row_spool import RowSpool
+from telemanip.loop.session_log import SessionRecorder, read_session_log, write_session_mcap
+from telemanip.loop.session_messages import TOPICS
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
 PATH_CSV = "t,x,y,z\n0,0,0,0.1\n0.4,0.008,0,0.1\n0.8,0.008,0.006,0.105\n1.2,0,0.006,0.1\n"
@@ -114,3 +117,113 @@ def test_bad_log_paths_exit_2(tmp_path, path_file, capsys):
     assert "does not exist" in errors[0] and "x.json" in errors[1] and "none.mcap" in errors[2]
     with pytest.raises(ConfigurationError, match="MCAP"):
         read_session_log(b"junk")
+
+
+def reference_messages(record, kinematics) -> list[tuple[str, int, bytes]]:
+    """The log's messages as the build before issue 30 made them: a dict a message, json.dumps, pinocchio a row."""
+    import json
+
+    from telemanip.model.rotations import quaternion_xyzw
+
+    def stamp(t):
+        ns = int(round(t * 1e9))
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    def vector(v):
+        return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+    def transform(s, parent, child, placement):
+        x, y, z, w = quaternion_xyzw(placement.rotation).tolist()
+        return {
+            "timestamp": s,
+            "parent_frame_id": parent,
+            "child_frame_id": child,
+            "translation": vector(placement.translation),
+            "rotation": {"x": x, "y": y, "z": z, "w": w},
+        }
+
+    model = kinematics.robot.model
+    data = model.createData()
+    tip_frame = model.frames[model.getFrameId("tip")]
+    out = [("/tf", 0.0, {"transforms": [transform(stamp(0.0), "base", "trocar", pin.SE3(kinematics.trocar.pose))]})]
+    out += [
+        ("/controller", t, {"timestamp": stamp(t), "law": law, "gains": gains}) for t, law, gains in record.controllers
+    ]
+    for i, t in enumerate(record.t.tolist()):
+        s = stamp(t)
+        fields = ("q", "qd_true", "qd_estimated", "tau", "q_reference")
+        out.append(("/joint_states", t, {"timestamp": s, **{f: getattr(record, f)[i].tolist() for f in fields}}))
+        tip, rcm = kinematics.tip_and_rcm(record.q[i], data)
+        error = 1e3 * float(np.linalg.norm(tip - record.tip_desired[i]))
+        tip_message = {"tip": vector(tip), "tip_desired": vector(record.tip_desired[i]), "tip_error_mm": error}
+        out.append(("/tip", t, {"timestamp": s, **tip_message, "rcm_error_mm": 1e3 * rcm}))
+        out.append(("/master", t, {"timestamp": s, "target": vector(record.master[i])}))
+        links = [("base" if j == 1 else f"link{j - 1}", f"link{j}", data.liMi[j]) for j in range(1, model.njoints)]
+        links.append((f"link{tip_frame.parentJoint}", "tip", tip_frame.placement))
+        out.append(("/tf", t, {"transforms": [transform(s, parent, child, m) for parent, child, m in links]}))
+    for t, severity, kind, message in record.events:
+        level = {"info": 2, "warning": 3, "fault": 4}[severity]
+        event = {"timestamp": stamp(t), "level": level, "message": message, "name": kind, "file": "", "line": 0}
+        out.append(("/events", t, event))
+    return [(topic, int(round(t * 1e9)), json.dumps(message).encode()) for topic, t, message in out]
+
+
+def test_the_log_holds_the_messages_the_build_before_wrote(path_file):
+    """Every message as the per-row build made it: the same bytes, except on /tip, whose tip and errors come
+    from dot products numpy hands to BLAS (fused multiply-adds) and the batch sums plainly: within 8 roundings
+    of 2^-53 of the 1.6 m reach, 1.4e-15 m (1.4e-12 mm). A non-finite torque is written as json.dumps writes it."""
+    import io
+    import json
+
+    from mcap.stream_reader import StreamReader
+
+    config = ExperimentConfig(scenario="path", path=path_file, duration=0.6, controller="afsmc_ctc")
+    simulation = build_simulation(config)
+    recorder = SessionRecorder(simulation, rate_hz=100.0, configuration=config.to_dict()).attach()
+    recorder.event(0.25, "warning", "fixture", "virtual fixture acted")
+    recorder.event(0.1, "info", "note", "out of time order, unicode: \u00b5m")
+    simulation.run(0.6)
+    record = recorder.record()
+    record.tau[7, 2], record.qd_true[9, 0], record.qd_true[9, 1] = np.nan, np.inf, -np.inf
+    reference = reference_messages(record, simulation.kinematics)
+
+    stream = io.BytesIO()
+    write_session_mcap(record, stream, simulation.kinematics)
+    messages = [r for r in StreamReader(io.BytesIO(stream.getvalue())).records if isinstance(r, Message)]
+    topics = {channel_id: topic for channel_id, topic in enumerate(TOPICS, start=1)}
+    assert [(topics[m.channel_id], m.log_time) for m in messages] == [(topic, ns) for topic, ns, _ in reference]
+    bound = 8 * 2.0**-53 * 1.6
+    for message, (topic, _, expected) in zip(messages, reference, strict=True):
+        if topic != "/tip":
+            assert message.data == expected, topic
+            continue
+        ours, theirs = json.loads(message.data), json.loads(expected)
+        assert ours["timestamp"] == theirs["timestamp"] and ours["tip_desired"] == theirs["tip_desired"]
+        for key in ("tip_error_mm", "rcm_error_mm"):
+            assert abs(ours[key] - theirs[key]) <= 1e3 * bound, (key, ours[key], theirs[key])
+        for axis in "xyz":
+            assert abs(ours["tip"][axis] - theirs["tip"][axis]) <= bound
+    first_row = 1 + len(record.controllers)  # after the trocar's transform and the laws
+    assert b"NaN" in messages[first_row + 4 * 7].data and b"-Infinity" in messages[first_row + 4 * 9].data
+
+
+def test_a_spooled_record_is_bounded_and_reads_back_as_the_record(path_file):
+    import os
+    import pickle
+
+    config = ExperimentConfig(scenario="path", path=path_file, duration=1.2, controller="pd_ctc")
+    simulation = build_simulation(config)
+    recorder = SessionRecorder(simulation, rate_hz=100.0).attach()
+    recorder.spool = RowSpool(recorder.spool.width, block_rows=32)  # small blocks: several on file
+    simulation.run(1.2)
+    spooled = recorder.spooled()
+    assert spooled.rows.rows_on_file == 96 and len(spooled.rows.recent) == 24  # 120 rows: 3 blocks on file
+    assert len(pickle.dumps(spooled)) < 32 * recorder.spool.width * 8 + 4000  # a block at most, and the laws
+    reader = os.dup(recorder.spool.fileno())
+    try:
+        whole, again = recorder.record(), spooled.read(reader)
+    finally:
+        os.close(reader)
+    for name in ("t", "q", "qd_true", "qd_estimated", "tau", "q_reference", "tip_desired", "master"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(whole, name))
+    assert again.controllers == whole.controllers and again.configuration == whole.configuration
