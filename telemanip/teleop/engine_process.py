@@ -8,7 +8,17 @@ itself, and the viewer talks to it through a pipe:
 * parent -> child: ``(request_id, method, args, kwargs)``, one session method per message;
   ``request_id`` is None for fire-and-forget calls;
 * child -> parent: ``("state", SessionState, history rows, new events)`` for each state the
-  loop publishes (36 a second), and ``("reply", request_id, result, error)`` for calls that return.
+  loop publishes (36 a second), and ``("reply", request_id, result, error)`` for calls that return;
+  a command of :data:`HANDS_OVER_FILE` answers ``("reply+file", request_id, result, None)``
+  followed on the same socket by one open file descriptor (``multiprocessing.reduction``'s
+  ``send_handle``), which the receiving thread takes before the next message.
+
+*Download session log* asks for ``spooled_session_record``: the engine copies at most one
+block of rows (1000, 296 kB) and the log's laws and events, and hands over a descriptor of its
+spool's file; the viewer reads the rows from that file itself (``os.pread``, never a write)
+and builds the MCAP. The engine used to copy and pickle every row (1.8 MB a minute of
+session) beside the control loop; what that cost the loop, and what the viewer's part costs,
+is measured in docs/app.md (``tools/bench_session_log.py``).
 
 The engine survives every command: whatever a command raises (bad arguments of any type
 included) is caught, answered as a :class:`ConfigurationError` naming the command and the
@@ -25,17 +35,19 @@ at rest. The viewer decides when to restart (it tells its pages first).
 
 import gc
 import multiprocessing as mp
+import os
 import signal
 import sys
 import threading
 import time
 from dataclasses import dataclass, field, replace
+from multiprocessing import reduction
 from typing import Any
 
 import numpy as np
 
 from telemanip.errors import ConfigurationError, TelemanipError
-from telemanip.loop.session_log import SessionRecord, session_mcap_bytes
+from telemanip.loop.session_log import SessionRecord, SpooledRecord, session_mcap_bytes
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.history import History
@@ -70,9 +82,12 @@ ALLOWED = frozenset(
         "set_master_link",
         "add_roll",
         "set_camera_frame",
-        "session_record",
+        "spooled_session_record",
     }
 )
+
+#: Commands whose reply is followed by a file descriptor: command -> the session's method that gives it.
+HANDS_OVER_FILE = {"spooled_session_record": "session_log_file"}
 
 
 class EngineUnavailableError(TelemanipError):
@@ -187,7 +202,12 @@ def _engine_main(connection, settings: EngineSettings) -> None:
                 result = getattr(session, method)(*args, **kwargs)
             except Exception as exc:  # a bad command is refused; the loop never sees it
                 error = _refusal(str(method), exc)
-            if request_id is not None:
+            if request_id is not None and error is None and method in HANDS_OVER_FILE:
+                fd = getattr(session, HANDS_OVER_FILE[method])()
+                with send_lock:  # the descriptor right behind its reply: no state comes between them
+                    connection.send(("reply+file", request_id, result, None))
+                    reduction.send_handle(connection, fd, 0)
+            elif request_id is not None:
                 with send_lock:
                     connection.send(("reply", request_id, result, error))
             elif error is not None:
@@ -325,7 +345,9 @@ class RemoteSession:
                 self._first_state.set()
                 self._new_state.set()
             else:
-                _, request_id, result, error = message
+                kind, request_id, result, error = message
+                if kind == "reply+file":
+                    result = (result, reduction.recv_handle(connection))  # ours now: the caller closes it
                 with self._reply_ready:
                     self._replies[request_id] = (result, error)
                     self._reply_ready.notify_all()
@@ -489,15 +511,27 @@ class RemoteSession:
     def set_camera_frame(self, optics_deg: float | None) -> None:
         self._call("set_camera_frame", optics_deg)
 
+    def spooled_session_record(self) -> tuple[SpooledRecord, int]:
+        """The engine's session so far without the rows on its spool's file, and a descriptor of that file.
+
+        The engine's part is bounded whatever the session's length (at most one block of rows);
+        the caller owns the descriptor (close it) and only reads it (:meth:`SpooledRecord.read`).
+        """
+        return self._call("spooled_session_record", timeout=10.0)
+
     def session_record(self) -> SessionRecord:
-        """The engine's session so far, as arrays (1.8 MB a minute of session cross the pipe)."""
-        return self._call("session_record", timeout=60.0)
+        """The engine's session so far, its rows read here from the engine's spool file."""
+        spooled, fd = self.spooled_session_record()
+        try:
+            return spooled.read(fd)
+        finally:
+            os.close(fd)
 
     def session_log(self) -> bytes:
         """The session so far as an MCAP file [bytes].
 
-        Built here, in the viewer's process, from the engine's record: the engine only copies its
-        rows, so a long log (seconds to build) never takes the control loop's time.
+        Built here, in the viewer's process, from the engine's spool: the engine copies one block
+        of rows at most, so a long log (seconds to build) never takes the control loop's time.
         """
         if self._kinematics is None:
             self._kinematics = TrocarKinematics(self.nominal, self.trocar)

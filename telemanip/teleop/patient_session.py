@@ -11,12 +11,12 @@ Every command checks its arguments in the caller's thread and raises a one-line
 import numpy as np
 
 from telemanip.errors import ConfigurationError
-from telemanip.loop.session_log import SessionRecord
+from telemanip.loop.session_log import SpooledRecord
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.sim.latency import LinkSettings
 from telemanip.teleop.patient import Patient, attach_patient, default_patient
 from telemanip.teleop.session import TeleopSession
-from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes, session_record
+from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes, spooled_session_record
 
 #: Largest fixture margin the app accepts [m] (the fixture's own range).
 MAX_FIXTURE_MARGIN = 0.03
@@ -136,6 +136,10 @@ class PatientSession(TeleopSession):
         """The session so far as an MCAP file, in memory (for a browser download)."""
         return session_log_bytes(self, self.recorder)
 
-    def session_record(self) -> SessionRecord:
-        """The session so far as arrays (to be written as MCAP by another process)."""
-        return session_record(self, self.recorder)
+    def spooled_session_record(self) -> SpooledRecord:
+        """The session so far, its rows left in the spool (for another process: :meth:`session_log_file`)."""
+        return spooled_session_record(self, self.recorder)
+
+    def session_log_file(self) -> int:
+        """The descriptor of the session log's spool file (only to be read: :meth:`SpooledRecord.read`)."""
+        return self.recorder.spool.fileno()

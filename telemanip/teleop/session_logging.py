@@ -2,14 +2,15 @@
 
 :func:`attach_session_recorder` adds a :class:`SessionRecorder` to a session's
 simulation, with the master's unfiltered target as the master input; call it before
-the session starts or through ``session.submit``. :func:`session_record` returns the session
-so far with its event log as a :class:`SessionRecord` (arrays: what the engine process sends
-the viewer), :func:`session_log_bytes` the MCAP file in memory, for
-``client.send_file_download`` (no server paths). The laws switched during the session
+the session starts or through ``session.submit``. :func:`spooled_session_record` returns the
+session so far with its event log as a :class:`SpooledRecord` (its rows left in the recorder's
+spool: what the engine process hands the viewer, with the spool's file, whatever the session's
+length), :func:`session_record` as a whole :class:`SessionRecord`, and :func:`session_log_bytes`
+the MCAP file in memory, for ``client.send_file_download`` (no server paths). The laws switched during the session
 show on ``/controller``; with a master link on, ``/master`` is what the master sent.
 """
 
-from telemanip.loop.session_log import SessionRecord, SessionRecorder, session_mcap_bytes
+from telemanip.loop.session_log import SessionRecord, SessionRecorder, SpooledRecord, session_mcap_bytes
 from telemanip.sim.servo import ServoConfig
 from telemanip.teleop.session import TeleopSession
 
@@ -35,11 +36,16 @@ def attach_session_recorder(session: TeleopSession, rate_hz: float = 100.0) -> S
     ).attach()
 
 
+def spooled_session_record(session: TeleopSession, recorder: SessionRecorder) -> SpooledRecord:
+    """The session so far, with its event log, its rows left in the spool (at most one block is copied)."""
+    spooled = recorder.spooled()
+    spooled.events = [(e.sim_time, e.severity, e.kind, e.message) for e in session.events]
+    return spooled
+
+
 def session_record(session: TeleopSession, recorder: SessionRecorder) -> SessionRecord:
     """The session so far, with its event log."""
-    record = recorder.record()
-    record.events = [(e.sim_time, e.severity, e.kind, e.message) for e in session.events]
-    return record
+    return spooled_session_record(session, recorder).read(recorder.spool.fileno())
 
 
 def session_log_bytes(session: TeleopSession, recorder: SessionRecorder) -> bytes:

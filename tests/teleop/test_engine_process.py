@@ -1,5 +1,6 @@
 """The session in its own process: calls and errors cross the pipe, state comes back, a dead engine is noticed."""
 
+import os
 import time
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 from waiting import keeps_stepping, wait_until
 
 from telemanip.errors import ConfigurationError, TelemanipError
-from telemanip.loop.session_log import read_session_log
+from telemanip.loop.session_log import SpooledRecord, read_session_log
 from telemanip.model.trocar import TrocarKinematics
 from telemanip.teleop.engine_process import EngineUnavailableError, RemoteSession
 
@@ -33,7 +34,20 @@ def test_remote_session_round_trip_and_engine_death():
         assert wait_until(lambda: np.linalg.norm(moved() - [0.0, 0.008, 0.0]) < 3e-4), moved()
         assert wait_until(lambda: len(session.history) > 50)
         assert any(e.kind == "scheduling" for e in session.events)
-        # the engine sends its rows; the log is written here, with the engine's laws and events
+        # the engine hands over its spool's file and at most a block of rows, never the whole record
+        from telemanip.teleop.engine_process import ALLOWED
+
+        assert "session_record" not in ALLOWED
+        spooled, fd = session.spooled_session_record()
+        try:
+            assert isinstance(spooled, SpooledRecord) and not hasattr(spooled, "q")
+            assert len(spooled.rows.recent) < 1000  # the block in memory at most (the recorder's blocks)
+            assert spooled.rows.rows_on_file % 1000 == 0
+            rows = spooled.read(fd)  # the older rows from the engine's file, read here
+            assert len(rows.t) == len(spooled.rows) and np.allclose(np.diff(rows.t), 0.01, atol=1e-9)
+        finally:
+            os.close(fd)
+        # the log is written here from the engine's rows, with the engine's laws and events
         log = read_session_log(session.session_log())
         q, t = log.column("/joint_states", "q"), log.times("/joint_states")
         assert len(t) > 20 and np.allclose(np.diff(t), 0.01, atol=1e-9)  # 100 Hz [s]
@@ -102,8 +116,10 @@ BAD_COMMANDS = [
     ("add_roll", (10.0,), {}),
     ("set_camera_frame", (80.0,), {}),
     ("set_camera_frame", ("picture",), {}),
-    ("session_record", ("x",), {}),
+    ("spooled_session_record", ("x",), {}),
+    ("session_record", ("x",), {}),  # no longer an engine command: refused by name
     ("session_log", ("x",), {}),  # no longer an engine command: refused by name
+    ("session_log_file", (), {}),  # the spool's descriptor goes only with its record
     ("__init__", (), {}),
     ("os.system", ("true",), {}),
 ]

@@ -82,3 +82,29 @@ def test_a_headless_path_runs_replay_is_exact(tmp_path):
     assert comparison.source == "attachment" and comparison.samples == 40
     assert comparison.joint_difference_max_rad == 0.0 and comparison.tip_difference_max_mm == 0.0
     assert comparison.replay_tip_error_max_mm == pytest.approx(comparison.logged_tip_error_max_mm, rel=1e-12)
+
+
+def test_the_spooled_record_with_its_events_reads_back_as_the_whole_record():
+    """What the engine hands the viewer: the record less the rows on the spool's file, the events included."""
+    import os
+
+    from telemanip.loop.row_spool import RowSpool
+    from telemanip.teleop.session_logging import session_record, spooled_session_record
+
+    session = TeleopSession(controller="pd_ctc")
+    recorder = attach_session_recorder(session)
+    recorder.spool = RowSpool(recorder.spool.width, block_rows=64)  # small blocks: most rows on the file
+    session.advance(1500)
+    session.log("warning", "note", "a line of the event log")
+    spooled = spooled_session_record(session, recorder)
+    assert spooled.rows.rows_on_file == 128 and len(spooled.rows.recent) == 22  # 150 rows
+    assert ("note", "a line of the event log") in [(kind, message) for _, _, kind, message in spooled.events]
+    reader = os.dup(recorder.spool.fileno())  # another process's descriptor of the same file
+    try:
+        read = spooled.read(reader)
+    finally:
+        os.close(reader)
+    whole = session_record(session, recorder)
+    np.testing.assert_array_equal(read.q, whole.q)
+    np.testing.assert_array_equal(read.master, whole.master)
+    assert read.events == whole.events and read.controllers == whole.controllers
