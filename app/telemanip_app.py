@@ -47,7 +47,7 @@ from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_overlay import ScopeOverlay
-from telemanip_app.session_log_download import send_session_log
+from telemanip_app.session_log_download import send_session_log, size_text
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 
@@ -630,14 +630,14 @@ class TelemanipApp:
             for other in list(self.panels.values()):
                 other.buttons["task"].label = "Restart task"
         elif key == "session_log":
-            # a long session takes seconds to write (measured 2.1-2.3 s per 100 s of session): say so at once
+            # a long session takes seconds to write (about 0.5 s a minute of session here): say so at once
             writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
             try:
                 data = session.session_log()
             finally:
                 writing.remove()
             name = send_session_log(panel.client, data)
-            self._log("info", "session_log", f"{len(data) / 1e6:.2f} MB sent to client {panel.client_id} as {name}")
+            self._log("info", "session_log", f"{size_text(len(data))} sent to client {panel.client_id} as {name}")
 
     def _toggle_recording(self, panel: ConsolePanel) -> None:
         labels = ("Start recording the master path", "Stop and download the master path")
