@@ -630,7 +630,7 @@ class TelemanipApp:
             for other in list(self.panels.values()):
                 other.buttons["task"].label = "Restart task"
         elif key == "session_log":
-            # a long session takes seconds to write (about 0.5 s a minute of session here): say so at once
+            # a long session takes seconds to write (0.4 s of CPU a minute of session here): say so at once
             writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
             try:
                 data = session.session_log()
