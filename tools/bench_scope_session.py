@@ -239,11 +239,13 @@ def main() -> None:
         f"{session['idle_pct']:.1f} %; cores used: "
         + ", ".join(f"{name} {cores:.2f}" for name, cores in session["cores"].items())
     )
-    lag, step = stats.lag_percentiles_ms, stats.step_percentiles_ms
+    lag = stats.lag_percentiles_ms
+    # a build before the loop timed its steps has no step figures: NaN (the tool also measures older builds)
+    step = getattr(stats, "step_percentiles_ms", (float("nan"),) * 3)
     print(
         f"engine since start: start lag p50/p99/p99.9 {lag[0]:.2f}/{lag[1]:.2f}/{lag[2]:.2f} ms, max "
         f"{stats.max_lag_ms:.1f} ms; step p50/p99/p99.9 {step[0]:.3f}/{step[1]:.3f}/{step[2]:.3f} ms, max "
-        f"{stats.max_step_ms:.1f} ms"
+        f"{getattr(stats, 'max_step_ms', float('nan')):.1f} ms"
     )
     if download is not None:
         took, size, during = download
