@@ -5,6 +5,7 @@ Bad input gives one line on stderr that names the value, exit status 2, and no o
 """
 
 import argparse
+import difflib
 import json
 import math
 import os
@@ -13,13 +14,19 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
-from telemanip.controllers import CONTROLLERS
+from telemanip.controllers import CONTROLLERS, DEFAULT_CONTROLLER
 from telemanip.controllers.estimators import ESTIMATORS
 from telemanip.errors import TelemanipError
-from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, parse_amplitude
+from telemanip.model.asset_files import ASSET_ROOT
+from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, parse_amplitude
 from telemanip.sim.metrics import RunMetrics
-from telemanip.sim.servo import PROFILES, ServoConfig
-from telemanip.studies.experiment import ExperimentConfig, build_simulation
+from telemanip.sim.plant import INTEGRATORS
+from telemanip.sim.servo import PROFILE_DEFAULTS, PROFILES, ServoConfig
+from telemanip.studies.experiment import SCENARIOS, ExperimentConfig, build_simulation
+
+#: The master path ``telemanip task`` runs without ``--path``: a shipped one (``assets/paths/``),
+#: the scripted visit of the camera task's five targets (:mod:`telemanip.teleop.task_path`).
+DEFAULT_TASK_PATH = "camera_task"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,6 +38,55 @@ class _Parser(argparse.ArgumentParser):
 
 class _UsageError(Exception):
     pass
+
+
+def _nearest(value: str, known) -> str | None:
+    """The known name closest to ``value`` (difflib's ratio, case ignored: kp is a typo of Kp), or None."""
+    lowered = {name.lower(): name for name in known}
+    close = difflib.get_close_matches(str(value).lower(), list(lowered), n=1)
+    return lowered[close[0]] if close else None
+
+
+def _choice(value: str, known, what: str) -> str:
+    """``value`` if it is one of ``known``; else a usage error naming it, the nearest known name and them all.
+
+    Args:
+        value: the name given.
+        known: the names accepted.
+        what: what the name is, for the message (``controller``, ``pd_ctc gain``).
+    """
+    known = list(known)
+    if value in known:
+        return value
+    nearest = _nearest(value, known)
+    hint = f"; did you mean {nearest!r}?" if nearest else ";"
+    raise _UsageError(f"unknown {what} {value!r}{hint} known: {', '.join(known)}")
+
+
+def shipped_paths() -> dict[str, Path]:
+    """The master paths that ship with telemanip (``assets/paths/*.csv``), by name."""
+    return {path.stem: path for path in sorted((ASSET_ROOT / "paths").glob("*.csv"))}
+
+
+def path_argument(text: str) -> str:
+    """A ``--path`` value: a CSV file, or else the name of a shipped path (``camera_task``, ``camera_task.csv``).
+
+    A file of that name in the working folder wins. A name that is neither is left for the CSV
+    reader to refuse, unless it is close to a shipped path's name.
+    """
+    if Path(text).exists():
+        return text
+    shipped = shipped_paths()
+    name = text[:-4] if text.endswith(".csv") else text
+    if name in shipped:
+        return str(shipped[name])
+    nearest = _nearest(name, shipped) if Path(text).name == text else None
+    if nearest is not None:
+        raise _UsageError(
+            f"--path {text!r} is neither a file nor a shipped path; did you mean {nearest!r}? "
+            f"shipped: {', '.join(shipped)}"
+        )
+    return text
 
 
 def _float(text: str) -> float:
@@ -80,8 +136,20 @@ def _add_servo_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def servo_from(args: argparse.Namespace, substeps: int | None = None) -> ServoConfig:
-    """The :class:`ServoConfig` of the servo options (validated: bad values raise ConfigurationError)."""
+def servo_from(args: argparse.Namespace, substeps: int | None = None, law: str | None = None) -> ServoConfig:
+    """The :class:`ServoConfig` of the servo options (validated: bad values raise ConfigurationError).
+
+    Args:
+        args: the parsed options.
+        substeps: plant sub-steps per control period (the profile's if None).
+        law: the law the loop serves, if one: its default estimator's parameter names are then checked.
+    """
+    profile = _choice(args.servo, PROFILES, "servo profile")
+    estimator = args.velocity_estimator
+    if estimator is not None:
+        _choice(estimator, ("none", *ESTIMATORS), "velocity estimator")
+    elif PROFILE_DEFAULTS[profile]["velocity_estimator"] is None and law is not None:
+        estimator = CONTROLLERS[law].default_estimator  # what the loop will run
     params = []
     for item in args.estimator_param:
         name, sep, text = item.partition("=")
@@ -91,6 +159,8 @@ def servo_from(args: argparse.Namespace, substeps: int | None = None) -> ServoCo
             value = None
         if not sep or not name.strip() or value is None:
             raise _UsageError(f"--estimator-param {item!r} must read NAME=NUMBER")
+        if estimator in ESTIMATORS:
+            _choice(name.strip(), [p.name for p in ESTIMATORS[estimator].params_spec], f"{estimator} parameter")
         params.append((name.strip(), value))
     tau = None if args.current_loop_ms is None else args.current_loop_ms * 1e-3
     if tau is not None and not math.isfinite(tau):
@@ -119,14 +189,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"telemanip {_installed_version()}")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
     run = commands.add_parser("run", help="run one headless experiment and print its metrics")
-    run.add_argument("--controller", default="pd_ctc", help=f"control law: {', '.join(CONTROLLERS)} (default pd_ctc)")
-    run.add_argument("--scenario", default="circle", help="circle | path (default circle)")
+    run.add_argument(
+        "--controller",
+        default=DEFAULT_CONTROLLER,
+        help=f"control law: {', '.join(CONTROLLERS)} (default {DEFAULT_CONTROLLER})",
+    )
+    run.add_argument("--scenario", default="circle", help=f"{' | '.join(SCENARIOS)} (default circle)")
     run.add_argument("--radius", type=_float, default=0.020, help="circle radius [m] (default 0.02)")
     run.add_argument("--period", type=_float, default=4.0, help="circle period [s] (default 4)")
     run.add_argument("--depth", type=_float, default=0.100, help="insertion depth of the circle [m] (default 0.1)")
     run.add_argument("--duration", type=_float, default=8.0, help="simulated time [s] (default 8)")
     run.add_argument("--uncertainty", type=_float, default=0.2, help="mass/inertia spread of the true robot (0.2)")
-    run.add_argument("--disturbance", default="sine", help="none | sine | step | noise (default sine)")
+    run.add_argument("--disturbance", default="sine", help=f"{' | '.join(KINDS)} (default sine)")
     run.add_argument(
         "--disturbance-amplitude",
         default=",".join(f"{a:g}" for a in DEFAULT_AMPLITUDE),
@@ -134,14 +208,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--disturbance-frequency", type=_float, default=1.0, help="sine frequency / noise band [Hz]")
     run.add_argument("--seed", type=_seed, default=0, help="seed of perturbation, noise and disturbance (default 0)")
-    run.add_argument("--path", default=None, help="CSV of t,x,y,z [s, m] in the trocar frame (scenario path)")
+    run.add_argument(
+        "--path",
+        default=None,
+        metavar="FILE|NAME",
+        help="CSV of t,x,y,z [s, m] in the trocar frame (scenario path), or a shipped path's name: "
+        + ", ".join(shipped_paths()),
+    )
     run.add_argument("--no-friction", action="store_true", help="leave friction out of the plant")
     run.add_argument("--sensor-noise", action="store_true", help="encoder quantisation and sensor noise")
     run.add_argument("--payload", type=_float, default=0.0, help="unknown tip payload [kg] (default 0)")
     run.add_argument(
         "--substeps", type=_int, default=None, help="plant sub-steps per 1 ms control period (ideal 1, realistic 4)"
     )
-    run.add_argument("--integrator", default="semi_implicit_euler", help="semi_implicit_euler | rk4")
+    run.add_argument("--integrator", default=INTEGRATORS[0], help=" | ".join(INTEGRATORS))
     run.add_argument(
         "--gain",
         action="append",
@@ -161,14 +241,21 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("log", metavar="FILE.mcap", help="a session log written by `telemanip run --log`")
 
     task = commands.add_parser("task", help="score a recorded master path on the camera-navigation task")
-    task.add_argument("--path", required=True, help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target)")
-    task.add_argument("--controller", default="afsmc_ctc", help="control law (default afsmc_ctc)")
+    task.add_argument(
+        "--path",
+        default=DEFAULT_TASK_PATH,
+        metavar="FILE|NAME",
+        help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), or a shipped path's name "
+        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, each centred 50 mm away and held)",
+    )
+    task.add_argument("--controller", default=DEFAULT_CONTROLLER, help=f"control law (default {DEFAULT_CONTROLLER})")
     task.add_argument("--optics", type=_float, default=0.0, help="optics angle of the scope [deg] (0)")
     task.add_argument("--latency-ms", type=_float, default=0.0, help="master-to-robot delay [ms]")
     task.add_argument("--jitter-ms", type=_float, default=0.0, help="standard deviation of that delay [ms]")
     task.add_argument("--loss", type=_float, default=0.0, help="fraction of master packets lost (0-1)")
     task.add_argument("--seed", type=_int, default=0, help="seed of the plant and the link (0)")
     task.add_argument("--json", dest="json_out", default=None, help="write the score to FILE, or -")
+    task.add_argument("--quiet", action="store_true", help="no progress lines")
 
     gains = commands.add_parser("gains", help="list each law's gains with units, ranges and defaults")
     gains.add_argument("--controller", default=None, help="only this law")
@@ -240,13 +327,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def parse_gains(items: list[str]) -> dict[str, float | list[float]]:
-    """``["K_D=100", "lambda=1,2,3,4,5,6"]`` -> {"K_D": 100.0, "lambda": [1, ..., 6]}."""
+def parse_gains(items: list[str], law: str | None = None) -> dict[str, float | list[float]]:
+    """``["K_D=100", "lambda=1,2,3,4,5,6"]`` -> {"K_D": 100.0, "lambda": [1, ..., 6]}.
+
+    Args:
+        items: the ``--gain`` values.
+        law: the law they are for, if known: a name it lacks is refused here, with the nearest one.
+    """
     gains: dict[str, float | list[float]] = {}
     for item in items:
         name, sep, text = item.partition("=")
         if not sep or not name.strip():
             raise _UsageError(f"--gain {item!r} must read NAME=VALUE")
+        if law is not None:
+            _choice(name.strip(), [gain.name for gain in CONTROLLERS[law].gains_spec], f"{law} gain")
         try:
             values = [float(v) for v in text.split(",")]
         except ValueError:
@@ -256,30 +350,32 @@ def parse_gains(items: list[str]) -> dict[str, float | list[float]]:
 
 
 def _config_from(args: argparse.Namespace) -> ExperimentConfig:
-    if args.path is not None and args.scenario != "path":
-        raise _UsageError(f"--path {args.path!r} is only read with --scenario path (the scenario is {args.scenario!r})")
+    law = _choice(args.controller, CONTROLLERS, "controller")
+    scenario = _choice(args.scenario, SCENARIOS, "scenario")
+    if args.path is not None and scenario != "path":
+        raise _UsageError(f"--path {args.path!r} is only read with --scenario path (the scenario is {scenario!r})")
     return ExperimentConfig(
-        controller=args.controller,
-        scenario=args.scenario,
+        controller=law,
+        scenario=scenario,
         radius=args.radius,
         period=args.period,
         depth=args.depth,
         duration=args.duration,
         uncertainty=args.uncertainty,
-        disturbance=args.disturbance,
+        disturbance=_choice(args.disturbance, KINDS, "disturbance"),
         disturbance_amplitude=tuple(parse_amplitude(args.disturbance_amplitude)),
         disturbance_frequency=args.disturbance_frequency,
         seed=args.seed,
-        path=args.path,
+        path=None if args.path is None else path_argument(args.path),
         friction=not args.no_friction,
         sensor_noise=args.sensor_noise,
         payload_mass=args.payload,
-        integrator=args.integrator,
-        gains=parse_gains(args.gain),
+        integrator=_choice(args.integrator, INTEGRATORS, "integrator"),
+        gains=parse_gains(args.gain, law),
         latency_ms=args.latency_ms,
         jitter_ms=args.jitter_ms,
         loss=args.loss,
-        servo=servo_from(args, args.substeps),
+        servo=servo_from(args, args.substeps, law),
     )
 
 
@@ -373,17 +469,18 @@ def task_command(args: argparse.Namespace) -> int:
     from telemanip.teleop.patient import score_path
     from telemanip.teleop.session import PlantSettings
 
-    if args.controller not in CONTROLLERS:
-        raise _UsageError(f"unknown controller {args.controller!r}; known: {', '.join(CONTROLLERS)}")
+    _choice(args.controller, CONTROLLERS, "controller")
+    path = path_argument(args.path)
     link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
         raise _UsageError(f"--json {args.json_out!r}: its folder does not exist")
     score = score_path(
-        args.path,
+        path,
         controller=args.controller,
         plant=PlantSettings(seed=args.seed),
         master_link=link,
         optics_deg=args.optics,
+        progress=_progress(args.quiet),
     )
     payload = {**score.to_dict(), "configuration": {**vars(args), "command": "task"}}
     if args.json_out == "-":
@@ -405,6 +502,13 @@ def replay_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(quiet: bool):
+    """Where a command's progress lines go: stderr (the results go to stdout), or nowhere with ``--quiet``."""
+    if quiet:
+        return None
+    return lambda line: print(line, file=sys.stderr, flush=True)
+
+
 def _finite(value: object) -> object:
     """JSON has no inf/NaN: map them to None."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -421,13 +525,8 @@ def run_command(args: argparse.Namespace) -> int:
     config = _config_from(args)
     simulation = build_simulation(config)
     servo_record = simulation.servo.describe()
-
-    def progress(line: str) -> None:
-        if not args.quiet:
-            print(line, file=sys.stderr, flush=True)
-
     recorder = _session_recorder(simulation, config, args.log) if args.log else None
-    metrics = simulation.run(config.duration, progress=progress)
+    metrics = simulation.run(config.duration, progress=_progress(args.quiet))
     if recorder is not None:
         recorder.event(simulation.t, "info", "end", f"max tip error {metrics.tip_error_max_mm:.4f} mm")
         _write_atomically(Path(args.log), recorder.to_bytes())
@@ -448,8 +547,7 @@ def gains_command(args: argparse.Namespace) -> int:
     """``telemanip gains``: the declared gains of every law."""
     names = [args.controller] if args.controller else list(CONTROLLERS)
     for name in names:
-        if name not in CONTROLLERS:
-            raise _UsageError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+        _choice(name, CONTROLLERS, "controller")
         print(f"{name}: {CONTROLLERS[name].__doc__.strip().splitlines()[0]}")
         for gain in CONTROLLERS[name].gains_spec:
             default = gain.default if isinstance(gain.default, float) else ",".join(f"{v:g}" for v in gain.default)
@@ -464,8 +562,8 @@ def bench_command(args: argparse.Namespace) -> int:
 
     if args.steps < 100 or args.repeats < 1:
         raise _UsageError(f"--steps {args.steps} must be >= 100 and --repeats {args.repeats} >= 1")
-    if args.profile is not None and args.profile not in CONTROLLERS:
-        raise _UsageError(f"unknown controller {args.profile!r}; known: {', '.join(CONTROLLERS)}")
+    if args.profile is not None:
+        _choice(args.profile, CONTROLLERS, "controller")
     sizes = _list(args.batch_sizes, int, "--batch-sizes")
     if any(size < 1 for size in sizes):
         raise _UsageError(f"--batch-sizes {args.batch_sizes!r} must be integers >= 1")
@@ -528,10 +626,20 @@ def _list(text: str, convert, what: str) -> list:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """``telemanip sweep``: run the grid (resuming), print and write the summary and box plots."""
-    from telemanip.studies.sweep import format_summary, make_grid, run_sweep, summarise, write_box_plots, write_summary
+    from telemanip.studies.sweep import (
+        BACKENDS,
+        format_summary,
+        make_grid,
+        run_sweep,
+        summarise,
+        write_box_plots,
+        write_summary,
+    )
 
+    laws = [_choice(law, CONTROLLERS, "law") for law in _list(args.laws, str, "--laws")]
+    _choice(args.backend, BACKENDS, "backend")
     trials = make_grid(
-        _list(args.laws, str, "--laws"),
+        laws,
         _list(args.uncertainty, float, "--uncertainty"),
         _list(args.amplitude, float, "--amplitude"),
         args.seeds,
@@ -574,10 +682,7 @@ def compare_command(args: argparse.Namespace) -> int:
 
         _pyplot()  # fail now, not after the runs, if matplotlib is missing
 
-    def progress(line: str) -> None:
-        if not args.quiet:
-            print(line, file=sys.stderr, flush=True)
-
+    progress = _progress(args.quiet)
     if args.servo != "realistic":
         raise _UsageError(f"--servo {args.servo!r}: compare runs both profiles; its options set the realistic one")
     base = ExperimentConfig(duration=args.duration, servo=servo_from(args))

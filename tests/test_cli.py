@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from telemanip.cli import main
+from telemanip.controllers import DEFAULT_CONTROLLER
 from telemanip.sim.trajectory import PathTrajectory
 
 KEYS = [
@@ -38,7 +39,7 @@ def test_json_file_has_every_key_and_the_configuration(tmp_path, capsys):
     assert len(record["joint_error_mean_rad"]) == 6 and len(record["torque_rms_Nm"]) == 6
     assert record["steps"] == 500 and record["sim_time_s"] == pytest.approx(0.5)
     config = record["configuration"]
-    assert config["controller"] == "pd_ctc" and config["scenario"] == "circle"
+    assert config["controller"] == DEFAULT_CONTROLLER and config["scenario"] == "circle"
     assert config["radius"] == 0.02 and config["period"] == 4.0 and config["depth"] == 0.1
     assert config["uncertainty"] == 0.2 and config["friction"] is True and config["seed"] == 0
     assert config["disturbance"] == "sine" and config["disturbance_amplitude"] == [5, 5, 2, 0.5, 0.5, 0.2]
@@ -56,7 +57,8 @@ def test_json_to_stdout_is_pure_json(capsys):
 def test_path_scenario_runs_from_csv(tmp_path, capsys):
     csv = tmp_path / "path.csv"
     csv.write_text("t,x,y,z\n0,0,0,0.1\n0.5,0.01,0,0.1\n1.0,0.01,0.01,0.11\n")
-    assert main(["run", "--scenario", "path", "--path", str(csv), "--duration", "1.0", "--json", "-"]) == 0
+    argv = ["run", "--controller", "pd_ctc", "--scenario", "path", "--path", str(csv), "--duration", "1.0"]
+    assert main([*argv, "--json", "-"]) == 0
     record = json.loads(capsys.readouterr().out)
     assert record["configuration"]["path"] == str(csv)
     # an arm that stayed at the path's start would be off by the path's own RMS distance from its
@@ -211,7 +213,8 @@ def test_compare_refuses_an_ideal_base_in_one_line(tmp_path, capsys):
 
 def test_run_json_records_the_whole_servo_configuration(capsys):
     argv = ["run", "--duration", "0.2", "--json", "-", "--delay-steps", "2", "--current-loop-ms", "0.25"]
-    argv += ["--velocity-estimator", "levant", "--estimator-param", "L=8"]
+    # pd_ctc: the default law, afsmc_ctc, refuses Levant's differentiator (telemanip/controllers/pairing.py)
+    argv += ["--controller", "pd_ctc", "--velocity-estimator", "levant", "--estimator-param", "L=8"]
     assert main(argv) == 0
     servo = json.loads(capsys.readouterr().out)["servo"]
     assert servo["profile"] == "realistic" and servo["delay_steps"] == 2 and servo["substeps"] == 4

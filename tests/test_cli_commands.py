@@ -8,6 +8,7 @@ studies themselves in tests/studies).
 import csv
 import functools
 import json
+import re
 import signal
 from types import SimpleNamespace
 
@@ -279,3 +280,102 @@ def test_every_registered_law_is_a_choice_of_the_commands_that_take_one(capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert all(name in err for name in CONTROLLERS), err
+
+
+def test_one_default_law_for_every_command_the_app_and_the_library(capsys):
+    """``run``, ``task``, the library's run configuration and the app's session start with the same law."""
+    import inspect
+
+    from telemanip.controllers import DEFAULT_CONTROLLER
+    from telemanip.studies.experiment import ExperimentConfig
+    from telemanip.teleop.engine_process import EngineSettings, RemoteSession
+    from telemanip.teleop.patient import score_path
+    from telemanip.teleop.session import TeleopSession
+
+    assert DEFAULT_CONTROLLER == "afsmc_ctc"  # the paper's adaptive fuzzy sliding law, the app's
+    parser = cli.build_parser()
+    for command in (["run"], ["task"]):
+        assert parser.parse_args(command).controller == DEFAULT_CONTROLLER, command
+    assert ExperimentConfig().controller == EngineSettings().controller == DEFAULT_CONTROLLER
+    for function in (TeleopSession, RemoteSession, score_path):
+        assert inspect.signature(function).parameters["controller"].default == DEFAULT_CONTROLLER, function
+    for command in ("run", "task"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert f"(default {DEFAULT_CONTROLLER})" in " ".join(capsys.readouterr().out.split()), command
+
+
+@pytest.mark.parametrize(
+    ("argv", "suggested"),
+    [
+        (["run", "--controller", "afsmc"], "'afsmc_ctc'"),
+        (["run", "--scenario", "circel"], "'circle'"),
+        (["run", "--disturbance", "sin"], "'sine'"),
+        (["run", "--servo", "realstic"], "'realistic'"),
+        (["run", "--velocity-estimator", "levnt"], "'levant'"),
+        (["run", "--integrator", "rk5"], "'rk4'"),
+        (["run", "--gain", "K_d=30"], "'K_D'"),
+        (["run", "--controller", "pd_ctc", "--gain", "kp=30"], "'Kp'"),
+        (["run", "--estimator-param", "bandwith=60"], "'bandwidth'"),
+        (["task", "--controller", "pdctc"], "'pd_ctc'"),
+        (["task", "--path", "camera_tsk"], "'camera_task'"),
+        (["gains", "--controller", "slotine"], "'slotine_li'"),
+        (["bench", "--profile", "smcctc"], "'smc_ctc'"),
+        (["sweep", "--laws", "pd_ctc,afsm_ctc"], "'afsmc_ctc'"),
+        (["sweep", "--backend", "rey"], "'ray'"),
+    ],
+)
+def test_a_mistyped_name_is_refused_with_the_nearest_one_in_one_line_and_nothing_written(
+    tmp_path, capsys, argv, suggested
+):
+    out = {"run": ["--json", str(tmp_path / "out.json")], "task": ["--json", str(tmp_path / "out.json")]}
+    out["sweep"] = ["--out", str(tmp_path / "sweep")]
+    out["bench"] = ["--json", str(tmp_path / "out.json")]
+    assert main([*argv, *out.get(argv[0], [])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("telemanip: error:"), err
+    assert f"did you mean {suggested}?" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_task_without_a_path_runs_the_shipped_camera_task_and_completes_it(tmp_path, capsys):
+    """A newcomer's ``telemanip task``: the shipped path visits every target clear of the fixture and the limits."""
+    out = tmp_path / "score.json"
+    assert main(["task", "--json", str(out), "--quiet"]) == 0
+    score = json.loads(out.read_text())
+    assert score["configuration"]["path"] == cli.DEFAULT_TASK_PATH
+    # each target centred 50 mm away and held 1.5 s, longer than the task's 1 s hold (task_path.py)
+    assert score["finished"] and score["completed"] == score["targets"] == 5
+    # aimed inside the master's limits and clear of the fixture's margin, at a speed under the limit
+    assert score["fixture_hits"] == 0 and score["limit_hits"] == 0
+    assert main(["task", "--path", f"{cli.DEFAULT_TASK_PATH}.csv", "--controller", "nope"]) == 2  # named either way
+    assert "'nope'" in capsys.readouterr().err
+
+
+PROGRESS = re.compile(r"t = +\d+\.\d\d / (\d+\.\d\d) s simulated \( *(\d+) %\)")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "--duration", "0.3"],
+        ["task", "--path", "PATH"],
+    ],
+)
+def test_long_commands_say_the_share_done_and_the_simulated_time_on_stderr_unless_quiet(
+    monkeypatch, tmp_path, capsys, argv
+):
+    import telemanip.loop.progress as progress
+
+    monkeypatch.setattr(progress, "PROGRESS_EVERY_S", 0.0)  # a line at every chance, not every 2 s
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z\n0,0,0,0.1\n0.2,0.002,0,0.1\n")
+    argv = [str(path) if a == "PATH" else a for a in argv]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    found = PROGRESS.findall(captured.err)
+    assert found and not PROGRESS.search(captured.out)  # stderr only: stdout is the result
+    shares = [int(share) for _, share in found]
+    assert shares == sorted(shares) and 0 <= shares[0] and shares[-1] <= 100
+    assert main([*argv, "--quiet"]) == 0
+    assert not PROGRESS.search(capsys.readouterr().err)

@@ -152,3 +152,15 @@ def test_the_wheel_serves_the_page(installed):
         server.send_signal(signal.SIGINT)
         out = server.communicate(timeout=60)[0].decode()
     assert server.returncode == 0 and "telemanip: stopped" in out
+
+
+def test_the_wheel_carries_the_shipped_master_paths_and_finds_them_by_name(installed):
+    bin_dir, work, wheel, _ = installed
+    shipped = {f"telemanip/assets/paths/{p.name}" for p in (ROOT / "assets" / "paths").glob("*.csv")}
+    assert shipped and shipped <= set(zipfile.ZipFile(wheel).namelist())
+    env = clean_env(work / "cache")
+    argv = ["run", "--scenario", "path", "--path", "camera_task", "--duration", "0.2", "--json", "path.json"]
+    run = subprocess.run([str(bin_dir / "telemanip"), *argv], cwd=work, env=env, capture_output=True)
+    assert run.returncode == 0, run.stderr.decode()
+    record = json.loads((work / "path.json").read_text())
+    assert Path(record["configuration"]["path"]).name == "camera_task.csv" and record["steps"] == 200

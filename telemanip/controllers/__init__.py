@@ -87,6 +87,10 @@ CONTROLLERS: LawRegistry = LawRegistry(
     )
 )
 
+#: The law every command, the app and a run configuration start with unless told otherwise: the
+#: paper's adaptive fuzzy sliding computed torque.
+DEFAULT_CONTROLLER = AdaptiveFuzzySlidingComputedTorque.name
+
 #: The environment variable naming laws to register in every process, ``module:Class`` comma-separated.
 LAWS_VARIABLE = "TELEMANIP_LAWS"
 
@@ -163,6 +167,7 @@ def batch_controller(controllers: Sequence[Controller], dynamics: Dynamics | Non
 
 __all__ = [
     "CONTROLLERS",
+    "DEFAULT_CONTROLLER",
     "AdaptiveFuzzySlidingComputedTorque",
     "ComputedTorqueController",
     "Controller",

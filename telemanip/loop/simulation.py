@@ -30,6 +30,7 @@ from telemanip.controllers import batch_controller
 from telemanip.controllers.base import Controller
 from telemanip.controllers.estimators import VelocityEstimator, make_estimator
 from telemanip.errors import ConfigurationError, PlantDivergenceError
+from telemanip.loop.progress import SimulatedTimeProgress
 from telemanip.model.dynamics import Dynamics
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import TrocarKinematics
@@ -321,7 +322,8 @@ class Simulation:
 
         Args:
             duration: simulated time to run [s].
-            progress: called with a one-line status now and then (about every 2 s of wall time).
+            progress: called with a one-line status now and then (every 2 s of wall time: the
+                simulated time and the share done, :class:`SimulatedTimeProgress`).
             observer: called with the simulation after every ``observe_every``-th step
                 (and once before the first), e.g. to record a trace for plots.
             observe_every: steps between observer calls.
@@ -348,16 +350,13 @@ class Simulation:
         if observer is not None:
             observer(self)
         start = time.perf_counter()
-        last_report = start
+        report = SimulatedTimeProgress(progress, (start_step + steps) * self.dt, self.plant.t)
         for i in range(steps):
             self.step()
             if observer is not None and (i + 1) % observe_every == 0:
                 observer(self)
             if progress is not None and (i & 255) == 0:
-                now = time.perf_counter()
-                if now - last_report > 2.0:
-                    last_report = now
-                    progress(f"t = {self.plant.t:6.2f} / {(start_step + steps) * self.dt:.2f} s")
+                report(self.plant.t)
         self._wall_time += time.perf_counter() - start
         return self.summary()
 

@@ -4,7 +4,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from telemanip.controllers import CONTROLLERS, make_controller
+from telemanip.controllers import CONTROLLERS, DEFAULT_CONTROLLER, make_controller
 from telemanip.controllers.estimators import ESTIMATORS
 from telemanip.controllers.pairing import check_pair
 from telemanip.errors import ConfigurationError
@@ -54,7 +54,7 @@ class ExperimentConfig:
             default; its ``substeps`` are the plant's sub-steps).
     """
 
-    controller: str = "pd_ctc"
+    controller: str = DEFAULT_CONTROLLER
     scenario: str = "circle"
     radius: float = 0.020
     period: float = 4.0

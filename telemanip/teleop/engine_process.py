@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from telemanip.controllers import DEFAULT_CONTROLLER
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.loop.session_log import SessionRecord, session_mcap_bytes
 from telemanip.model.robot import puma560
@@ -96,7 +97,7 @@ class EngineSettings:
         master_link: master-to-robot (latency [s], jitter [s], loss [0-1)).
     """
 
-    controller: str = "afsmc_ctc"
+    controller: str = DEFAULT_CONTROLLER
     plant: PlantSettings = field(default_factory=PlantSettings)
     safety_limits: SafetyLimits | None = None
     gains: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
@@ -222,7 +223,7 @@ class RemoteSession:
 
     def __init__(
         self,
-        controller: str = "afsmc_ctc",
+        controller: str = DEFAULT_CONTROLLER,
         plant: PlantSettings | None = None,
         safety_limits: SafetyLimits | None = None,
     ) -> None:

@@ -8,10 +8,13 @@ reference belongs to the loop's thread). :func:`score_path` is ``telemanip task`
 recorded master path through the live pipeline, headless, scored by the task.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from telemanip.controllers import DEFAULT_CONTROLLER
+from telemanip.loop.progress import SimulatedTimeProgress
 from telemanip.model.anatomy import Anatomy, build_anatomy
 from telemanip.model.distance_grid import DistanceGrid, load_grid
 from telemanip.model.endoscope_camera import EndoscopeCamera
@@ -63,13 +66,14 @@ def attach_patient(session: TeleopSession, patient: Patient, master_link: LinkSe
 
 def score_path(
     path: str,
-    controller: str = "afsmc_ctc",
+    controller: str = DEFAULT_CONTROLLER,
     plant: PlantSettings | None = None,
     master_link: LinkSettings | None = None,
     optics_deg: float = 0.0,
     criteria: TaskCriteria | None = None,
     patient: Patient | None = None,
     settle_s: float = 1.0,
+    progress: Callable[[str], None] | None = None,
 ) -> TaskScore:
     """Run a recorded master path (CSV ``t,x,y,z``, trocar frame) through the live pipeline and score it.
 
@@ -86,6 +90,8 @@ def score_path(
         criteria: the task's centring, distance and hold.
         patient: the anatomy and targets (the default patient if None).
         settle_s: time run after the path's end [s].
+        progress: called with a line every 2 s of wall time: the simulated time and the share
+            done (:class:`~telemanip.loop.progress.SimulatedTimeProgress`).
     """
     trajectory = PathTrajectory.from_csv(path)
     patient = patient or default_patient()
@@ -97,6 +103,7 @@ def score_path(
     to_trocar = np.linalg.inv(session.trocar.pose)
     every = max(1, round(1.0 / (MASTER_RATE_HZ * session.dt)))
     steps = int(round((trajectory.duration + settle_s) / session.dt))
+    report = SimulatedTimeProgress(progress, steps * session.dt)
     for k in range(0, steps, every):
         reference.set_target(trajectory.sample(k * session.dt)[0])
         session.advance(every)
@@ -106,4 +113,5 @@ def score_path(
         task.update(
             simulation.plant.t, tip_pose, simulation.metrics.last_rcm_error, reference.fixture_acting, bool(limits)
         )
+        report(simulation.plant.t)
     return task.score()

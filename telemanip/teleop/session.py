@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from telemanip.controllers import CONTROLLERS, Controller, make_controller
+from telemanip.controllers import CONTROLLERS, DEFAULT_CONTROLLER, Controller, make_controller
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.loop.simulation import Simulation, Snapshot, make_servo
 from telemanip.model.robot import puma560
@@ -142,7 +142,7 @@ class TeleopSession:
 
     def __init__(
         self,
-        controller: str = "afsmc_ctc",
+        controller: str = DEFAULT_CONTROLLER,
         plant: PlantSettings | None = None,
         dt: float = 1e-3,
         master_limits: MasterLimits | None = None,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from telemanip.controllers import PDComputedTorque
+from telemanip.controllers import DEFAULT_CONTROLLER, PDComputedTorque
 from telemanip.errors import PlantDivergenceError, UnreachableTargetError
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
 
@@ -25,7 +25,7 @@ def test_snapshot_reports_state_with_units():
     simulation.run(0.2)
     snapshot = simulation.snapshot()
     assert snapshot.t == pytest.approx(0.2)
-    assert snapshot.controller == "pd_ctc"
+    assert snapshot.controller == DEFAULT_CONTROLLER
     assert snapshot.tip.shape == (3,) and 0.09 < snapshot.tip[2] < 0.11  # about 100 mm deep [m]
     assert snapshot.rcm_error < 0.01
     assert snapshot.tip_error == pytest.approx(np.linalg.norm(snapshot.tip - snapshot.tip_reference))
