@@ -379,3 +379,34 @@ def test_long_commands_say_the_share_done_and_the_simulated_time_on_stderr_unles
     assert shares == sorted(shares) and 0 <= shares[0] and shares[-1] <= 100
     assert main([*argv, "--quiet"]) == 0
     assert not PROGRESS.search(capsys.readouterr().err)
+
+
+def test_replay_of_an_app_sessions_log_says_what_it_replayed_against_which_tolerance(monkeypatch, tmp_path, capsys):
+    """The app's Download session log: replayed from its joint reference, the tolerance stated, progress shown."""
+    import telemanip.loop.progress as progress
+    from telemanip.teleop.patient_session import PatientSession
+
+    session = PatientSession()
+    handle = session.handle_position.copy()
+    for k in range(60):  # a 16 mm drag of the hand (3.2 mm of tip) in 1 s, as a page sends it
+        session.move_handle(handle + np.array([0.0, 2.7e-4 * k, 0.0]))
+        session.advance(16)
+    session.set_controller("pd_ctc")
+    session.advance(300)
+    log = tmp_path / "telemanip-session.mcap"
+    log.write_bytes(session.session_log())
+    monkeypatch.setattr(progress, "PROGRESS_EVERY_S", 0.0)
+    assert main(["replay", str(log)]) == 0
+    captured = capsys.readouterr()
+    out = captured.out
+    assert "of an app session log from the joint reference" in out and "within tolerance at every instant" in out
+    assert "tolerance at each instant: the logged plus the replayed tip error there" in out
+    assert "redone as logged: t = 0.960 s: law pd_ctc" in out  # the first logged sample after the switch
+    assert captured.err.startswith(f"replay: reading {log} (") and PROGRESS.search(captured.err)
+    assert main(["replay", str(log), "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    with pytest.raises(SystemExit):
+        main(["replay", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "telemanip run --log FILE.mcap: replayed from the logged configuration" in text
+    assert "The app's Download session log: replayed from the logged joint reference" in text

@@ -30,7 +30,7 @@ Metadata ``telemanip`` holds the run's configuration (JSON); an attachment
 
 import io
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
@@ -394,8 +394,16 @@ class SessionLog:
         return np.array([t for t, _ in self.messages.get(topic, [])])
 
 
-def read_session_log(source: str | bytes | BinaryIO) -> SessionLog:
+#: The topics a replay reads (not ``/tf``: seven transforms a sample, the largest share of a log's decoding).
+REPLAY_TOPICS = ("/joint_states", "/tip", "/master", "/controller", "/events")
+
+
+def read_session_log(source: str | bytes | BinaryIO, topics: Iterable[str] | None = None) -> SessionLog:
     """Read an MCAP session log (a path, the bytes, or a binary stream).
+
+    Args:
+        source: the log.
+        topics: only these topics' messages (all if None): decoding the rest takes time for nothing.
 
     Raises:
         ConfigurationError: the file is missing or not an MCAP session log.
@@ -412,8 +420,11 @@ def read_session_log(source: str | bytes | BinaryIO) -> SessionLog:
     try:
         reader = make_reader(stream)
         messages: dict[str, list[tuple[float, dict]]] = {}
-        for _, channel, message in reader.iter_messages(log_time_order=True):
+        wanted = None if topics is None else list(topics)
+        for _, channel, message in reader.iter_messages(topics=wanted, log_time_order=False):
             messages.setdefault(channel.topic, []).append((message.log_time * 1e-9, json.loads(message.data)))
+        for topic in messages.values():  # each topic in log-time order (a stable sort: as written, it is)
+            topic.sort(key=lambda item: item[0])
         configuration: dict = {}
         for record in reader.iter_metadata():
             if record.name == "telemanip":

@@ -1,24 +1,27 @@
-"""Run a recorded session log's master input again, headless, and compare with what was logged.
+"""Run a headless run's session log (``telemanip run --log``) again and compare with what was logged.
 
-The log's metadata holds the run's :class:`ExperimentConfig`; the master input is the
-attached master path (``master_path.csv``, written by ``telemanip run --log``) or, for
-a log without it (a live session), the ``/master`` topic, splined as a path. The
-replay records itself the same way and compares joint angles and tip positions at the
-logged instants. A headless run is deterministic, so its replay matches it exactly;
-a live session's replay differs by what the live path did that a path replay does not
-(the tremor filter, the fixture, the operator's pauses).
+The log's metadata holds the run's :class:`ExperimentConfig`. A circle run is replayed from
+it; a path run from the attached master path (``master_path.csv``, which ``run --log``
+writes), or, for a log without it, from the ``/master`` topic splined as a path. A headless
+run is deterministic, so its replay from the configuration or the attachment equals it to the
+last bit; the comparison says whether it does (:mod:`telemanip.loop.replay_comparison`).
+
+An app session's log (*Download session log*, configuration scenario ``teleoperation``) is
+not a headless run: :mod:`telemanip.teleop.session_replay` replays it (``telemanip replay``
+picks the right one).
 """
 
 import csv
 import io
-import math
 import tempfile
-from dataclasses import dataclass, fields, replace
+from collections.abc import Callable
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from telemanip.errors import ConfigurationError
+from telemanip.loop.replay_comparison import ReplayComparison, ReplayRun, compare_with_log
 from telemanip.loop.session_log import SessionLog, SessionRecorder, read_session_log
 from telemanip.sim.servo import ServoConfig
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
@@ -26,36 +29,8 @@ from telemanip.studies.experiment import ExperimentConfig, build_simulation
 #: Name of the attachment that carries the master path of a headless run.
 MASTER_PATH_ATTACHMENT = "master_path.csv"
 
-
-@dataclass(frozen=True)
-class ReplayComparison:
-    """How a replay differs from its log.
-
-    Attributes:
-        samples: logged instants compared.
-        joint_difference_max_rad: largest |q_replay - q_logged| over joints and instants [rad].
-        tip_difference_max_mm: largest distance between replayed and logged tips [mm].
-        logged_tip_error_max_mm: largest tip error in the log [mm].
-        replay_tip_error_max_mm: largest tip error of the replay [mm].
-        source: ``"attachment"`` (the exact master path) or ``"master topic"``.
-    """
-
-    samples: int
-    joint_difference_max_rad: float
-    tip_difference_max_mm: float
-    logged_tip_error_max_mm: float
-    replay_tip_error_max_mm: float
-    source: str
-
-    def format(self) -> str:
-        """A readable summary, units on every number."""
-        return (
-            f"replayed {self.samples} logged samples from the {self.source}: "
-            f"largest joint difference {self.joint_difference_max_rad:.3e} rad, "
-            f"largest tip difference {self.tip_difference_max_mm:.4f} mm; "
-            f"max tip error logged {self.logged_tip_error_max_mm:.4f} mm, "
-            f"replayed {self.replay_tip_error_max_mm:.4f} mm"
-        )
+#: The configuration's scenario in an app session's log (:mod:`telemanip.teleop.session_logging`).
+APP_SCENARIO = "teleoperation"
 
 
 def master_path_csv(log: SessionLog) -> str:
@@ -72,107 +47,81 @@ def master_path_csv(log: SessionLog) -> str:
     return stream.getvalue()
 
 
-def _config(log: SessionLog, path: str) -> ExperimentConfig:
+def _config(log: SessionLog, path: str | None) -> ExperimentConfig:
+    """The logged run's configuration; a path run's path replaced by ``path``, the duration the log's."""
     known = {f.name for f in fields(ExperimentConfig)}
     values = {k: v for k, v in log.configuration.items() if k in known}
     if "disturbance_amplitude" in values:
         values["disturbance_amplitude"] = tuple(values["disturbance_amplitude"])
     if "servo" in values:
         values["servo"] = ServoConfig.from_dict(values["servo"])
-    values.update(scenario="path", path=path)
+    if path is not None:
+        values.update(scenario="path", path=path)
     times = log.times("/joint_states")
     if len(times):
         values["duration"] = float(times[-1]) + 1e-3
     return ExperimentConfig(**values)
 
 
-@dataclass(frozen=True, eq=False)
-class ReplayRun:
-    """A log and its replay, sample by sample at the logged instants.
-
-    Attributes:
-        t: the logged instants compared [s].
-        logged_q: (n, 6) logged joint angles [rad].
-        replay_q: (n, 6) replayed joint angles [rad].
-        logged_tip: (n, 3) logged tip positions, trocar frame [m].
-        replay_tip: (n, 3) replayed tip positions [m].
-        logged_tip_error_mm: (n,) logged tip error [mm].
-        replay_tip_error_mm: (n,) replayed tip error [mm].
-        logged_tip_error_max_mm: largest tip error of the whole log [mm].
-        source: ``"attachment"`` (the exact master path) or ``"master topic"``.
-        config: the run replayed (the log's, with the overrides).
-    """
-
-    t: np.ndarray
-    logged_q: np.ndarray
-    replay_q: np.ndarray
-    logged_tip: np.ndarray
-    replay_tip: np.ndarray
-    logged_tip_error_mm: np.ndarray
-    replay_tip_error_mm: np.ndarray
-    logged_tip_error_max_mm: float
-    source: str
-    config: ExperimentConfig
-
-    def comparison(self) -> ReplayComparison:
-        """The summary: largest differences and tip errors."""
-        return ReplayComparison(
-            samples=len(self.t),
-            joint_difference_max_rad=float(np.abs(self.replay_q - self.logged_q).max()),
-            tip_difference_max_mm=1e3 * float(np.linalg.norm(self.replay_tip - self.logged_tip, axis=1).max()),
-            logged_tip_error_max_mm=self.logged_tip_error_max_mm,
-            replay_tip_error_max_mm=float(self.replay_tip_error_mm.max()) if len(self.t) else math.nan,
-            source=self.source,
-        )
+def as_log(source: str | bytes | SessionLog) -> SessionLog:
+    """``source`` read as a session log (a path, the bytes, or a log already read)."""
+    return source if isinstance(source, SessionLog) else read_session_log(source)
 
 
-def replay_run(source: str | bytes, **overrides) -> ReplayRun:
-    """Replay a session log's master input, with ``overrides`` of its run (e.g. ``controller="smc_ctc"``).
+def replay_run(
+    source: str | bytes | SessionLog, progress: Callable[[str], None] | None = None, **overrides
+) -> ReplayRun:
+    """Replay a headless run's log, with ``overrides`` of its run (e.g. ``controller="smc_ctc"``).
 
     Args:
-        source: the log (path or bytes).
+        source: the log (path, bytes, or read).
+        progress: called with a line every 2 s of wall time (simulated time, share done).
         **overrides: :class:`ExperimentConfig` fields to change from the logged run's.
+
+    Raises:
+        ConfigurationError: not a headless run's log (an app session's, or no joint states).
     """
-    log = read_session_log(source)
-    logged_t = log.times("/joint_states")
-    if len(logged_t) == 0:
+    log = as_log(source)
+    if log.configuration.get("scenario") == APP_SCENARIO:
+        raise ConfigurationError(
+            "this is an app session's log (scenario teleoperation): telemanip replay replays it "
+            "(telemanip.teleop.session_replay.replay_session), not a headless run's replay"
+        )
+    if len(log.times("/joint_states")) == 0:
         raise ConfigurationError("the session log has no /joint_states to compare with")
-    if MASTER_PATH_ATTACHMENT in log.attachments:
-        text, origin = log.attachments[MASTER_PATH_ATTACHMENT].decode(), "attachment"
-    else:
-        text, origin = master_path_csv(log), "master topic"
+    not_reproduced: tuple[str, ...] = ()
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "master_path.csv"
-        path.write_text(text)
-        config = replace(_config(log, str(path)), **overrides)
+        if log.configuration.get("scenario") == "circle":
+            origin, path = "configuration", None
+        elif MASTER_PATH_ATTACHMENT in log.attachments:
+            origin = "attachment"
+            path.write_bytes(log.attachments[MASTER_PATH_ATTACHMENT])
+        else:
+            origin = "master topic"
+            path.write_text(master_path_csv(log))
+            not_reproduced = (
+                "the master path: the log has no attachment, and its /master topic holds the path only at its "
+                "samples; the replay runs a spline through them",
+            )
+        config = replace(_config(log, None if path is None else str(path)), **overrides)
         simulation = build_simulation(config)
+        logged_t = log.times("/joint_states")
         rate = 1.0 / float(np.median(np.diff(logged_t))) if len(logged_t) > 1 else 100.0
         recorder = SessionRecorder(simulation, rate_hz=min(rate, 1.0 / config.dt)).attach()
-        simulation.run(config.duration)
-    replay = recorder.record()
-    replay_t = replay.t
-    index = np.searchsorted(replay_t, logged_t - 1e-9)
-    keep = index < len(replay_t)
-    matched = index[keep]
-    if not np.allclose(replay_t[matched], logged_t[keep], atol=1e-9):
-        raise ConfigurationError("the replay's sample times do not meet the log's (a different control period?)")
-    replay_q = replay.q[matched]
-    kinematics = simulation.kinematics
-    replay_tip = np.array([kinematics.tip_and_rcm(q)[0] for q in replay_q]).reshape(-1, 3)
-    return ReplayRun(
-        t=logged_t[keep],
-        logged_q=log.column("/joint_states", "q")[keep],
-        replay_q=replay_q,
-        logged_tip=log.column("/tip", "tip")[keep],
-        replay_tip=replay_tip,
-        logged_tip_error_mm=log.column("/tip", "tip_error_mm")[keep],
-        replay_tip_error_mm=1e3 * np.linalg.norm(replay_tip - replay.tip_desired[matched], axis=1),
-        logged_tip_error_max_mm=float(log.column("/tip", "tip_error_mm").max()),
-        source=origin,
-        config=config,
+        simulation.run(config.duration, progress=progress)
+    exact = origin != "master topic" and not overrides
+    return compare_with_log(
+        log,
+        recorder.record(),
+        simulation.kinematics,
+        origin,
+        exact=exact,
+        not_reproduced=not_reproduced,
+        configuration=config.to_dict(),
     )
 
 
-def replay(source: str | bytes) -> ReplayComparison:
-    """Replay a session log's master input and compare (see the module docstring)."""
+def replay(source: str | bytes | SessionLog) -> ReplayComparison:
+    """Replay a headless run's log and compare (see the module docstring)."""
     return replay_run(source).comparison()

@@ -79,6 +79,15 @@ class PlantSettings:
     sensor_noise: bool = False
     servo: str = "realistic"
 
+    def describe(self) -> str:
+        """One line: ``uncertainty 0.2, seed 0, disturbance none (5,5,2,0.5,0.5,0.2 N m), friction on, ...``."""
+        amplitude = ",".join(f"{a:g}" for a in self.disturbance_amplitude)
+        return (
+            f"uncertainty {self.uncertainty:g}, seed {self.seed}, disturbance {self.disturbance} ({amplitude} N m), "
+            f"friction {'on' if self.friction else 'off'}, sensor noise {'on' if self.sensor_noise else 'off'}, "
+            f"servo {self.servo}"
+        )
+
     def validate(self) -> None:
         """Raise ConfigurationError naming the bad value."""
         if not isinstance(self.uncertainty, int | float) or isinstance(self.uncertainty, bool):
@@ -357,8 +366,14 @@ class TeleopSession:
         raise ConfigurationError(f"{controller.name} has no gain {name!r}")
 
     def reset_adaptation(self) -> None:
-        """Forget the active law's learned state."""
-        self.submit(self.simulation.controller.reset)
+        """Forget the active law's learned state (an event says so: the session log's replay redoes it)."""
+        controller = self.simulation.controller
+
+        def apply() -> None:
+            controller.reset()
+            self.safety.log("info", "adaptation", f"learned state of {controller.name} cleared")
+
+        self.submit(apply)
 
     def set_plant(self, **changes) -> None:
         """Change plant settings (re-draws the true robot); the arm's state carries over.
@@ -381,6 +396,8 @@ class TeleopSession:
             plant.t, plant.steps = old.t, old.steps
             self.simulation.set_servo(*make_servo(plant, ServoConfig(settings.servo), self.simulation.controller))
             self.plant_settings = settings
+            # an event, so that the session log tells where its plant changed (its metadata has the first)
+            self.safety.log("info", "plant", f"plant settings: {settings.describe()}")
 
         self.submit(apply)
 

@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
+from telemanip.loop.replay_comparison import SAME_REFERENCE_MM
 from telemanip.loop.session_log import read_session_log
 from telemanip.sim.trajectory import minimum_jerk
 from telemanip.studies.replay import replay
 from telemanip.teleop.patient import attach_patient, default_patient
 from telemanip.teleop.session import PlantSettings, TeleopSession
 from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes
+from telemanip.teleop.session_replay import replay_session
 
 
 def test_live_session_log_has_master_input_events_and_law_switches():
@@ -32,17 +34,16 @@ def test_live_session_log_has_master_input_events_and_law_switches():
     # the fixture held the desired tip short of the bowel target, 5 mm from tissue
     assert log.column("/tip", "tip_desired")[-1][2] < target[2] - 0.005
 
-    # a live log replays from its /master topic, as a path through the headless pipeline
-    comparison = replay(data)
-    # (the live path began with a 60 mm step the master topic starts after, and the fixture held
-    # the tip: how close a replay comes is checked below, on a session without either)
-    assert comparison.source == "master topic" and comparison.samples == 200
-    assert np.isfinite(comparison.joint_difference_max_rad)
+    # a live log replays from its logged joint reference, with the law switch redone
+    # (how close it comes: tests/teleop/test_session_replay.py)
+    run = replay_session(log)
+    assert run.source == "joint reference" and len(run.t) == 200
+    assert run.redone == ("t = 1.500 s: law afsmc_ctc, made within the 10 ms before this logged sample",)
 
 
-def test_a_live_logs_replay_differs_only_by_the_live_filter_and_the_tracking():
-    """A smooth master move on the exact, frictionless robot with the tremor filter off and no fixture:
-    the replay's tip is within the two runs' tracking errors plus what the live filter did."""
+def test_a_live_logs_replay_meets_the_filtered_reference_not_the_master_input():
+    """A smooth master move with the tremor filter's 25 Hz "unfiltered" cutoff: the master topic is the
+    filter's lag ahead of the desired tip, and the replay drives the desired tip the arm was given."""
     session = TeleopSession(controller="pd_ctc", plant=PlantSettings(uncertainty=0.0, friction=False))
     session.teleop_reference.set_tremor_filter(False)  # its 25 Hz "unfiltered" cutoff stays
     recorder = attach_session_recorder(session)
@@ -51,22 +52,13 @@ def test_a_live_logs_replay_differs_only_by_the_live_filter_and_the_tracking():
     for k in range(1000):
         session.teleop_reference.set_target(home + minimum_jerk(min(1e-3 * k / move_time, 1.0))[0] * move)
         session.advance(1)
-    data = session_log_bytes(session, recorder)
-    comparison = replay(data)
-    assert comparison.source == "master topic" and comparison.samples == 100
-    # At each logged instant, by the triangle inequality both ways,
-    #   | |tip_replay - tip_live| - |desired_replay - desired_live| | <= e_replay + e_live,
-    # e the tip errors (both in the comparison). The replay's desired tip is the spline through
-    # the /master samples, which passes through them at these instants (to the CSV's 1e-9 m); the
-    # live desired tip is the master through the live filter: |master - desired_live| is in the
-    # log. So the largest tip difference is the filter's largest lag to within the tracking.
-    log = read_session_log(data)
-    np.testing.assert_array_equal(log.times("/master"), log.times("/tip"))
+    log = read_session_log(session_log_bytes(session, recorder))
+    run = replay_session(log)
     lag_mm = 1e3 * np.linalg.norm(log.column("/master", "target") - log.column("/tip", "tip_desired"), axis=1)
-    tracking_mm = comparison.logged_tip_error_max_mm + comparison.replay_tip_error_max_mm
-    assert abs(comparison.tip_difference_max_mm - lag_mm.max()) <= tracking_mm + 1e-5, (comparison, lag_mm.max())
-    # on this robot the tracking is a few hundredths of a mm: the bound is the live filter's lag
-    assert tracking_mm < 0.2 < lag_mm.max()
+    desired_mm = 1e3 * np.linalg.norm(run.replay_tip_desired - run.logged_tip_desired, axis=1)
+    # replaying /master as a path (what this replay did before) drove a reference up to the lag off
+    assert desired_mm.max() <= SAME_REFERENCE_MM < 0.2 < lag_mm.max()
+    assert run.comparison().within_tolerance
 
 
 def test_a_headless_path_runs_replay_is_exact(tmp_path):

@@ -1,0 +1,121 @@
+"""The joint reference a session log holds, as a reference source: what an app session's replay drives.
+
+An app session's log has the joint reference (``/joint_states`` ``q_reference``) and the desired
+tip (``/tip``) at every logged instant, every 10 ms at the default 100 Hz: the output of the
+whole live pipeline (link, fixture, tremor filter and speed limit, limits, roll, holds). Between
+two instants :class:`LoggedReference` runs a C^2 cubic spline through them
+(:class:`~telemanip.sim.trajectory.PathTrajectory`'s: joints 1-3, joints 4-6 and the tip are
+three of its 3-column splines), whose derivatives are the reference's velocity and acceleration.
+
+Where the session restarted its reference (a reset, a scenario, a hold, a resume) the reference
+jumps and starts at rest: a spline across it would ring, so each restart begins a segment of its
+own. From the restart's control step to the segment's first logged instant the reference holds
+that first sample (the session's restarted reference rests there); past a segment's last instant
+the spline runs on through two knots extrapolated from the last three samples, as the session's
+reference moved on until the restart. At a logged instant the reference is the logged sample itself,
+bit for bit. A segment whose samples are all one value (the arm held, or at
+rest) is that value exactly, with zero velocity and acceleration.
+"""
+
+import bisect
+
+import numpy as np
+
+from telemanip.errors import ConfigurationError
+from telemanip.model.signals import JointReference
+from telemanip.sim.reference import ReferenceSource
+from telemanip.sim.trajectory import PathTrajectory
+
+
+class _Segment:
+    """The logged samples between two restarts, and their spline."""
+
+    def __init__(self, times: np.ndarray, q: np.ndarray, tip: np.ndarray) -> None:
+        self.rest = len(times) == 1 or (bool(np.all(q == q[0])) and bool(np.all(tip == tip[0])))
+        self.q0, self.tip0 = q[0].copy(), tip[0].copy()
+        if not self.rest:
+            times, values = _with_tail(times, np.hstack((q, tip)))
+            source = "the logged joint reference"
+            self.splines = [PathTrajectory(times, values[:, k : k + 3], source) for k in (0, 3, 6)]
+
+    def at(self, t: float) -> JointReference:
+        if self.rest:
+            return JointReference(self.q0.copy(), np.zeros(6), np.zeros(6), self.tip0.copy())
+        (q13, v13, a13), (q46, v46, a46), (tip, _, _) = (spline.sample(t) for spline in self.splines)
+        return JointReference(np.concatenate((q13, q46)), np.concatenate((v13, v46)), np.concatenate((a13, a46)), tip)
+
+
+def _with_tail(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two knots more, one and two log periods past the last, extrapolated from the last three (two).
+
+    The spline's ends rest (zero slope): right at a restart, where the session's reference starts
+    at rest, but not at a segment's end, where it was moving until the restart came up to one log
+    period later. Two extrapolated knots carry the motion on through that period, and move the
+    zero slope past it; the logged knots are still met exactly.
+    """
+    h = times[-1] - times[-2]
+    if len(times) >= 3:  # the quadratic through the last three
+        first = 3.0 * values[-1] - 3.0 * values[-2] + values[-3]
+        second = 6.0 * values[-1] - 8.0 * values[-2] + 3.0 * values[-3]
+    else:
+        first, second = 2.0 * values[-1] - values[-2], 3.0 * values[-1] - 2.0 * values[-2]
+    return np.append(times, [times[-1] + h, times[-1] + 2.0 * h]), np.vstack((values, first, second))
+
+
+class LoggedReference(ReferenceSource):
+    """A logged joint reference, splined between its samples, segment by segment.
+
+    Args:
+        times: (n,) logged instants [s], increasing.
+        q: (n, 6) logged joint reference [rad].
+        tip: (n, 3) logged desired tip, trocar frame [m].
+        dt: control period [s].
+        restarts: control steps at which the session restarted its reference.
+
+    Raises:
+        ConfigurationError: no samples, or shapes that do not match.
+    """
+
+    def __init__(
+        self, times: np.ndarray, q: np.ndarray, tip: np.ndarray, dt: float, restarts: tuple[int, ...] = ()
+    ) -> None:
+        times, q, tip = np.asarray(times, float), np.asarray(q, float), np.asarray(tip, float)
+        if len(times) == 0 or q.shape != (len(times), 6) or tip.shape != (len(times), 3):
+            raise ConfigurationError(
+                f"a logged reference needs (n,) times, (n, 6) joints and (n, 3) tips; got {times.shape}, "
+                f"{q.shape}, {tip.shape}"
+            )
+        self.dt = dt
+        steps = np.rint(times / dt).astype(int)
+        self._starts: list[int] = []  # control step where each segment begins
+        self._segments: list[_Segment] = []
+        cuts = sorted({int(steps[0])} | {int(r) for r in restarts if steps[0] < r <= steps[-1]})
+        for n, start in enumerate(cuts):
+            end = cuts[n + 1] if n + 1 < len(cuts) else None
+            inside = (steps >= start) & (steps < end if end is not None else True)
+            if inside.any():  # two restarts within one log period leave the first without samples
+                self._starts.append(start)
+                self._segments.append(_Segment(times[inside], q[inside], tip[inside]))
+        self._initial_q = q[0].copy()
+        # a logged instant is evaluated at its own logged time, where the spline is its sample exactly
+        # (step * dt may differ from it in the last bit)
+        self._knot_time = dict(zip(steps.tolist(), times.tolist(), strict=True))
+        self._cache: dict[int, JointReference] = {}
+
+    @property
+    def initial_q(self) -> np.ndarray:
+        return self._initial_q.copy()
+
+    @property
+    def restarts(self) -> tuple[int, ...]:
+        """The control steps where a segment begins, after the first [steps]."""
+        return tuple(self._starts[1:])
+
+    def at(self, step: int) -> JointReference:
+        cache = self._cache
+        if step not in cache:
+            if len(cache) > 2:  # the loop asks for this step and the next one: keep those
+                cache.clear()
+            n = max(0, bisect.bisect_right(self._starts, step) - 1)
+            cache[step] = self._segments[n].at(self._knot_time.get(step, step * self.dt))
+        return cache[step]
