@@ -207,7 +207,13 @@ def run_comparison(
             )
             for (radius, period, depth), seed in grid
         ]
-        for ((radius, period, depth), seed), m in zip(grid, run_all(configs, references=references), strict=True):
+        grid_start = time.perf_counter()  # its batches run 15-20 s in all: a line after each, as frontier's
+
+        def batch_done(done: int, total: int) -> None:
+            say(f"robustness: {done}/{total} runs, {time.perf_counter() - grid_start:.0f} s")
+
+        metrics_of = run_all(configs, references=references, progress=batch_done)
+        for ((radius, period, depth), seed), m in zip(grid, metrics_of, strict=True):
             records.append({"radius": radius, "period": period, "depth": depth, "seed": seed, "afsmc_ctc": m.to_dict()})
             say(
                 f"robustness R {1e3 * radius:g} mm P {period:g} s d {1e3 * depth:g} mm seed {seed}: "

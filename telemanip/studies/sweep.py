@@ -24,6 +24,7 @@ import itertools
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -34,6 +35,7 @@ import numpy as np
 
 from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError
+from telemanip.loop import progress as progress_lines
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE
 from telemanip.sim.metrics import RunMetrics
 from telemanip.sim.servo import ServoConfig
@@ -302,13 +304,13 @@ def _ray(batches: list[list[Trial]], workers: int, address: str | None) -> Itera
 
 
 def progress_bar(done: int, total: int, started: float, width: int = 30) -> str:
-    """``[#########---------]  12/40 trials  3.1 trials/s  ETA 9 s``"""
+    """``[#########---------]  12/40 trials  3.1 trials/s  ETA 9 s, 4 s so far``"""
     fraction = done / total if total else 1.0
     elapsed = time.perf_counter() - started
     rate = done / elapsed if elapsed > 0 and done else 0.0
     eta = (total - done) / rate if rate > 0 else float("nan")
     bar = "#" * int(width * fraction) + "-" * (width - int(width * fraction))
-    return f"[{bar}] {done:4d}/{total} trials  {rate:5.2f} trials/s  ETA {eta:5.0f} s"
+    return f"[{bar}] {done:4d}/{total} trials  {rate:5.2f} trials/s  ETA {eta:5.0f} s, {elapsed:.0f} s so far"
 
 
 def run_sweep(
@@ -328,7 +330,8 @@ def run_sweep(
         workers: processes (0: all cores).
         backend: ``local`` or ``ray``.
         address: Ray cluster to join (a local Ray instance if None).
-        progress: called with a progress line after every batch.
+        progress: called with a progress line after every batch, and every 2 s of wall time
+            while one runs (a batch of 64 four-second trials takes a minute or more).
         batch_size: most trials per batch (1: one at a time).
 
     Returns:
@@ -349,11 +352,23 @@ def run_sweep(
     started = time.perf_counter()
     runner = _local(batches, workers) if backend == "local" else _ray(batches, workers, address)
     count = 0
-    for rows in runner:
-        for row in rows:
-            results.append(row)
-        count += len(rows)
-        say(progress_bar(count, len(todo), started))
+    stop = threading.Event()
+
+    def heartbeat() -> None:
+        while not stop.wait(progress_lines.PROGRESS_EVERY_S):
+            say(progress_bar(count, len(todo), started))
+
+    beating = threading.Thread(target=heartbeat, name="telemanip-sweep-progress", daemon=True)
+    beating.start()
+    try:
+        for rows in runner:
+            for row in rows:
+                results.append(row)
+            count += len(rows)
+            say(progress_bar(count, len(todo), started))
+    finally:
+        stop.set()
+        beating.join()
     elapsed = time.perf_counter() - started
     return {
         "ran": len(todo),

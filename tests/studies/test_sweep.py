@@ -157,3 +157,32 @@ def test_bad_counts_and_phases_are_refused_before_anything_is_written(tmp_path):
         ExperimentConfig(disturbance_phase="x").validate()
     # without a sine every seed would be the same run: one seed
     assert len(make_grid(["pd_ctc"], [0.0], [0.0], 4, 1.0)) == 1
+
+
+def test_a_batch_that_runs_long_is_not_silent(monkeypatch, tmp_path):
+    """While a batch runs the bar is said again every few seconds (here at once), its elapsed time in it."""
+    import threading
+
+    import telemanip.loop.progress as progress
+    import telemanip.studies.sweep as sweep
+    from telemanip.sim.servo import ServoConfig
+
+    monkeypatch.setattr(progress, "PROGRESS_EVERY_S", 0.01)
+    heard = threading.Event()
+    real = sweep.run_trials
+
+    def slow(batch):
+        assert heard.wait(60.0), "no progress line came while the batch ran"  # a guard, not a timing
+        return real(batch)
+
+    monkeypatch.setattr(sweep, "run_trials", slow)
+    lines = []
+
+    def say(line: str) -> None:
+        lines.append(line)
+        heard.set()
+
+    trials = make_grid(["pd_ctc"], [0.0], [1.0], 1, 0.05, ServoConfig(), robots=1)
+    run_sweep(trials, tmp_path / "sweep", workers=1, progress=say)
+    assert "   0/1 trials" in lines[0] and lines[0].endswith("s so far")  # said while the only batch ran
+    assert "   1/1 trials" in lines[-1]
