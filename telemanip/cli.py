@@ -199,7 +199,7 @@ The app's Download session log: replayed from the logged joint reference, the ou
   Tolerance at each instant: the logged plus the replayed tip error there. The replay's reference
   is the session's at the logged instants, so the two arms, tracking the same desired tip, can
   differ by no more; between the instants it is a spline through them, and the encoder's counts
-  and the friction make a path of their own out of that (0.10-0.19 mm of tip at most on
+  and the friction make a path of their own out of that (0.07-0.14 mm of tip at most on
   generated sessions on the realistic loop, 0.004 mm on the ideal loop).
   Not reproduced, and named in the report: plant changes (the log holds the first plant only).
   Not in the log: events older than the app's last 500, and plant changes and adaptation resets

@@ -10,11 +10,11 @@ three of its 3-column splines), whose derivatives are the reference's velocity a
 Where the session restarted its reference (a reset, a scenario, a hold, a resume) the reference
 jumps and starts at rest: a spline across it would ring, so each restart begins a segment of its
 own. From the restart's control step to the segment's first logged instant the reference holds
-that first sample (the session's restarted reference rests there); past a segment's last instant
-the spline runs on through two knots extrapolated from the last three samples, as the session's
-reference moved on until the restart. At a logged instant the reference is the logged sample itself,
-bit for bit. A segment whose samples are all one value (the arm held, or at
-rest) is that value exactly, with zero velocity and acceleration.
+that first sample (the session's restarted reference rests there); a segment's spline ends with
+the slope of its last three samples and carries on along it, as the session's reference moved
+on until the restart. At a logged instant the reference is the logged sample itself, bit for
+bit. A segment whose samples are all one value (the arm held, or at rest) is that value
+exactly, with zero velocity and acceleration.
 """
 
 import bisect
@@ -28,38 +28,47 @@ from telemanip.sim.trajectory import PathTrajectory
 
 
 class _Segment:
-    """The logged samples between two restarts, and their spline."""
+    """The logged samples between two restarts, and their spline.
+
+    The spline rests at the segment's start (the session's reference starts at rest after a
+    restart) and ends with the slope of the last three samples (the session's reference moved
+    on until the restart, up to one log period after them), and carries on along it past them:
+    the clamped spline with end slopes 0 and ``s`` through ``y`` is the one with zero end slopes
+    through ``y - g`` plus the quadratic ``g(t) = s (t - t0)^2 / (2 (t_n - t0))`` (``g'`` is 0 at
+    ``t0`` and ``s`` at ``t_n``; a quadratic added to a C^2 cubic spline leaves one).
+    """
 
     def __init__(self, times: np.ndarray, q: np.ndarray, tip: np.ndarray) -> None:
         self.rest = len(times) == 1 or (bool(np.all(q == q[0])) and bool(np.all(tip == tip[0])))
         self.q0, self.tip0 = q[0].copy(), tip[0].copy()
         if not self.rest:
-            times, values = _with_tail(times, np.hstack((q, tip)))
+            values = np.hstack((q, tip))
+            self.t0, self.span = float(times[0]), float(times[-1] - times[0])
+            self.slope = _end_slope(times, values)
+            shifted = values - np.outer(self._g(times)[0], self.slope)
             source = "the logged joint reference"
-            self.splines = [PathTrajectory(times, values[:, k : k + 3], source) for k in (0, 3, 6)]
+            self.splines = [PathTrajectory(times, shifted[:, k : k + 3], source) for k in (0, 3, 6)]
+
+    def _g(self, t) -> tuple[np.ndarray, np.ndarray, float]:
+        """g / s, g' / s and g'' / s at ``t`` [s] (zero before the start: the reference rests there)."""
+        after = np.maximum(np.asarray(t, float) - self.t0, 0.0)
+        return after**2 / (2.0 * self.span), after / self.span, float(np.all(after > 0.0)) / self.span
 
     def at(self, t: float) -> JointReference:
         if self.rest:
             return JointReference(self.q0.copy(), np.zeros(6), np.zeros(6), self.tip0.copy())
-        (q13, v13, a13), (q46, v46, a46), (tip, _, _) = (spline.sample(t) for spline in self.splines)
-        return JointReference(np.concatenate((q13, q46)), np.concatenate((v13, v46)), np.concatenate((a13, a46)), tip)
+        p, v, a = (np.concatenate(parts) for parts in zip(*(spline.sample(t) for spline in self.splines), strict=True))
+        g, dg, ddg = self._g(t)
+        p, v, a = p + g * self.slope, v + dg * self.slope, a + ddg * self.slope
+        return JointReference(p[:6], v[:6], a[:6], p[6:])
 
 
-def _with_tail(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two knots more, one and two log periods past the last, extrapolated from the last three (two).
-
-    The spline's ends rest (zero slope): right at a restart, where the session's reference starts
-    at rest, but not at a segment's end, where it was moving until the restart came up to one log
-    period later. Two extrapolated knots carry the motion on through that period, and move the
-    zero slope past it; the logged knots are still met exactly.
-    """
+def _end_slope(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """The slope at the last sample: the one-sided second-order difference (first-order from two)."""
+    if len(times) < 3:
+        return (values[-1] - values[-2]) / (times[-1] - times[-2])
     h = times[-1] - times[-2]
-    if len(times) >= 3:  # the quadratic through the last three
-        first = 3.0 * values[-1] - 3.0 * values[-2] + values[-3]
-        second = 6.0 * values[-1] - 8.0 * values[-2] + 3.0 * values[-3]
-    else:
-        first, second = 2.0 * values[-1] - values[-2], 3.0 * values[-1] - 2.0 * values[-2]
-    return np.append(times, [times[-1] + h, times[-1] + 2.0 * h]), np.vstack((values, first, second))
+    return (3.0 * values[-1] - 4.0 * values[-2] + values[-3]) / (2.0 * h)
 
 
 class LoggedReference(ReferenceSource):
@@ -97,9 +106,9 @@ class LoggedReference(ReferenceSource):
                 self._starts.append(start)
                 self._segments.append(_Segment(times[inside], q[inside], tip[inside]))
         self._initial_q = q[0].copy()
-        # a logged instant is evaluated at its own logged time, where the spline is its sample exactly
-        # (step * dt may differ from it in the last bit)
-        self._knot_time = dict(zip(steps.tolist(), times.tolist(), strict=True))
+        # a logged instant is its sample, bit for bit (the spline meets it only to rounding), with the
+        # spline's rates at its own logged time (step * dt may differ from it in the last bit)
+        self._knots = {int(step): (float(times[k]), q[k], tip[k]) for k, step in enumerate(steps)}
         self._cache: dict[int, JointReference] = {}
 
     @property
@@ -117,5 +126,11 @@ class LoggedReference(ReferenceSource):
             if len(cache) > 2:  # the loop asks for this step and the next one: keep those
                 cache.clear()
             n = max(0, bisect.bisect_right(self._starts, step) - 1)
-            cache[step] = self._segments[n].at(self._knot_time.get(step, step * self.dt))
+            knot = self._knots.get(step)
+            if knot is None:
+                cache[step] = self._segments[n].at(step * self.dt)
+            else:
+                t, q, tip = knot
+                rates = self._segments[n].at(t)
+                cache[step] = JointReference(q.copy(), rates.qd, rates.qdd, tip.copy())
         return cache[step]

@@ -33,8 +33,8 @@ How close the replay comes: at every logged instant its reference is the session
 arms differ by at most the sum of their tip errors (the tolerance,
 :mod:`telemanip.loop.replay_comparison`); between instants the reference is a spline, not the
 session's own, and the encoder's counts and the friction make a path of their own out of that
-difference: 0.10-0.15 mm of tip at most (RMS 0.01-0.03 mm, at most 1.8 encoder counts a joint) on
-generated 6-30 s sessions of drags on the realistic loop, 0.19 mm on a 21-s one with a roll, the
+difference: 0.07-0.14 mm of tip at most (RMS 0.01-0.03 mm, at most 2.1 encoder counts a joint) on
+generated 6-30 s sessions of drags on the realistic loop, 0.14 mm on a 21-s one with a roll, the
 circle and a reset, 0.004 mm on the ideal loop. A session whose whole reference the log holds (a
 spline through its samples already) replays to the last bit.
 """

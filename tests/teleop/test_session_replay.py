@@ -38,7 +38,7 @@ def check_reproduced(run) -> None:
     # The replay runs the session's law and plant on the session's reference, so its tip error is of
     # the session's size, and two arms each within the session's largest tip error of one desired tip
     # differ by at most twice it. On the realistic loop that error (0.4 mm here) is larger than what
-    # the spline between the 10 ms samples changes (0.09-0.15 mm measured), so this holds with room.
+    # the spline between the 10 ms samples changes (0.07-0.14 mm measured), so this holds with room.
     assert comparison.tip_difference_max_mm <= 2.0 * comparison.logged_tip_error_max_mm, comparison.format()
 
 
