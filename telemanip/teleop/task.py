@@ -5,6 +5,17 @@ the endoscope picture (within ``centre_tolerance`` of the image centre, as a fra
 of the half height) at a working distance (``distance_range`` from the camera) and
 holds it there for ``hold_time``. Leaving the condition restarts that target's hold.
 
+Three rules keep the score honest:
+
+* **no credit before the first move**: until the scope has moved ``first_move`` (the tip, or
+  the picture's centre at 50 mm, which a roll of angled optics swings) from where it was when
+  the task started, no target counts as centred. A target an earlier click had already centred
+  is not done 1 s after the start;
+* **assisted moves are counted**: a move the app made for the user (a click that aimed the
+  scope, :meth:`CameraNavigationTask.note_assisted_move`) is counted, and the score says so;
+* **a task left alone ends**: after ``idle_timeout`` idle without a break (the trainer metrics'
+  idle: slower than 1 mm/s, no hold) the task times out, its figures those of that moment.
+
 The score: the time per target (from the start, or from the previous target's
 completion, to this one's), the tip's path length, the largest RCM error, and how often
 the virtual fixture and the limits started acting. The app and ``telemanip task``
@@ -52,16 +63,31 @@ class TaskCriteria:
         centre_tolerance: largest distance from the image centre, fraction of the half height.
         distance_range: (nearest, farthest) distance from the camera to the target [m].
         hold_time: how long the condition must hold without a break [s].
+        first_move: how far the tip or the picture's centre at 50 mm must move from where they
+            were at the start before any target counts [m] (1 mm: 35 times the 0.029 mm the
+            realistic servo loop's tip wanders at rest in a minute, docs/task.md).
+        idle_timeout: idle time without a break that ends the task [s].
     """
 
     centre_tolerance: float = 0.10
     distance_range: tuple[float, float] = (0.040, 0.060)
     hold_time: float = 1.0
+    first_move: float = 0.001
+    idle_timeout: float = 60.0
 
     def __post_init__(self) -> None:
         low, high = self.distance_range
-        if not (0.0 < self.centre_tolerance <= 1.0 and 0.0 < low < high and self.hold_time > 0.0):
-            raise ConfigurationError(f"task criteria {self!r} need 0 < tolerance <= 1, 0 < near < far, hold > 0")
+        if not (
+            0.0 < self.centre_tolerance <= 1.0
+            and 0.0 < low < high
+            and self.hold_time > 0.0
+            and self.first_move > 0.0
+            and self.idle_timeout > 0.0
+        ):
+            raise ConfigurationError(
+                f"task criteria {self!r} need 0 < tolerance <= 1, 0 < near < far, hold > 0, first move > 0 "
+                "and idle timeout > 0"
+            )
 
 
 def place_targets(
@@ -114,9 +140,12 @@ class TaskScore:
         horizon_tilt_deg_mean: time mean of the picture's tilt from the cranial direction [deg].
         horizon_tilt_deg_max: its largest value [deg].
         idle_time_s: time with the tip slower than 1 mm/s while no target was held [s].
-        dimensionless_jerk: Hogan & Sternad's dimensionless jerk of the tip path (NaN if too short).
+        dimensionless_jerk: Hogan & Sternad's dimensionless jerk of the tip path's movement (NaN
+            without movement).
         score: 0-100, each metric judged by its threshold (:mod:`telemanip.teleop.trainer_metrics`).
         passed: per metric, whether it met its pass threshold.
+        timed_out: the task ended idle (see :class:`TaskCriteria`).
+        assisted_moves: moves the app made for the user (clicks that aimed the scope).
     """
 
     targets: int
@@ -134,6 +163,8 @@ class TaskScore:
     dimensionless_jerk: float = float("nan")
     score: float = 0.0
     passed: dict[str, bool] = field(default_factory=dict)
+    timed_out: bool = False
+    assisted_moves: int = 0
 
     @property
     def finished(self) -> bool:
@@ -162,12 +193,19 @@ class TaskScore:
         def mark(key: str) -> str:
             return "" if self.passed.get(key, True) else " \u2717"
 
-        jerk = f"{self.dimensionless_jerk:.3g}" if np.isfinite(self.dimensionless_jerk) else "-"
+        jerk = f"{self.dimensionless_jerk:.3g}" if np.isfinite(self.dimensionless_jerk) else "- (no movement)"
+        assisted = (
+            f"; assisted: {self.assisted_moves} click{'s' if self.assisted_moves != 1 else ''} aimed the scope "
+            "(not a trainer score)"
+            if self.assisted_moves
+            else ""
+        )
         return (
             f"score {self.score:.0f}/100; optimal view {100 * self.optimal_view_fraction:.0f} %"
             f"{mark('optimal_view_fraction')}; horizon tilt mean {self.horizon_tilt_deg_mean:.1f} deg"
             f"{mark('horizon_tilt_deg_mean')}, max {self.horizon_tilt_deg_max:.1f} deg{mark('horizon_tilt_deg_max')}; "
-            f"idle {self.idle_time_s:.1f} s{mark('idle_fraction')}; jerk {jerk}{mark('dimensionless_jerk')}"
+            f"idle {self.idle_time_s:.1f} s of {self.total_time_s:.1f} s{mark('idle_fraction')}; "
+            f"jerk {jerk}{mark('dimensionless_jerk')}{assisted}"
         )
 
 
@@ -200,11 +238,37 @@ class CameraNavigationTask:
         self._fixture_was = False
         self._limits_were = False
         self.metrics = TrainerMetrics()
+        #: the scope has moved since the start (no target counts before)
+        self.moved = False
+        self._start_pose: tuple[np.ndarray, np.ndarray] | None = None  # (tip, picture centre at 50 mm) [m]
+        #: the task ended idle (:attr:`TaskCriteria.idle_timeout`)
+        self.timed_out = False
+        #: moves the app made for the user (clicks that aimed the scope)
+        self.assisted_moves = 0
 
     @property
     def finished(self) -> bool:
         """Every target done."""
         return self.current >= len(self.targets)
+
+    @property
+    def ended(self) -> bool:
+        """Every target done, or timed out."""
+        return self.finished or self.timed_out
+
+    def note_assisted_move(self) -> None:
+        """The app moved the scope for the user (a click aimed it): counted, and said in the score."""
+        self.assisted_moves += 1
+
+    def _note_motion(self, tip: np.ndarray, camera_pose: np.ndarray) -> None:
+        """Whether the scope has moved ``first_move`` since the start (the tip, or the view's centre)."""
+        centre = self.camera.picture_centre(camera_pose, float(np.mean(self.criteria.distance_range)))
+        if self._start_pose is None:
+            self._start_pose = (tip.copy(), centre)
+            return
+        tip0, centre0 = self._start_pose
+        reach = max(float(np.linalg.norm(tip - tip0)), float(np.linalg.norm(centre - centre0)))
+        self.moved = reach >= self.criteria.first_move
 
     def is_centred(self, tip_pose: np.ndarray, target: TaskTarget) -> bool:
         """The target sits within the centre tolerance and the distance range of the camera."""
@@ -231,6 +295,8 @@ class CameraNavigationTask:
             fixture_acting: the virtual fixture moves the target now.
             limits_acting: a master, trocar or roll limit moves the target now.
         """
+        if self.timed_out:
+            return  # its figures stay those of the time-out
         if self._start is None:
             self._start = self._last_done = t
         tip = np.asarray(tip_pose, float)[:3, 3]
@@ -244,18 +310,24 @@ class CameraNavigationTask:
         self._fixture_was, self._limits_were = bool(fixture_acting), bool(limits_acting)
         if self.finished:
             return
-        centred = self.is_centred(tip_pose, self.targets[self.current])
+        camera_pose = self.camera.pose(tip_pose)
+        if not self.moved:
+            self._note_motion(tip, camera_pose)
+        # before the first move nothing is centred: a target centred beforehand is not the user's doing
+        centred = self.moved and self.is_centred(tip_pose, self.targets[self.current])
         if not centred:
             self._hold_start = None
         elif self._hold_start is None:
             self._hold_start = t
         # the metrics see this sample's state (held until the next sample), before a completion moves on
-        self.metrics.update(t, tip, self.camera.pose(tip_pose), centred, self._hold_start is not None)
+        self.metrics.update(t, tip, camera_pose, centred, self._hold_start is not None)
         if centred and t - self._hold_start >= self.criteria.hold_time - 1e-9:
             self.target_times.append(t - self._last_done)
             self._last_done = t
             self._hold_start = None
             self.current += 1
+        elif self.metrics.idle_run >= self.criteria.idle_timeout - 1e-9:
+            self.timed_out = True
 
     def score(self, jerk: bool = True) -> TaskScore:
         """The score so far.
@@ -292,4 +364,6 @@ class CameraNavigationTask:
             dimensionless_jerk=values["dimensionless_jerk"],
             score=score,
             passed=passed,
+            timed_out=self.timed_out,
+            assisted_moves=self.assisted_moves,
         )

@@ -11,11 +11,16 @@ scores, trainers of endoscope handling score how the picture was held and how th
   against the horizon), its time mean and its maximum [deg];
 * **idle time**: time with the tip slower than 1 mm/s while no target is being held [s];
 * **dimensionless jerk** of the tip path (Hogan & Sternad 2009):
-  ``DJ = (D^3 / v_peak^2) * integral |d^3 p/dt^3|^2 dt`` over the task's duration D, with
+  ``DJ = (D^3 / v_peak^2) * integral |d^3 p/dt^3|^2 dt`` over the movement's duration D, with
   v_peak the tip's peak speed. It does not depend on the path's size or speed; a single
   straight minimum-jerk movement gives 720 / 1.875^2 = 204.8, pauses and corrections raise it.
   The path is low-passed at :data:`JERK_CUTOFF_HZ` first: the arm's servo hunting (micrometres
-  at tens of hertz) would otherwise dominate a third derivative.
+  at tens of hertz) would otherwise dominate a third derivative. The measure is a movement's:
+  D runs from the movement's start to its end (:func:`movement_span`), so rest before the first
+  move and after the last is no part of it (arrests between moves are, as Hogan & Sternad
+  intend). A record without movement (the filtered speed never above :data:`MOVEMENT_SPEED`)
+  has none to measure: v_peak and the jerk integral both vanish, and the measure is undefined
+  (NaN), not the 1e12 that servo noise divided by a near-zero peak speed gave.
 
 :class:`TrainerMetrics` accumulates them sample by sample; :func:`trainer_score` judges each
 against its pass threshold (:data:`THRESHOLDS`, sources in docs/task.md) and gives 0-100.
@@ -39,6 +44,11 @@ JERK_CUTOFF_HZ = 8.0
 #: Rate the tip path is resampled at before filtering and differentiating [Hz].
 JERK_RATE_HZ = 100.0
 
+#: Filtered tip speed above which the scope counts as moving, for the jerk's movement span [m/s]:
+#: the idle speed. At rest the realistic servo loop's filtered tip speed stays below 0.44 mm/s
+#: (its median 0.005 mm/s; 61 s measured at home, docs/task.md).
+MOVEMENT_SPEED = IDLE_SPEED
+
 
 def horizon_tilt_deg(camera_pose: np.ndarray, cranial: np.ndarray = CRANIAL) -> float:
     """Angle between the picture's up direction and the cranial direction, in the image plane [deg].
@@ -59,8 +69,34 @@ def horizon_tilt_deg(camera_pose: np.ndarray, cranial: np.ndarray = CRANIAL) -> 
     return float(np.degrees(np.arctan2(abs(x), -y)))  # up in the picture is -y
 
 
+def movement_span(speed: np.ndarray, threshold: float = MOVEMENT_SPEED) -> tuple[int, int] | None:
+    """Where a movement starts and ends in a speed profile, or None if it never moves.
+
+    The movement runs from the speed minimum before its first sample above ``threshold`` to the
+    minimum after its last one: a threshold alone would cut off the slow start and end of a smooth
+    movement (the first and last 5 % of a minimum-jerk move of 25 mm/s peak lie below 1 mm/s),
+    and the measure's D^3 would shrink by a quarter.
+
+    Args:
+        speed: (n,) speed between consecutive samples [m/s].
+        threshold: speed above which it moves [m/s].
+
+    Returns:
+        (first, last) indices into ``speed``, inclusive.
+    """
+    moving = np.flatnonzero(speed > threshold)
+    if len(moving) == 0:
+        return None
+    first, last = int(moving[0]), int(moving[-1])
+    while first > 0 and speed[first - 1] < speed[first]:
+        first -= 1
+    while last < len(speed) - 1 and speed[last + 1] < speed[last]:
+        last += 1
+    return first, last
+
+
 def dimensionless_jerk(t: np.ndarray, p: np.ndarray, cutoff_hz: float | None = JERK_CUTOFF_HZ) -> float:
-    """Hogan & Sternad's dimensionless jerk of a sampled path, ``(D^3 / v_peak^2) * int |p'''|^2 dt``.
+    """Hogan & Sternad's dimensionless jerk of a sampled path's movement, ``(D^3 / v_peak^2) * int |p'''|^2 dt``.
 
     Args:
         t: (n,) increasing sample times [s].
@@ -68,7 +104,8 @@ def dimensionless_jerk(t: np.ndarray, p: np.ndarray, cutoff_hz: float | None = J
         cutoff_hz: low-pass cutoff applied first [Hz], None for none.
 
     Returns:
-        The dimensionless jerk (NaN with fewer than 8 samples or no motion).
+        The dimensionless jerk over the movement's span (:func:`movement_span`), D its duration;
+        NaN with fewer than 8 samples or no movement.
     """
     t, p = np.asarray(t, float), np.asarray(p, float)
     if len(t) < 8 or t[-1] <= t[0]:
@@ -81,13 +118,17 @@ def dimensionless_jerk(t: np.ndarray, p: np.ndarray, cutoff_hz: float | None = J
     path = np.vstack([np.repeat(path[:1], pad, 0), path, np.repeat(path[-1:], pad, 0)])
     if cutoff_hz is not None:
         path = sosfiltfilt(butter(4, cutoff_hz, fs=JERK_RATE_HZ, output="sos"), path, axis=0)
-    v_peak = float(np.linalg.norm(np.diff(path, axis=0), axis=1).max()) / dt
-    if v_peak <= 0.0:
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1) / dt  # speed[k]: from sample k to k + 1
+    span = movement_span(speed)
+    if span is None:
         return float("nan")
-    # the central third difference (second order): (p[k+2] - 2 p[k+1] + 2 p[k-1] - p[k-2]) / (2 dt^3)
-    jerk = (path[4:] - 2.0 * path[3:-1] + 2.0 * path[1:-3] - path[:-4]) / (2.0 * dt**3)
-    duration = grid[-1] - grid[0]
-    return float(duration**3 / v_peak**2 * np.sum(jerk**2) * dt)
+    first, last = span  # the movement spans samples first .. last + 1
+    # the central third difference (second order) at sample k: (p[k+2] - 2 p[k+1] + 2 p[k-1] - p[k-2]) / (2 dt^3)
+    jerk = (path[4:] - 2.0 * path[3:-1] + 2.0 * path[1:-3] - path[:-4]) / (2.0 * dt**3)  # jerk[i]: sample i + 2
+    inside = jerk[max(first - 2, 0) : max(last - 1, 0) + 1]
+    duration = (last + 1 - first) * dt
+    v_peak = float(speed[first : last + 1].max())
+    return float(duration**3 / v_peak**2 * np.sum(inside**2) * dt)
 
 
 class TrainerMetrics:
@@ -102,6 +143,8 @@ class TrainerMetrics:
         self.duration = 0.0
         self.optimal_time = 0.0
         self.idle_time = 0.0
+        #: time idle without a break, up to the last sample [s]
+        self.idle_run = 0.0
         self._tilt_integral = 0.0
         self._tilt_time = 0.0
         self.tilt_max = 0.0
@@ -128,7 +171,9 @@ class TrainerMetrics:
                 self.duration += dt
                 self.optimal_time += dt * optimal0
                 speed = float(np.linalg.norm(tip - tip0)) / dt
-                self.idle_time += dt * (speed < IDLE_SPEED and not holding)
+                idle = speed < IDLE_SPEED and not holding
+                self.idle_time += dt * idle
+                self.idle_run = self.idle_run + dt if idle else 0.0
                 if np.isfinite(tilt0):
                     self._tilt_integral += dt * tilt0
                     self._tilt_time += dt

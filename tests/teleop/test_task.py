@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from telemanip.cli import main
+from telemanip.errors import ConfigurationError
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskTarget
 
@@ -107,3 +108,83 @@ def test_cli_scores_a_scripted_path_through_the_live_pipeline(tmp_path, capsys):
     assert 0.0 < score["optimal_view_fraction"] < 1.0  # two targets centred and held, the transits not
     assert "targets 2/5" in capsys.readouterr().out
     assert main(["task", "--path", str(tmp_path / "missing.csv")]) == 2
+
+
+def test_a_target_centred_when_the_task_starts_counts_only_after_the_scope_has_moved():
+    # the scope already centres target 1 at 50 mm (an earlier click did it) and rests there 3 s;
+    # at 3 s it inserts 2 mm (48 mm away: still centred), a move past the 1 mm first-move rule
+    task = CameraNavigationTask(TARGETS, EndoscopeCamera(0.0), TaskCriteria())
+    for k in range(501):
+        t = k / 100
+        task.update(t, B if k < 300 else looking_down(0.0, 0.0, 0.102), 0.0)
+    score = task.score()
+    # the hold starts at the move (3.00 s), not at the start: done 1 s later, 4.00 s after the start
+    assert score.completed == 1
+    assert score.target_times_s == pytest.approx([4.0], abs=1e-12)
+    # nor was the view optimal before the move: samples 300-400 centred, each counting until the next
+    assert score.optimal_view_fraction == pytest.approx(1.01 / 5.0, abs=1e-9)
+
+
+def test_a_roll_of_angled_optics_is_a_move():
+    # 30 deg optics: a roll about the shaft swings the view without moving the tip
+    angled = CameraNavigationTask(TARGETS, EndoscopeCamera(30.0))
+    tilted = B.copy()
+    c, s = np.cos(np.radians(-30.0)), np.sin(np.radians(-30.0))
+    tilted[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # centres target 1
+    rolled = B.copy()
+    rolled[:3, :3] = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])  # 180 deg about the shaft
+    angled.update(0.0, rolled, 0.0)
+    assert not angled.moved
+    angled.update(0.01, tilted, 0.0)  # the view's centre at 50 mm swung by 2 x 50 sin 30 = 50 mm
+    assert angled.moved
+
+
+def test_a_task_left_alone_times_out_after_the_idle_limit():
+    # resting off target 1 (A: 0.57 of the half height off the centre) from the start
+    task = CameraNavigationTask(TARGETS, EndoscopeCamera(0.0), TaskCriteria())
+    for k in range(7001):
+        task.update(k / 100, A, 0.0)
+    score = task.score()
+    # idle without a break for 60 s: the task ends there, and its figures are those of 60 s
+    assert task.timed_out and not score.finished and score.timed_out
+    assert score.total_time_s == pytest.approx(60.0, abs=1e-9)
+    assert score.idle_time_s == pytest.approx(60.0, abs=1e-9)
+    assert np.isnan(score.dimensionless_jerk)  # no movement: none to measure
+    assert "idle 60.0 s of 60.0 s" in score.format_trainer() and "no movement" in score.format_trainer()
+    assert score.to_dict()["timed_out"] and score.to_dict()["dimensionless_jerk"] is None
+
+
+def test_a_click_that_aimed_the_scope_is_counted_as_an_assisted_move():
+    task = CameraNavigationTask(TARGETS, EndoscopeCamera(0.0))
+    task.update(0.0, A, 0.0)
+    assert task.score().assisted_moves == 0 and "assisted" not in task.score().format_trainer()
+    task.note_assisted_move()
+    task.note_assisted_move()
+    score = task.score()
+    assert score.assisted_moves == 2 and score.to_dict()["assisted_moves"] == 2
+    assert "assisted: 2 clicks aimed the scope" in score.format_trainer()
+
+
+def test_the_first_move_and_the_idle_limit_are_checked():
+    with pytest.raises(ConfigurationError):
+        TaskCriteria(first_move=0.0)
+    with pytest.raises(ConfigurationError):
+        TaskCriteria(idle_timeout=-1.0)
+
+
+def test_a_scope_left_alone_on_the_realistic_servo_loop_times_out_with_no_jerk(tmp_path):
+    from telemanip.teleop.patient import score_path
+
+    # the master resting at home through the live pipeline (afsmc_ctc, realistic servo loop): the
+    # servo's residual motion is all that moves; a 5 s idle limit instead of 60 s keeps the run short
+    path = tmp_path / "rest.csv"
+    path.write_text("t,x,y,z\n0,0,0,0.1\n10,0,0,0.1\n")
+    score = score_path(str(path), "afsmc_ctc", criteria=TaskCriteria(idle_timeout=5.0))
+    # idle from the first sample to the limit (the tip slower than 1 mm/s throughout: its raw speed at
+    # 100 Hz stays under 0.9 mm/s at rest, docs/task.md), and the task ended there
+    assert score.timed_out and score.completed == 0
+    assert score.total_time_s == pytest.approx(5.0, abs=0.011) and score.idle_time_s == pytest.approx(5.0, abs=0.011)
+    # no movement, so no dimensionless jerk (it read 2.4e10 after 61 s, the servo's noise over a
+    # near-zero peak speed); and JSON null, not a figure
+    assert np.isnan(score.dimensionless_jerk) and score.to_dict()["dimensionless_jerk"] is None
+    assert not score.passed["dimensionless_jerk"] and "no movement" in score.format_trainer()
