@@ -237,7 +237,7 @@ THRESHOLDS = (
     Threshold("horizon_tilt_deg_mean", 10.0, False, 45.0),
     Threshold("horizon_tilt_deg_max", 30.0, False, 90.0),
     Threshold("idle_fraction", 0.25, False, 1.0),
-    Threshold("dimensionless_jerk", 5e7, False, 5e9),
+    Threshold("dimensionless_jerk", 1.3e7, False, 1.3e9),  # twice the scripted smooth visit (docs/task.md)
 )
 
 
