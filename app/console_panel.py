@@ -25,6 +25,8 @@ from telemanip_app.number_field import NumberField
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS
 from telemanip_app.session_log_download import HINT as SESSION_LOG_HINT
 from telemanip_app.session_log_download import LABEL as SESSION_LOG_LABEL
+from telemanip_app.trainer_mode import HINT as TRAINER_HINT
+from telemanip_app.trainer_mode import LABEL as TRAINER_LABEL
 
 
 class PanelCallbacks(Protocol):
@@ -260,6 +262,7 @@ class ConsolePanel:
                 "task",
                 gui.add_button("Start task", hint="camera navigation: bring each numbered target to the centre"),
             )
+            self._input("trainer", gui.add_checkbox(TRAINER_LABEL, values["trainer"], hint=TRAINER_HINT))
             self.task_text = gui.add_markdown(task_text)
 
     # --- wiring -----------------------------------------------------------------------------

@@ -16,7 +16,9 @@ limits all act on it, and the orange ball in the room moves with it:
 * **shift-drag** up / down: insert / withdraw along the view, at the same scale;
 * **ctrl-drag** (cmd on a Mac) around the picture's centre: roll the scope so the picture turns with the pointer.
 
-Only the control holder's gestures move anything: a watcher's are refused, and told so.
+Only the control holder's gestures move anything: a watcher's are refused, and told so. In
+trainer mode (:mod:`telemanip_app.trainer_mode`) a click is refused too, with the reason; while the
+camera task runs, each click that aimed the scope is counted in its score as an assisted move.
 """
 
 import threading
@@ -26,6 +28,7 @@ import numpy as np
 
 from telemanip.model import EndoscopeCamera
 from telemanip.teleop import MasterLimits, aim_at, pick_tissue
+from telemanip_app.trainer_mode import click_refusal
 
 #: The viewing distance a drag's pointer travel is measured at [m] (the middle of the task's range).
 DRAG_DISTANCE = 0.05
@@ -118,6 +121,10 @@ class PictureSteering:
         app = self.app
         if not self._steerable(event.client_id, "steer the scope"):
             return
+        refusal = click_refusal(app.values)
+        if refusal is not None:
+            app._tell(event.client_id, "Trainer mode", refusal)
+            return
         session = app.session
         trocar = session.trocar
         rotation = trocar.pose[:3, :3]
@@ -154,6 +161,7 @@ class PictureSteering:
         self._move_handle_by(event.client_id, rotation @ (aim.tip - np.asarray(state.master_target, float)) / scale)
         if camera_frame:
             session.set_camera_frame(self._optics(event.client_id))
+        app.task.note_assisted_move()  # the task's score says a click did this
         app._log(
             "info",
             "aim",

@@ -120,6 +120,7 @@ WHAT = {
     "fixture": "switch the virtual fixture",
     "margin": "change the fixture margin",
     "task": "start the task",
+    "trainer": "switch the trainer mode",
     **{f"{d}_{k}": "change the telesurgery link" for d in "md" for k in LINK_KEYS},
     **{key: "change the plant" for key in PLANT_KEYS},
 }
@@ -188,6 +189,7 @@ class TelemanipApp:
             "camera_frame": False,
             "fixture": True,
             "margin": 5.0,
+            "trainer": False,  # telemanip_app.trainer_mode
             **{f"{d}_{k}": 0.0 for d in "md" for k in LINK_KEYS},
         }
         #: gains set per law [their units]; defaults for the others
@@ -310,6 +312,7 @@ class TelemanipApp:
             )
             with self._panels_lock:
                 self.panels[client.client_id] = panel
+            panel.buttons["task"].label = self.task.button_label  # after it is listed: a start meanwhile relabels it
         self._refresh_control()
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
@@ -628,7 +631,7 @@ class TelemanipApp:
             self.task.start()
             self._log("info", "task", "camera-navigation task started")
             for other in list(self.panels.values()):
-                other.buttons["task"].label = "Restart task"
+                other.buttons["task"].label = self.task.button_label
         elif key == "session_log":
             # a long session takes seconds to write (measured 2.1-2.3 s per 100 s of session): say so at once
             writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
