@@ -7,8 +7,9 @@
 * The scope carries a spot light at its tip, pointing along the view, with quadratic
   decay: the picture is bright in the centre and falls off with distance, as in
   laparoscopy. It moves with the tip every frame (:meth:`AnatomyView.follow_scope`).
-* The task's numbered targets are small spheres with labels: yellow pending, cyan the
-  current one, grey done.
+* The task's numbered targets are small spheres: yellow pending, cyan the current one, grey
+  done. Their numbers stand in a row of callouts under them (:mod:`telemanip_app.target_labels`:
+  at each target, as they were, they overlapped at the default room camera).
 * :meth:`AnatomyView.look_through_scope` puts a client's camera at the tip with the
   scope's optics (0 or 30 deg), its field of view and 4-250 mm clipping;
   :meth:`AnatomyView.leave_scope` gives the client its room camera back. Each client has
@@ -27,6 +28,7 @@ import viser
 
 from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
 from telemanip.teleop import Patient
+from telemanip_app.target_labels import TargetLabels
 
 #: Target sphere colours: pending, current, done (RGB 0-255).
 TARGET_PENDING, TARGET_CURRENT, TARGET_DONE = (250, 210, 40), (40, 200, 255), (150, 150, 150)
@@ -76,8 +78,9 @@ class AnatomyView:
             sphere = scene.add_icosphere(
                 f"/patient/targets/{target.number}", radius=0.003, color=TARGET_PENDING, position=tuple(target.position)
             )
-            scene.add_label(f"/patient/targets/{target.number}/label", str(target.number), position=(0.0, 0.0, -0.006))
             self.target_spheres.append(sphere)
+        world = np.array([trocar.pose[:3, :3] @ t.position + trocar.pose[:3, 3] for t in patient.targets])
+        self.target_labels = TargetLabels(scene, world, [t.number for t in patient.targets], trocar.origin)
         self._room_cameras: dict[int, tuple] = {}
         self._shown_progress = -1
         self._progress_lock = threading.Lock()

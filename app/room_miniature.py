@@ -2,8 +2,10 @@
 
 A live miniature, not a second render: the arm's links (their frames' origins joined, then the
 scope to its tip), the trocar point, the patient's outline on the table and the master handle,
-seen from the room camera's side and projected orthographically onto a dark card in the
-picture's lower left corner. It is a client-scoped line
+seen from the room camera's side and projected orthographically onto a dark card in a corner of
+the picture, the lower left unless that would hide a task target (:func:`choose_corner`: the
+card covers 15 % of the round picture, and with target 2 centred it sat on the done target 1).
+It is a client-scoped line
 set under the page's scope-view frame (:mod:`telemanip_app.scope_overlay`), just in front of
 the field stop, so the page draws it in
 the very frame it draws the scope's picture in: it updates as often as the picture does, and
@@ -31,12 +33,57 @@ CARD_CENTRE = (-0.42, 0.64)
 #: Card aspect (width over height).
 CARD_ASPECT = 1.6
 
+#: The corners the card may sit in, by preference: its centre there, in half heights (x right, y down).
+CORNERS = {
+    "lower left": CARD_CENTRE,
+    "lower right": (-CARD_CENTRE[0], CARD_CENTRE[1]),
+    "upper left": (CARD_CENTRE[0], -CARD_CENTRE[1]),
+    "upper right": (-CARD_CENTRE[0], -CARD_CENTRE[1]),
+}
+
 #: Half the room span the card shows [m] (the arm's reach and the table around the trocar).
 ROOM_HALF_SPAN = 0.75
 
 #: Colours: card, arm, scope, patient, handle (RGB 0-255).
 CARD_COLOR, ARM_COLOR, SCOPE_COLOR = (40, 44, 52), (225, 225, 230), (60, 190, 90)
 PATIENT_COLOR, HANDLE_COLOR = (226, 180, 160), (255, 120, 0)
+
+
+def card_covers(corner: str, points: np.ndarray, margins: np.ndarray | float = 0.0) -> np.ndarray:
+    """Which picture points the card in ``corner`` covers.
+
+    Args:
+        corner: a key of :data:`CORNERS`.
+        points: (n, 2) picture points, in half heights from the centre (x right, y down).
+        margins: how far around each point must stay clear too (a target's drawn radius) [half heights].
+
+    Returns:
+        (n,) bool.
+    """
+    cx, cy = CORNERS[corner]
+    half_w, half_h = CARD_ASPECT * CARD_HALF_HEIGHT, CARD_HALF_HEIGHT
+    points = np.atleast_2d(np.asarray(points, float)).reshape(-1, 2)
+    margins = np.broadcast_to(np.asarray(margins, float), (len(points),))
+    return (np.abs(points[:, 0] - cx) < half_w + margins) & (np.abs(points[:, 1] - cy) < half_h + margins)
+
+
+def choose_corner(points: np.ndarray, weights: np.ndarray, margins: np.ndarray | float, present: str) -> str:
+    """The corner whose card hides the least of what the picture shows.
+
+    Each covered point costs its weight (the app weighs the current target most, then the done ones,
+    then the pending ones). The card stays where it is unless another corner costs less, so it does
+    not hop between equals; among equals it takes the first of :data:`CORNERS`.
+
+    Args:
+        points: (n, 2) picture points in half heights (x right, y down).
+        weights: (n,) their weights.
+        margins: clearance around each point [half heights].
+        present: the card's corner now.
+    """
+    weights = np.asarray(weights, float)
+    costs = {corner: float(weights[card_covers(corner, points, margins)].sum()) for corner in CORNERS}
+    best = min(costs.values())
+    return present if costs[present] <= best else next(c for c in CORNERS if costs[c] == best)
 
 
 def room_axes(trocar: Trocar) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +133,10 @@ class RoomMiniature:
         self.scene = scene
         self.name = f"{parent}/room_inset"
         self.half_height = CARD_DEPTH * np.tan(0.5 * np.radians(field_of_view_deg))
+        # everything below is drawn for the lower left corner; this frame shifts it to another
+        self.frame = scene.add_frame(self.name, show_axes=False)
+        #: the corner the card is in (a key of CORNERS)
+        self.corner = "lower left"
         self.centre, self.axes = room_axes(trocar)
         cx, cy = CARD_CENTRE[0] * self.half_height, CARD_CENTRE[1] * self.half_height
         hw, hh = CARD_ASPECT * CARD_HALF_HEIGHT * self.half_height, CARD_HALF_HEIGHT * self.half_height
@@ -117,6 +168,14 @@ class RoomMiniature:
         )
         self.arm = None
         self.handle = None
+
+    def place(self, corner: str) -> None:
+        """Move the card (and all on it) to ``corner`` (a key of :data:`CORNERS`)."""
+        if corner == self.corner:
+            return
+        cx, cy = CORNERS[corner]
+        self.frame.position = ((cx - CARD_CENTRE[0]) * self.half_height, (cy - CARD_CENTRE[1]) * self.half_height, 0.0)
+        self.corner = corner
 
     def update(self, link_origins: np.ndarray, tip: np.ndarray, handle: np.ndarray) -> None:
         """Redraw the arm (its links' origins, world [m], base first), the scope to ``tip`` and the handle."""

@@ -11,7 +11,11 @@ page only), so the other pages keep their room:
 * **no room aids**: the master handle, its line to the tip, the commanded tip and the trail
   are hidden in this page (they would float across the picture);
 * **the room as a picture-in-picture**: a live miniature of the arm, the patient and the handle
-  in the picture's lower left corner (:mod:`telemanip_app.room_miniature`);
+  in a corner of the picture, the lower left unless a task target would hide under it
+  (:mod:`telemanip_app.room_miniature`);
+* **the task's targets**: their numbers, and an arrow at the field stop's edge towards the
+  current one when the picture does not show it (:mod:`telemanip_app.scope_targets`); the room's
+  callouts of the targets are hidden (their leader lines would cross the picture);
 * **steering backdrop**: a square beyond the far clip, behind everything the picture shows.
   A drag on it (or on the mask) is the page's drag of the picture
   (:class:`telemanip_app.picture_steering.PictureSteering`): it intercepts the gesture, so the
@@ -23,12 +27,17 @@ page only), so the other pages keep their room:
 """
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
 
 from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
-from telemanip_app.room_miniature import RoomMiniature
+from telemanip_app.room_miniature import RoomMiniature, choose_corner
+from telemanip_app.scope_targets import ARROW_LENGTH, ScopeTargets, picture_points
+
+if TYPE_CHECKING:
+    from telemanip_app.task_panel import TaskProgress
 
 #: Distance of the field stop in front of the camera [m] (just beyond the 4 mm near clip).
 STOP_DEPTH = 0.0042
@@ -46,8 +55,12 @@ BACKDROP_HALF_SIZE = 3.5 * BACKDROP_DEPTH * np.tan(np.radians(35.0))
 SCOPE_AMBIENT = 0.08
 
 #: The room's aids that would float inside the picture (the handle and its line to the tip, the
-#: commanded tip, the tip's trail): hidden for this page by hidden client-scoped namesakes.
-ROOM_AIDS = ("/master_handle", "/master_ball", "/master_link", "/tip_command", "/tip_trail")
+#: commanded tip, the tip's trail, the targets' callouts): hidden for this page by hidden client-scoped namesakes.
+ROOM_AIDS = ("/master_handle", "/master_ball", "/master_link", "/tip_command", "/tip_trail", "/target_labels")
+
+#: What the inset costs where it hides something: the current target (or the arrow to it), a done
+#: target, a pending one. The inset goes to the corner that hides the least.
+HIDE_COST = {"current": 100.0, "pointer": 50.0, "done": 10.0, "pending": 1.0}
 
 #: Gestures the mask and the backdrop listen to: (button, modifier); what they do is PictureSteering's.
 GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"))
@@ -119,15 +132,54 @@ class ScopeOverlay:
             for button, modifier in GESTURES:
                 node.on_drag(button, modifier=modifier)(on_drag)
         self.miniature = RoomMiniature(scene, "/scope_view", trocar, field_of_view_deg)
+        self.targets = ScopeTargets(scene, "/scope_view", field_of_view_deg)
+        self.field_of_view_deg = float(field_of_view_deg)
+        self._out_of_tissue = -np.asarray(trocar.pose, float)[:3, 2]  # world: from the tissue towards the trocar
 
-    def follow(self, camera_pose: np.ndarray) -> None:
-        """Put the mask and the backdrop in front of the camera (4x4 world pose, OpenCV axes)."""
+    def follow(self, camera_pose: np.ndarray, progress: "TaskProgress | None" = None) -> None:
+        """Put the mask and the backdrop in front of the camera (4x4 world pose, OpenCV axes).
+
+        With the task's ``progress``, also the targets' numbers, the arrow to the current target
+        and the inset's corner.
+        """
         self.frame.wxyz = tuple(quaternion_wxyz(camera_pose[:3, :3]))
         self.frame.position = tuple(camera_pose[:3, 3])
+        if progress is None:
+            return
+        self.targets.show_numbers(progress.positions, progress.numbers, self._out_of_tissue)
+        current = progress.current
+        self.targets.point_to(
+            camera_pose,
+            None if current is None else progress.positions[current],
+            None if current is None else progress.numbers[current],
+        )
+        self.miniature.place(self.inset_corner(camera_pose, progress))
+
+    def inset_corner(self, camera_pose: np.ndarray, progress: "TaskProgress") -> str:
+        """The inset's corner that hides the least of the targets the picture shows (and of the arrow)."""
+        seen = picture_points(camera_pose, progress.positions, self.field_of_view_deg)
+        states = [
+            "current" if k == progress.current else "done" if k < progress.done else "pending"
+            for k in range(len(progress.positions))
+        ]
+        points, weights, margins = [], [], []
+        for k in np.flatnonzero(seen.shown):
+            points.append(seen.xy[k])
+            weights.append(HIDE_COST[states[k]])
+            margins.append(seen.radius[k])
+        arrow = self.targets.pointer_xy()
+        if arrow is not None:
+            points.append(arrow)
+            weights.append(HIDE_COST["pointer"])
+            margins.append(0.5 * ARROW_LENGTH)
+        if not points:
+            return self.miniature.corner
+        return choose_corner(np.array(points), np.array(weights), np.array(margins), self.miniature.corner)
 
     def remove(self) -> None:
-        """Give the page its room back: lights on, the mask and the backdrop gone."""
+        """Give the page its room back: lights on, the mask, the backdrop and the targets' marks gone."""
         scene = self.client.scene
+        self.targets.remove()
         self.frame.remove()
         self.ambient.remove()
         for node in self.hidden:

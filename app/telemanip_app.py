@@ -494,7 +494,7 @@ class TelemanipApp:
             self._safely_async("steer the scope", self.steering.on_drag),
             self.session.trocar,
         )
-        overlay.follow(self.anatomy.camera_pose(tip_pose, optics))
+        overlay.follow(self.anatomy.camera_pose(tip_pose, optics), self.task.progress())
         q = self.session.latest.snapshot.q
         overlay.miniature.update(self._link_origins(q), tip_pose[:3, 3], np.array(self.scene.handle.position, float))
         on_click = self._safely("steer the scope", self.steering.on_click)
@@ -800,7 +800,8 @@ class TelemanipApp:
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
             # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
-            optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())))
+            progress = self.task.progress()  # a target done at rest redraws the scope view's marks
+            optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())), progress.key)
             moved = self._scope_drawn is None or optics_key != self._scope_drawn[1]
             moved = moved or np.abs(tip_pose - self._scope_drawn[0]).max() >= SCOPE_DEADBAND
             if moved:
@@ -815,7 +816,7 @@ class TelemanipApp:
                             self.anatomy.look_through_scope(client, tip_pose, optics)
                             entry = self._overlays.get(client_id)
                             if entry is not None:
-                                entry[0].follow(self.anatomy.camera_pose(tip_pose, optics))
+                                entry[0].follow(self.anatomy.camera_pose(tip_pose, optics), progress)
                                 if origins is None:
                                     origins = self._link_origins(snap.q)
                                 entry[0].miniature.update(
