@@ -4,7 +4,7 @@ A live miniature, not a second render: the arm's links (their frames' origins jo
 scope to its tip), the trocar point, the patient's outline on the table and the master handle,
 seen from the room camera's side and projected orthographically onto a dark card in a corner of
 the picture, the lower left unless that would hide a task target (:func:`choose_corner`: the
-card covers 15 % of the round picture, and with target 2 centred it sat on the done target 1).
+card covers 13 % of the round picture, and with target 2 centred it sat on the done target 1).
 It is a client-scoped line
 set under the page's scope-view frame (:mod:`telemanip_app.scope_overlay`), just in front of
 the field stop, so the page draws it in
