@@ -124,6 +124,7 @@ WHAT = {
     "fixture": "switch the virtual fixture",
     "margin": "change the fixture margin",
     "task": "start the task",
+    "trainer": "switch the trainer mode",
     **{f"{d}_{k}": "change the telesurgery link" for d in "md" for k in LINK_KEYS},
     **{key: "change the plant" for key in PLANT_KEYS},
 }
@@ -193,6 +194,7 @@ class TelemanipApp:
             "camera_frame": False,
             "fixture": True,
             "margin": 5.0,
+            "trainer": False,  # telemanip_app.trainer_mode
             **{f"{d}_{k}": 0.0 for d in "md" for k in LINK_KEYS},
         }
         #: gains set per law [their units]; defaults for the others
@@ -317,6 +319,7 @@ class TelemanipApp:
             )
             with self._panels_lock:
                 self.panels[client.client_id] = panel
+            panel.buttons["task"].label = self.task.button_label  # after it is listed: a start meanwhile relabels it
         self._refresh_control()
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
@@ -499,7 +502,7 @@ class TelemanipApp:
             self._safely_async("steer the scope", self.steering.on_drag),
             self.session.trocar,
         )
-        overlay.follow(self.anatomy.camera_pose(tip_pose, optics))
+        overlay.follow(self.anatomy.camera_pose(tip_pose, optics), self.task.progress())
         q = self.session.latest.snapshot.q
         overlay.miniature.update(self._link_origins(q), tip_pose[:3, 3], np.array(self.scene.handle.position, float))
         on_click = self._safely("steer the scope", self.steering.on_click)
@@ -637,7 +640,7 @@ class TelemanipApp:
             self.task.start()
             self._log("info", "task", "camera-navigation task started")
             for other in list(self.panels.values()):
-                other.buttons["task"].label = "Restart task"
+                other.buttons["task"].label = self.task.button_label
         elif key == "session_log":
             # a long session takes seconds to write (0.4 s of CPU a minute of session here): say so at once
             writing = panel.client.add_notification("Session log", "writing the session as MCAP...", loading=True)
@@ -813,7 +816,8 @@ class TelemanipApp:
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
             # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
-            optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())))
+            progress = self.task.progress()  # a target done at rest redraws the scope view's marks
+            optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())), progress.key)
             moved = self._scope_drawn is None or optics_key != self._scope_drawn[1]
             moved = moved or np.abs(tip_pose - self._scope_drawn[0]).max() >= SCOPE_DEADBAND
             if moved:
@@ -828,7 +832,7 @@ class TelemanipApp:
                             self.anatomy.look_through_scope(client, tip_pose, optics)
                             entry = self._overlays.get(client_id)
                             if entry is not None:
-                                entry[0].follow(self.anatomy.camera_pose(tip_pose, optics))
+                                entry[0].follow(self.anatomy.camera_pose(tip_pose, optics), progress)
                                 if origins is None:
                                     origins = self._link_origins(snap.q)
                                 entry[0].miniature.update(
