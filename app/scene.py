@@ -22,12 +22,12 @@ TRAIL_COLOR = np.array([80, 200, 255], float)
 BACKGROUND = np.array([245, 245, 245], float)
 
 #: The master handle's ball: its colour, its colour while the clutch is on, its radius [m].
-HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.025
+HANDLE_COLOR, HANDLE_CLUTCHED_COLOR, HANDLE_RADIUS = (255, 120, 0), (150, 150, 150), 0.035
 LINK_COLOR = (255, 120, 0)
 
 #: The ball's label and where it hangs from the ball's centre [m] (above it, clear of the ball).
 HANDLE_LABEL = "master handle"
-LABEL_OFFSET = (0.0, 0.0, 0.06)
+LABEL_OFFSET = (0.0, 0.0, 0.07)
 
 
 def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:

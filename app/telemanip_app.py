@@ -51,6 +51,7 @@ from telemanip_app.scene import ArmScene
 from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.session_log_download import send_session_log, size_text
 from telemanip_app.software_webgl_notice import close_software_webgl_notice
+from telemanip_app.target_labels import ROOM_CAMERA
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 from telemanip_app.typed_text_flush import install_typed_text_flush
@@ -306,7 +307,7 @@ class TelemanipApp:
         install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
         close_software_webgl_notice(client)
         trocar = self.session.trocar.origin
-        client.camera.position = (trocar[0] - 0.75, trocar[1] - 0.9, trocar[2] + 0.55)
+        client.camera.position = tuple(trocar + ROOM_CAMERA.offset)  # the camera the targets' callouts are laid for
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
         with self._values_lock:  # a law switch meanwhile would miss this panel's gain fields
             panel = ConsolePanel(
