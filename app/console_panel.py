@@ -123,7 +123,8 @@ class ConsolePanel:
         self.editable: bool | None = None  # set by the first set_control
 
         # --- control strip --------------------------------------------------------------
-        self.control_status = gui.add_markdown("", order=0.0)
+        # one line, whoever holds control: a two-line text moved everything below by a line (19 px)
+        self.control_status = gui.add_html(fixed_box("&nbsp;", 1), order=0.0)
         self.token = gui.add_text("Token", "", hint="printed by telemanip serve", order=0.1, visible=token_required)
         self.take = gui.add_button("Take control", color="green", order=0.2)
         self.release = gui.add_button("Release control", visible=False, order=0.3)
@@ -382,10 +383,10 @@ class ConsolePanel:
         elif holder is None:
             text = "**Control is free.** Take it to move the arm."
         elif mine:
-            text = "**You hold control.** Only you can move the arm or change a setting."
+            text = "**You hold control**: only you move the arm."
         else:
-            text = f"Client {holder} holds control; **you are watching** (the panel is read-only)."
-        self.control_status.content = text
+            text = f"Client {holder} holds control; **you are watching**."
+        self.control_status.content = fixed_box(inline_markdown(text), 1)
         self.take.visible = holder is None and not engine_note
         self.release.visible = mine
         self.set_editable(mine)
