@@ -68,7 +68,7 @@ HINTS = {
     "holder": "**New here?** Drag an arrow of the **orange ball**: the endoscope tip follows through the trocar. "
     "Drag empty space to turn the camera.",
     "watcher": "**Watching**: another page moves the arm. Drag empty space to turn your camera; *Take control* "
-    "comes back when control is free.",
+    "turns on when control is free.",
 }
 
 #: The telesurgery link's fields: key, label, default, the values accepted.
@@ -387,7 +387,9 @@ class ConsolePanel:
         else:
             text = f"Client {holder} holds control; **you are watching**."
         self.control_status.content = fixed_box(inline_markdown(text), 1)
-        self.take.visible = holder is None and not engine_note
+        # a watcher's Take control stays, greyed: the same strip for every role, so nothing below it moves
+        self.take.visible = not mine
+        self.take.disabled = holder is not None or bool(engine_note)
         self.release.visible = mine
         self.set_editable(mine)
         role = "holder" if mine else "free" if holder is None else "watcher"

@@ -94,6 +94,11 @@ SCOPE_HINT = (
     "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
     "the centre to roll."
 )
+#: The same in trainer mode, where a click does not aim (telemanip_app.trainer_mode).
+SCOPE_HINT_TRAINER = (
+    "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
+    "ctrl-drag around the centre to roll."
+)
 
 #: One press of a roll button [deg].
 ROLL_STEP_DEG = 15.0
@@ -512,7 +517,8 @@ class TelemanipApp:
         panel = self.panels[client.client_id]
         set_picture_scale(client, panel.resolution.value)
         self.arrows.update(client, False)  # the handle's arrows would float inside the picture
-        panel.say(SCOPE_HINT)  # in place of the room's hint (the orange ball is not this view's)
+        # in place of the room's hint (the orange ball is not this view's)
+        panel.say(SCOPE_HINT_TRAINER if self.values["trainer"] else SCOPE_HINT)
 
     def _leave_scope(self, client: viser.ClientHandle) -> None:
         entry = self._overlays.pop(client.client_id, None)

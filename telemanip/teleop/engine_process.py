@@ -48,7 +48,7 @@ import numpy as np
 
 from telemanip.controllers import DEFAULT_CONTROLLER
 from telemanip.errors import ConfigurationError, TelemanipError
-from telemanip.loop.session_log import SessionRecord, SpooledRecord, session_mcap_bytes
+from telemanip.loop.session_log import SessionRecord, SpooledRecord
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.history import History
@@ -56,6 +56,7 @@ from telemanip.teleop.fixture import DEFAULT_MARGIN
 from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyLimits
 from telemanip.teleop.session import HISTORY_RATE_HZ, HISTORY_SECONDS, PlantSettings, SessionState, TeleopSession
+from telemanip.teleop.session_log_process import SessionLogProcess
 
 #: Methods of the session the proxy may call.
 ALLOWED = frozenset(
@@ -249,7 +250,7 @@ class RemoteSession:
     ) -> None:
         self.nominal = puma560()
         self.trocar = default_trocar()
-        self._kinematics: TrocarKinematics | None = None  # built on the first session log
+        self._log_builder: SessionLogProcess | None = None  # started on the first session log
         plant = plant or PlantSettings()
         plant.validate()
         self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
@@ -305,8 +306,10 @@ class RemoteSession:
         self.start(timeout)
 
     def stop(self) -> None:
-        """Stop the engine process."""
+        """Stop the engine process (and the session logs' builder, if one was started)."""
         self._shutdown(join_timeout=5.0)
+        if self._log_builder is not None:
+            self._log_builder.close()
 
     def _shutdown(self, join_timeout: float) -> None:
         self.alive = False
@@ -537,9 +540,10 @@ class RemoteSession:
     def session_log(self) -> bytes:
         """The session so far as an MCAP file [bytes].
 
-        Built here, in the viewer's process, from the engine's spool: the engine copies one block
-        of rows at most, so a long log (seconds to build) never takes the control loop's time.
+        The rows are read here from the engine's spool (the engine copies one block of rows at
+        most, so a long log never takes the control loop's time) and the file is built in a child
+        process of the viewer's (:class:`SessionLogProcess`), which takes no GIL from the pages.
         """
-        if self._kinematics is None:
-            self._kinematics = TrocarKinematics(self.nominal, self.trocar)
-        return session_mcap_bytes(self.session_record(), self._kinematics)
+        if self._log_builder is None:
+            self._log_builder = SessionLogProcess(TrocarKinematics(self.nominal, self.trocar))
+        return self._log_builder.build(self.session_record())

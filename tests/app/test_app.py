@@ -193,6 +193,10 @@ def test_a_refused_gain_snaps_back_with_the_reason_under_the_field(app, gain, te
 def test_a_watcher_is_refused_told_and_its_widget_snaps_back(app):
     watcher = app.panels[WATCHER]
     assert watcher.inputs["law"].disabled and not app.panels[HOLDER].inputs["law"].disabled
+    # the control strip has one button whoever holds control: the watcher's Take control, greyed
+    holder = app.panels[HOLDER]
+    assert watcher.take.visible and watcher.take.disabled and not watcher.release.visible
+    assert holder.release.visible and not holder.take.visible
     fire(watcher.inputs["law"], "pd_ctc", WATCHER)
     app.session.advance(2)
     assert app.session.controller.name == "afsmc_ctc"
@@ -758,3 +762,13 @@ def test_the_message_lines_markdown_is_escaped_and_a_word_with_an_underscore_sta
     assert inline_markdown("**Refused**: gain K_D = 0 <b>") == "<b>Refused</b>: gain K_D = 0 &lt;b&gt;"
     assert inline_markdown("press _Enter_ or *Tab*") == "press <i>Enter</i> or <i>Tab</i>"
     assert inline_markdown("K_D and K_P") == "K_D and K_P"
+
+
+def test_the_scope_views_hint_says_a_click_does_not_aim_in_trainer_mode(app):
+    panel = app.panels[HOLDER]
+    fire(panel.endoscope, True, HOLDER)
+    assert "click a point to centre it" in panel.message.content
+    fire(panel.endoscope, False, HOLDER)
+    app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/test_task_browser.py)
+    fire(panel.endoscope, True, HOLDER)
+    assert "a click does not aim" in panel.message.content and "click a point" not in panel.message.content

@@ -234,6 +234,10 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
     page = _open(browser, app)
     page.get_by_text("New here?").wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: page.evaluate(_PANEL_EDGES)["events_bottom"] is not None)
+    # the panel as laid out in its own font: one run, 15 s from start, measured the events 30 px lower
+    # (807 px), not seen again in 4 runs; the likeliest cause, a fallback font's taller lines before
+    # the page's own font had loaded
+    page.wait_for_function("document.fonts.status === 'loaded'")
     first = page.evaluate(_PANEL_EDGES)
     assert first["events_bottom"] <= 800, first  # the whole events box, on the first load, hint and all
     _take(page, app)

@@ -5,7 +5,7 @@ import threading
 import time
 
 import numpy as np
-from test_app import HOLDER, WATCHER, FakePage, fire, take, type_and_enter
+from test_app import HOLDER, connect_pages, fire, take, type_and_enter
 from waiting import wait_until
 
 from telemanip.teleop.engine_process import RemoteSession
@@ -24,9 +24,8 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         restart()
 
     app.session.restart = held_restart
-    pages = {cid: FakePage(cid, app.server.gui) for cid in (HOLDER, WATCHER)}
-    for page in pages.values():
-        app._on_connect(page)
+    own_scenes = connect_pages(app)
+    pages = app.pages
     app.start()
     try:
         take(app, HOLDER)
@@ -81,3 +80,5 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         assert wait_until(lambda: app.session.latest.snapshot.controller == "pd_ctc")
     finally:
         app.stop()
+        for own in own_scenes:
+            own.stop()
