@@ -13,6 +13,7 @@ schema registered before its channel, every message (``publish_time`` = ``log_ti
 ``sequence`` 0), then each metadata record and each attachment, and ``finish``.
 """
 
+import io
 import struct
 import zlib
 from collections.abc import Sequence
@@ -63,6 +64,15 @@ class Messages:
     log_times: np.ndarray
     data: Sequence[bytes]
 
+    @staticmethod
+    def join(parts: "Sequence[Messages]") -> "Messages":
+        """``parts``' messages, one after the other."""
+        return Messages(
+            np.concatenate([np.asarray(p.channels, np.uint16) for p in parts]),
+            np.concatenate([np.asarray(p.log_times, np.uint64) for p in parts]),
+            [d for p in parts for d in p.data],
+        )
+
 
 def _message_records(messages: Messages, start: int, stop: int) -> bytes:
     """The message records of messages ``start:stop``, concatenated as the chunk holds them."""
@@ -107,31 +117,172 @@ def write_mcap(
         library: the header's library field.
         chunk_size: a chunk closes after the message that takes it over this size [bytes].
     """
-    stream.write(MCAP0_MAGIC)
-    builder = RecordBuilder()
-    Header("", library).write(builder)
-    stream.write(builder.end())
+    writer = BulkMcapWriter(stream, channels, library, chunk_size)
+    writer.add(messages)
+    writer.finish(metadata, attachments)
 
-    # the first chunk starts with the schema and channel records, one of each per topic in turn
-    schemas, registered = [], []
-    for index, (topic, encoding, schema_name, schema) in enumerate(channels, start=1):
-        schemas.append(Schema(id=index, name=schema_name, encoding="jsonschema", data=schema))
-        registered.append(Channel(id=index, topic=topic, message_encoding=encoding, schema_id=index, metadata={}))
-        schemas[-1].write(builder)
-        registered[-1].write(builder)
-    prefix = builder.end()
 
-    count = len(messages.data)
-    log_times = np.asarray(messages.log_times, np.uint64)
-    channel_ids = np.asarray(messages.channels, np.uint16)
-    sizes = np.fromiter((len(d) for d in messages.data), np.int64, count) + _MESSAGE_HEADER.itemsize
-    ends = np.cumsum(sizes)  # offset after message k, counted from the first message's start
-    chunk_indexes: list[ChunkIndex] = []
-    pending: tuple[bytes, int, int] | None = None  # the last chunk: Writer closes it only in finish()
+class BulkMcapWriter:
+    """:func:`write_mcap` a part at a time: the messages come in several :meth:`add` calls.
 
-    def close_chunk(head: bytes, start: int, stop: int) -> None:
-        body = head + _message_records(messages, start, stop)
-        times = log_times[start:stop]
+    Each full chunk is written as soon as its messages are in (the file is the one
+    :func:`write_mcap` writes of all the messages at once); the rest wait for the next call.
+    :meth:`finished_copy` gives the file as it would be finished now and leaves this writer as
+    it was, so a long session's file can be built as the session goes and handed out at any
+    time for the cost of its last chunk.
+
+    Args:
+        stream: a seekable binary stream open for writing (and reading, for :meth:`finished_copy`),
+            at the file's start.
+        channels, library, chunk_size: as :func:`write_mcap`.
+    """
+
+    def __init__(
+        self,
+        stream: BinaryIO,
+        channels: Sequence[tuple[str, str, str, bytes]],
+        library: str = "telemanip",
+        chunk_size: int = CHUNK_SIZE,
+    ) -> None:
+        self.stream = stream
+        self.chunk_size = chunk_size
+        stream.write(MCAP0_MAGIC)
+        builder = RecordBuilder()
+        Header("", library).write(builder)
+        stream.write(builder.end())
+        # the first chunk starts with the schema and channel records, one of each per topic in turn
+        self.schemas: list[Schema] = []
+        self.channels: list[Channel] = []
+        for index, (topic, encoding, schema_name, schema) in enumerate(channels, start=1):
+            self.schemas.append(Schema(id=index, name=schema_name, encoding="jsonschema", data=schema))
+            self.channels.append(
+                Channel(id=index, topic=topic, message_encoding=encoding, schema_id=index, metadata={})
+            )
+            self.schemas[-1].write(builder)
+            self.channels[-1].write(builder)
+        self._head = builder.end()  # the records that open the next chunk (the first chunk's only)
+        self._pending = Messages(np.zeros(0, np.uint16), np.zeros(0, np.uint64), [])  # not in a chunk yet
+        self.chunk_indexes: list[ChunkIndex] = []
+        #: messages per channel, in the order the channels first appeared (as ``Writer`` counts them)
+        self.channel_counts: dict[int, int] = {}
+        self.message_count = 0
+        self._times: tuple[int, int] | None = None  # earliest and latest log time so far [ns]
+
+    def add(self, messages: Messages) -> None:
+        """Append ``messages`` (in file order) and write every chunk they fill."""
+        count = len(messages.data)
+        if count == 0:
+            return
+        channel_ids = np.asarray(messages.channels, np.uint16)
+        log_times = np.asarray(messages.log_times, np.uint64)
+        first_ids, first_at, per_channel = np.unique(channel_ids, return_index=True, return_counts=True)
+        for order in np.argsort(first_at, kind="stable"):
+            channel = int(first_ids[order])
+            self.channel_counts[channel] = self.channel_counts.get(channel, 0) + int(per_channel[order])
+        self.message_count += count
+        earliest, latest = int(log_times.min()), int(log_times.max())
+        if self._times is not None:
+            earliest, latest = min(earliest, self._times[0]), max(latest, self._times[1])
+        self._times = (earliest, latest)
+
+        pending = Messages.join([self._pending, Messages(channel_ids, log_times, messages.data)])
+        total = len(pending.data)
+        sizes = np.fromiter((len(d) for d in pending.data), np.int64, total) + _MESSAGE_HEADER.itemsize
+        ends = np.cumsum(sizes)  # offset after message k, counted from the first pending message's start
+        start, head = 0, self._head
+        while start < total:
+            base = int(ends[start - 1]) if start else 0
+            # the first message after which the chunk holds more than chunk_size bytes closes it
+            stop = int(np.searchsorted(ends, self.chunk_size - len(head) + base, side="right")) + 1
+            if stop > total:
+                break  # Writer closes a chunk that is not full only in finish()
+            self._close_chunk(head, pending, start, stop, ends)
+            start, head = stop, b""
+        self._pending = Messages(pending.channels[start:], pending.log_times[start:], pending.data[start:])
+        self._head = head
+
+    def finish(
+        self, metadata: Sequence[tuple[str, dict[str, str]]] = (), attachments: Sequence[tuple[str, str, bytes]] = ()
+    ) -> None:
+        """Write the metadata, the attachments, the last chunk and the summary (as :func:`write_mcap`)."""
+        stream, builder = self.stream, RecordBuilder()
+        metadata_indexes = []
+        for name, values in metadata:
+            offset = stream.tell()
+            Metadata(name=name, metadata=values).write(builder)
+            record = builder.end()
+            stream.write(record)
+            metadata_indexes.append(MetadataIndex(offset=offset, length=len(record), name=name))
+        attachment_indexes = []
+        for name, media_type, content in attachments:
+            offset = stream.tell()
+            Attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=content).write(builder)
+            record = builder.end()
+            stream.write(record)
+            attachment_indexes.append(
+                AttachmentIndex(
+                    offset=offset,
+                    length=len(record),
+                    create_time=0,
+                    log_time=0,
+                    data_size=len(content),
+                    name=name,
+                    media_type=media_type,
+                )
+            )
+        pending = self._pending
+        if pending.data:
+            sizes = np.fromiter((len(d) for d in pending.data), np.int64, len(pending.data))
+            ends = np.cumsum(sizes + _MESSAGE_HEADER.itemsize)
+            self._close_chunk(self._head, pending, 0, len(pending.data), ends)
+
+        DataEnd(0).write(builder)
+        stream.write(builder.end())
+        earliest, latest = self._times if self._times is not None else (0, 0)
+        statistics = Statistics(
+            attachment_count=len(attachment_indexes),
+            channel_count=len(self.channels),
+            channel_message_counts=dict(self.channel_counts),
+            chunk_count=len(self.chunk_indexes),
+            message_count=self.message_count,
+            metadata_count=len(metadata_indexes),
+            message_start_time=earliest,
+            message_end_time=latest,
+            schema_count=len(self.schemas),
+        )
+        _finish(
+            stream, self.schemas, self.channels, statistics, self.chunk_indexes, attachment_indexes, metadata_indexes
+        )
+
+    def finished_copy(
+        self,
+        messages: Messages | None = None,
+        metadata: Sequence[tuple[str, dict[str, str]]] = (),
+        attachments: Sequence[tuple[str, str, bytes]] = (),
+    ) -> bytes:
+        """The file as :meth:`add` of ``messages`` and :meth:`finish` would end it now [bytes].
+
+        This writer stays open, as it was (``messages`` are not added to it).
+        """
+        self.stream.flush()
+        self.stream.seek(0)
+        written = self.stream.read()  # the chunks so far: their offsets in the file are the copy's
+        copy = BulkMcapWriter.__new__(BulkMcapWriter)
+        copy.__dict__.update(self.__dict__)
+        copy.stream = io.BytesIO(written)
+        copy.stream.seek(0, io.SEEK_END)
+        copy.chunk_indexes = list(self.chunk_indexes)
+        copy.channel_counts = dict(self.channel_counts)
+        if messages is not None:
+            copy.add(messages)
+        copy.finish(metadata, attachments)
+        return copy.stream.getvalue()
+
+    def _close_chunk(self, head: bytes, pending: Messages, start: int, stop: int, ends: np.ndarray) -> None:
+        """Write the chunk of ``head`` and pending messages ``start:stop``, and its message indexes."""
+        stream, builder = self.stream, RecordBuilder()
+        body = head + _message_records(pending, start, stop)
+        times = np.asarray(pending.log_times[start:stop], np.uint64)
         compressed = zstandard.compress(body)  # the level Writer uses (zstd's default, 3)
         chunk = Chunk(
             compression="zstd",
@@ -148,7 +299,7 @@ def write_mcap(
         # each message's offset in the chunk: its record's start, after the head
         base = int(ends[start - 1]) if start else 0
         offsets = len(head) + np.concatenate([[base], ends[start : stop - 1]]) - base
-        ids = channel_ids[start:stop]
+        ids = np.asarray(pending.channels[start:stop], np.uint16)
         _, first_seen = np.unique(ids, return_index=True)
         index_start, index_offsets, written = stream.tell(), {}, 0
         for channel in ids[np.sort(first_seen)].tolist():  # in the order the channels first appear
@@ -157,7 +308,7 @@ def write_mcap(
             record = _message_index(channel, times[mine], offsets[mine])
             stream.write(record)
             written += len(record)
-        chunk_indexes.append(
+        self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=chunk.message_start_time,
                 message_end_time=chunk.message_end_time,
@@ -170,64 +321,6 @@ def write_mcap(
                 uncompressed_size=chunk.uncompressed_size,
             )
         )
-
-    start, head = 0, prefix
-    while start < count:
-        base = int(ends[start - 1]) if start else 0
-        # the first message after which the chunk holds more than chunk_size bytes closes it
-        stop = int(np.searchsorted(ends, chunk_size - len(head) + base, side="right")) + 1
-        if stop > count:
-            pending = (head, start, count)
-            break
-        close_chunk(head, start, stop)
-        start, head = stop, b""
-
-    metadata_indexes = []
-    for name, values in metadata:
-        offset = stream.tell()
-        Metadata(name=name, metadata=values).write(builder)
-        record = builder.end()
-        stream.write(record)
-        metadata_indexes.append(MetadataIndex(offset=offset, length=len(record), name=name))
-    attachment_indexes = []
-    for name, media_type, content in attachments:
-        offset = stream.tell()
-        Attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=content).write(builder)
-        record = builder.end()
-        stream.write(record)
-        attachment_indexes.append(
-            AttachmentIndex(
-                offset=offset,
-                length=len(record),
-                create_time=0,
-                log_time=0,
-                data_size=len(content),
-                name=name,
-                media_type=media_type,
-            )
-        )
-    if pending is not None:
-        close_chunk(*pending)
-
-    DataEnd(0).write(builder)
-    stream.write(builder.end())
-    counts: dict[int, int] = {}
-    if count:
-        first_ids, first_at, per_channel = np.unique(channel_ids, return_index=True, return_counts=True)
-        for order in np.argsort(first_at, kind="stable"):
-            counts[int(first_ids[order])] = int(per_channel[order])
-    statistics = Statistics(
-        attachment_count=len(attachment_indexes),
-        channel_count=len(registered),
-        channel_message_counts=counts,
-        chunk_count=len(chunk_indexes),
-        message_count=count,
-        metadata_count=len(metadata_indexes),
-        message_start_time=int(log_times.min()) if count else 0,
-        message_end_time=int(log_times.max()) if count else 0,
-        schema_count=len(schemas),
-    )
-    _finish(stream, schemas, registered, statistics, chunk_indexes, attachment_indexes, metadata_indexes)
 
 
 def _finish(

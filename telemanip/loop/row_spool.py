@@ -45,23 +45,28 @@ class SpoolExtent:
         return self.rows_on_file + len(self.recent)
 
 
-def read_rows(fd: int, extent: SpoolExtent) -> np.ndarray:
-    """Every row of ``extent``, as a new ``(rows, width)`` array.
+def read_rows(fd: int, extent: SpoolExtent, start: int = 0) -> np.ndarray:
+    """The rows of ``extent`` from row ``start`` on, as a new ``(rows, width)`` array.
 
     Args:
         fd: a descriptor of the spool's file (its own, or one passed from the spool's process);
             only read, by offset.
         extent: what :meth:`RowSpool.extent` returned.
+        start: the first row to read (0: all of them).
 
     Raises:
         OSError: the file holds fewer rows than ``extent`` says (it was cleared meanwhile).
+        ValueError: ``start`` is not a row of ``extent`` (nor its end).
     """
-    size = extent.rows_on_file * extent.width * 8
-    stored = os.pread(fd, size, 0) if size else b""
+    if not 0 <= start <= len(extent):
+        raise ValueError(f"row {start} is not in a spool of {len(extent)} rows")
+    first = min(start, extent.rows_on_file)
+    size = (extent.rows_on_file - first) * extent.width * 8
+    stored = os.pread(fd, size, first * extent.width * 8) if size else b""
     if len(stored) != size:
         raise OSError(f"the row spool's file returned {len(stored)} of {size} bytes")
-    older = np.frombuffer(stored, dtype=np.float64).reshape(extent.rows_on_file, extent.width)
-    return np.concatenate([older, extent.recent])
+    older = np.frombuffer(stored, dtype=np.float64).reshape(extent.rows_on_file - first, extent.width)
+    return np.concatenate([older, extent.recent[start - first :]])
 
 
 class RowSpool:

@@ -33,7 +33,7 @@ from mcap.reader import make_reader
 from telemanip.errors import ConfigurationError
 from telemanip.loop.mcap_bulk import write_mcap
 from telemanip.loop.row_spool import RowSpool
-from telemanip.loop.session_messages import channels, session_messages
+from telemanip.loop.session_messages import attachment_records, channels, metadata_records, session_messages
 from telemanip.loop.session_record import SessionRecord, SpooledRecord
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar import TrocarKinematics
@@ -149,8 +149,8 @@ def write_session_mcap(record: SessionRecord, stream: BinaryIO, kinematics: Troc
         stream,
         channels(),
         session_messages(record, kinematics),
-        metadata=[("telemanip", {"configuration": json.dumps(record.configuration)})],
-        attachments=[(name, "text/csv", content) for name, content in record.attachments.items()],
+        metadata=metadata_records(record.configuration),
+        attachments=attachment_records(record.attachments),
     )
 
 

@@ -113,6 +113,16 @@ def channels() -> list[tuple[str, str, str, bytes]]:
     return [(topic, "json", name, json.dumps(SCHEMAS[name]).encode()) for topic, name in TOPICS.items()]
 
 
+def metadata_records(configuration: dict) -> list[tuple[str, dict[str, str]]]:
+    """The log's metadata: the run's configuration, as ``write_mcap`` takes it."""
+    return [("telemanip", {"configuration": json.dumps(configuration)})]
+
+
+def attachment_records(attachments: dict[str, bytes]) -> list[tuple[str, str, bytes]]:
+    """The log's attachments (CSV files by name), as ``write_mcap`` takes them."""
+    return [(name, "text/csv", content) for name, content in attachments.items()]
+
+
 def nanoseconds(t) -> np.ndarray:
     """Times [s] as whole nanoseconds, rounded half to even as ``int(round(t * 1e9))`` rounds."""
     return np.rint(np.asarray(t, float) * 1e9).astype(np.int64)
@@ -169,16 +179,59 @@ def _fixed_transform(stamp: str, parent: str, child: str, rotation: np.ndarray, 
 def session_messages(record: SessionRecord, kinematics: TrocarKinematics) -> Messages:
     """Every message of ``record``'s log, in the order the file holds them.
 
-    The trocar's transform at 0, the laws, then for each row its joint states, tip, master
-    input and link transforms, then the events.
+    The trocar's transform at 0 (:func:`opening_messages`), then for each row its joint
+    states, tip, master input and link transforms (:func:`row_messages`), then the laws and
+    the events (:func:`closing_messages`). The laws come after the rows so that a law switched
+    late in a session leaves the file's first chunks as they were: a long session's file is
+    built as it goes (:mod:`telemanip.loop.growing_session_log`); readers order each topic
+    by time.
 
     Args:
         record: the session.
         kinematics: the robot and trocar the session ran (the tip, the RCM error and the frame
             transforms are computed from the logged joint angles).
     """
+    return Messages.join([opening_messages(kinematics), row_messages(record, kinematics), closing_messages(record)])
+
+
+def opening_messages(kinematics: TrocarKinematics) -> Messages:
+    """The message before the rows: the trocar's transform at 0."""
+    trocar = kinematics.trocar.pose
+    first = _fixed_transform(json.dumps(_stamp(0.0)), "base", "trocar", trocar[:3, :3], trocar[:3, 3])
+    return _listed([("/tf", 0.0, f'{{"transforms": [{first}]}}'.encode())])
+
+
+def closing_messages(record: SessionRecord) -> Messages:
+    """The messages after the rows: every law in ``record.controllers``, then ``record``'s events."""
+    after = []
+    for t, law, gains in record.controllers:
+        after.append(("/controller", t, json.dumps({"timestamp": _stamp(t), "law": law, "gains": gains}).encode()))
+    for t, severity, kind, message in record.events:
+        level = LOG_LEVELS.get(severity, 2)
+        event = {"timestamp": _stamp(t), "level": level, "message": message, "name": kind, "file": "", "line": 0}
+        after.append(("/events", t, json.dumps(event).encode()))
+    return _listed(after)
+
+
+def _listed(messages: list[tuple[str, float, bytes]]) -> Messages:
+    """(topic, time [s], data) as :class:`Messages`."""
+    return Messages(
+        np.array([_CHANNEL[topic] for topic, _, _ in messages], np.uint16),
+        nanoseconds([t for _, t, _ in messages]).astype(np.uint64),
+        [data for _, _, data in messages],
+    )
+
+
+def row_messages(record: SessionRecord, kinematics: TrocarKinematics) -> Messages:
+    """The four messages of each of ``record``'s rows, row after row.
+
+    A row's messages depend on that row alone, so the rows of a session can be turned into
+    messages a part at a time (:mod:`telemanip.loop.session_log_builder`).
+    """
     model = kinematics.robot.model
     n, nq = record.q.shape
+    if n == 0:
+        return Messages(np.zeros(0, np.uint16), np.zeros(0, np.uint64), [])
     ns = nanoseconds(record.t)
     seconds, rest = (ns // 10**9).tolist(), (ns % 10**9).tolist()
     stamps = [b'{"sec": %d, "nsec": %d}' % pair for pair in zip(seconds, rest, strict=True)]
@@ -211,23 +264,7 @@ def session_messages(record: SessionRecord, kinematics: TrocarKinematics) -> Mes
     quaternions = np.hstack([quaternions_xyzw(rotations) for rotations in poses.link_rotations])
     transforms = _fill('{"transforms": [' + ", ".join(links) + "]}", stamps, quaternions.reshape(n, -1))
 
-    # before the rows: the trocar's transform and the laws; after them: the events
-    trocar = kinematics.trocar.pose
-    first = _fixed_transform(json.dumps(_stamp(0.0)), "base", "trocar", trocar[:3, :3], trocar[:3, 3])
-    before = [("/tf", 0.0, f'{{"transforms": [{first}]}}'.encode())]
-    for t, law, gains in record.controllers:
-        before.append(("/controller", t, json.dumps({"timestamp": _stamp(t), "law": law, "gains": gains}).encode()))
-    after = []
-    for t, severity, kind, message in record.events:
-        level = LOG_LEVELS.get(severity, 2)
-        event = {"timestamp": _stamp(t), "level": level, "message": message, "name": kind, "file": "", "line": 0}
-        after.append(("/events", t, json.dumps(event).encode()))
     rows = [b""] * (4 * n)
     rows[0::4], rows[1::4], rows[2::4], rows[3::4] = joint_states, tips, masters, transforms
     row_channels = np.tile([_CHANNEL[topic] for topic in ("/joint_states", "/tip", "/master", "/tf")], n)
-    channel_ids = np.concatenate([[_CHANNEL[m[0]] for m in before], row_channels, [_CHANNEL[m[0]] for m in after]])
-    log_times = np.concatenate(
-        [nanoseconds([m[1] for m in before]), np.repeat(ns, 4), nanoseconds([m[1] for m in after])]
-    )
-    data = [m[2] for m in before] + rows + [m[2] for m in after]
-    return Messages(channel_ids.astype(np.uint16), log_times.astype(np.uint64), data)
+    return Messages(row_channels.astype(np.uint16), np.repeat(ns, 4).astype(np.uint64), rows)

@@ -40,6 +40,7 @@ import signal
 import sys
 import threading
 import time
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from multiprocessing import reduction
 from typing import Any
@@ -233,6 +234,13 @@ def _exit_cause(exitcode: int | None) -> str:
     return f"the engine process exited with status {exitcode}"
 
 
+#: How often the viewer hands the session log's builder the engine's new rows [s] (a 5-6 ms
+#: engine call and the new rows' messages, 0.4 s of CPU a minute of session, in the builder).
+LOG_FOLLOW_PERIOD_S = 10.0
+#: Rows (100 Hz) before the session log is followed: a 30-s log builds in 0.2 s at the click.
+LOG_FOLLOW_FROM_ROWS = 3000
+
+
 class RemoteSession:
     """A :class:`TeleopSession` running in a child process, seen through a pipe.
 
@@ -251,6 +259,9 @@ class RemoteSession:
         self.nominal = puma560()
         self.trocar = default_trocar()
         self._log_builder: SessionLogProcess | None = None  # started on the first session log
+        self._log_builder_lock = threading.Lock()
+        self._log_follower: threading.Thread | None = None
+        self._stop_following = threading.Event()
         plant = plant or PlantSettings()
         plant.validate()
         self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
@@ -297,6 +308,14 @@ class RemoteSession:
                 raise EngineUnavailableError("the simulation engine process did not start")
         self.death_cause = None
         self.alive = True
+        if self._log_follower is None:  # one for the session's life, across engine restarts
+            self._log_follower = threading.Thread(
+                target=self._follow_session_log,
+                args=(self._stop_following,),
+                name="telemanip-session-log-follower",
+                daemon=True,
+            )
+            self._log_follower.start()
 
     def restart(self, timeout: float = 60.0) -> None:
         """Start a new engine with the last settings (after the old one died); the arm starts at home, at rest."""
@@ -308,6 +327,9 @@ class RemoteSession:
     def stop(self) -> None:
         """Stop the engine process (and the session logs' builder, if one was started)."""
         self._shutdown(join_timeout=5.0)
+        self._stop_following.set()
+        if self._log_follower is not None:
+            self._log_follower.join(30.0)  # an update in progress ends first
         if self._log_builder is not None:
             self._log_builder.close()
 
@@ -542,8 +564,36 @@ class RemoteSession:
 
         The rows are read here from the engine's spool (the engine copies one block of rows at
         most, so a long log never takes the control loop's time) and the file is built in a child
-        process of the viewer's (:class:`SessionLogProcess`), which takes no GIL from the pages.
+        process of the viewer's (:class:`SessionLogProcess`), which takes no GIL from the pages
+        and, once the session is long, has built all but its last rows in the background
+        (:meth:`_follow_session_log`).
         """
-        if self._log_builder is None:
-            self._log_builder = SessionLogProcess(TrocarKinematics(self.nominal, self.trocar))
-        return self._log_builder.build(self.session_record())
+        spooled, fd = self.spooled_session_record()
+        try:
+            return self._session_log_builder().build(spooled, fd)
+        finally:
+            os.close(fd)
+
+    def _session_log_builder(self) -> SessionLogProcess:
+        with self._log_builder_lock:
+            if self._log_builder is None:
+                self._log_builder = SessionLogProcess(TrocarKinematics(self.nominal, self.trocar))
+            return self._log_builder
+
+    def _follow_session_log(self, stop: threading.Event) -> None:
+        """Every :data:`LOG_FOLLOW_PERIOD_S`, once the session has :data:`LOG_FOLLOW_FROM_ROWS` rows,
+        hand the log's builder the new rows, so a download builds only what came since."""
+        while not stop.wait(LOG_FOLLOW_PERIOD_S):
+            if not self.alive:
+                continue
+            try:
+                spooled, fd = self.spooled_session_record()
+            except TelemanipError:
+                continue  # the engine went away meanwhile: the supervisor restarts it
+            try:
+                if len(spooled.rows) >= LOG_FOLLOW_FROM_ROWS:
+                    self._session_log_builder().update(spooled, fd)
+            except (OSError, BrokenProcessPool):
+                pass  # a child that could not start or died, or a spool cleared meanwhile: next time
+            finally:
+                os.close(fd)

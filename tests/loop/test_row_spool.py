@@ -108,6 +108,11 @@ def test_another_reader_reads_the_rows_through_its_own_descriptor_from_a_bounded
     try:
         spool.append(np.zeros(37))  # the writer goes on: the extent still reads as it was taken
         np.testing.assert_array_equal(read_rows(reader, pickle.loads(pickle.dumps(extent))), rows)
+        # from a row on: inside the file, at its end, inside the block in memory, at the very end
+        for start in (1, 63, extent.rows_on_file, extent.rows_on_file + 1, 5000):
+            np.testing.assert_array_equal(read_rows(reader, extent, start), rows[start:])
+        with pytest.raises(ValueError, match="row 5001 is not in a spool of 5000 rows"):
+            read_rows(reader, extent, 5001)
         spool.clear()
         with pytest.raises(OSError, match="returned 0 of"):
             read_rows(reader, extent)

@@ -146,9 +146,6 @@ def reference_messages(record, kinematics) -> list[tuple[str, int, bytes]]:
     data = model.createData()
     tip_frame = model.frames[model.getFrameId("tip")]
     out = [("/tf", 0.0, {"transforms": [transform(stamp(0.0), "base", "trocar", pin.SE3(kinematics.trocar.pose))]})]
-    out += [
-        ("/controller", t, {"timestamp": stamp(t), "law": law, "gains": gains}) for t, law, gains in record.controllers
-    ]
     for i, t in enumerate(record.t.tolist()):
         s = stamp(t)
         fields = ("q", "qd_true", "qd_estimated", "tau", "q_reference")
@@ -161,6 +158,10 @@ def reference_messages(record, kinematics) -> list[tuple[str, int, bytes]]:
         links = [("base" if j == 1 else f"link{j - 1}", f"link{j}", data.liMi[j]) for j in range(1, model.njoints)]
         links.append((f"link{tip_frame.parentJoint}", "tip", tip_frame.placement))
         out.append(("/tf", t, {"transforms": [transform(s, parent, child, m) for parent, child, m in links]}))
+    # since issue 30 the laws come after the rows (the file's first chunks never change as the session goes)
+    out += [
+        ("/controller", t, {"timestamp": stamp(t), "law": law, "gains": gains}) for t, law, gains in record.controllers
+    ]
     for t, severity, kind, message in record.events:
         level = {"info": 2, "warning": 3, "fault": 4}[severity]
         event = {"timestamp": stamp(t), "level": level, "message": message, "name": kind, "file": "", "line": 0}
@@ -203,7 +204,7 @@ def test_the_log_holds_the_messages_the_build_before_wrote(path_file):
             assert abs(ours[key] - theirs[key]) <= 1e3 * bound, (key, ours[key], theirs[key])
         for axis in "xyz":
             assert abs(ours["tip"][axis] - theirs["tip"][axis]) <= bound
-    first_row = 1 + len(record.controllers)  # after the trocar's transform and the laws
+    first_row = 1  # after the trocar's transform
     assert b"NaN" in messages[first_row + 4 * 7].data and b"-Infinity" in messages[first_row + 4 * 9].data
 
 

@@ -199,3 +199,31 @@ def test_the_events_a_reader_gets_are_a_copy_taken_under_the_receivers_lock():
         assert reader.is_alive()  # the read waits for the append
     reader.join(timeout=5.0)
     assert not reader.is_alive()
+
+
+def test_the_session_log_is_followed_in_the_background_and_a_download_adds_only_what_came_since(monkeypatch):
+    from telemanip.loop.session_log import session_mcap_bytes
+    from telemanip.teleop import engine_process
+
+    monkeypatch.setattr(engine_process, "LOG_FOLLOW_PERIOD_S", 0.5)  # [s]; 10 s in the app
+    monkeypatch.setattr(engine_process, "LOG_FOLLOW_FROM_ROWS", 100)  # 3000 in the app
+    session = RemoteSession()
+    session.start()
+    try:
+        # followed before anyone asks: the builder's child has the rows of the first updates
+        assert wait_until(lambda: session._log_builder is not None and session._log_builder._rows_given >= 150, 60.0)
+        spooled, fd = session.spooled_session_record()
+        try:
+            assert len(spooled.rows) > session._log_builder._rows_given > 0  # the engine has gone on since
+            data = session._log_builder.build(spooled, fd)
+            assert session._log_builder.last_built_in == "child process"
+            assert data == session_mcap_bytes(spooled.read(fd), TrocarKinematics(session.nominal, session.trocar))
+        finally:
+            os.close(fd)
+        log = read_session_log(session.session_log())  # the app's call
+        t = log.times("/joint_states")
+        assert t[0] == 0.0 and np.allclose(np.diff(t), 0.01, atol=1e-9)  # every row once, in order [s]
+        assert len(t) >= len(spooled.rows)
+    finally:
+        session.stop()
+    assert not session._log_follower.is_alive()
