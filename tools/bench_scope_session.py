@@ -77,6 +77,43 @@ def share(before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
     return 100.0 * spent[7] / total, 100.0 * spent[3] / total
 
 
+def time_the_download_stages(app) -> dict[str, float]:
+    """Wrap the app's session-log call and its send, to time each: returns where the times will be [s, perf_counter]."""
+    import telemanip_app.telemanip_app as app_module
+
+    stages: dict[str, float] = {}
+    session_log, send = app.session.session_log, app_module.send_session_log
+
+    def timed_session_log():
+        stages["call"] = time.perf_counter()
+        try:
+            return session_log()
+        finally:
+            stages["built"] = time.perf_counter()
+
+    def timed_send(client, data):
+        try:
+            return send(client, data)
+        finally:
+            stages["queued"] = time.perf_counter()
+
+    app.session.session_log = timed_session_log
+    app_module.send_session_log = timed_send
+    return stages
+
+
+def stage_text(stages: dict[str, float], clicked: float, done: float) -> str:
+    """The download's stages [s]: the click to the server's call, the log's build, the send's queueing, the rest."""
+    if not {"call", "built", "queued"} <= stages.keys():
+        return "stages not timed (" + ", ".join(sorted(stages)) + ")"
+    return (
+        f"click to the server's call {stages['call'] - clicked:.1f} s, "
+        f"the log {stages['built'] - stages['call']:.1f} s, "
+        f"queued to the page {stages['queued'] - stages['built']:.1f} s, transfer and the page's save "
+        f"{done - stages['queued']:.1f} s"
+    )
+
+
 class Window:
     """The loop's and the machine's figures between two instants."""
 
@@ -221,13 +258,15 @@ def main() -> None:
             download = None
             if not args.no_download:
                 click(holder, "tab", "Run")
+                stages = time_the_download_stages(app)
                 before = Window(app)
                 started = time.perf_counter()
                 with holder.expect_download(timeout=300_000) as event:
                     click(holder, "button", "Download session log")
                 size = Path(event.value.path()).stat().st_size
-                took = time.perf_counter() - started
-                download = (took, size, before.row(Window(app)))
+                done = time.perf_counter()
+                took = done - started
+                download = (took, size, before.row(Window(app)), stage_text(stages, started, done))
             stats = app.session.latest.stats
             browser.close()
     finally:
@@ -248,11 +287,12 @@ def main() -> None:
         f"{getattr(stats, 'max_step_ms', float('nan')):.1f} ms"
     )
     if download is not None:
-        took, size, during = download
+        took, size, during, stage_line = download
         print(
             f"download: {size / 1e6:.2f} MB in {took:.1f} s (click to file); the loop meanwhile: {during['steps']} "
             f"steps, {during['late']} late ({during['late_pct']:.2f} %), {during['resyncs']} resyncs"
         )
+        print(f"  of it: {stage_line}")
     worst = max(rows, key=lambda r: r["late_pct"]) if rows else None
     if worst is not None:
         print(f"worst minute: {worst['late_pct']:.2f} % late with the host stealing {worst['steal_pct']:.1f} %")
