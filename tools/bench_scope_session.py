@@ -261,9 +261,17 @@ def main() -> None:
                 stages = time_the_download_stages(app)
                 before = Window(app)
                 started = time.perf_counter()
-                with holder.expect_download(timeout=300_000) as event:
-                    click(holder, "button", "Download session log")
-                size = Path(event.value.path()).stat().st_size
+                try:
+                    with holder.expect_download(timeout=300_000) as event:
+                        click(holder, "button", "Download session log")
+                    size = Path(event.value.path()).stat().st_size
+                except Exception:
+                    # what the server did meanwhile: its stages and last events
+                    print(f"download failed; stages timed: {stages}", flush=True)
+                    for e in list(app.session.events)[-8:]:
+                        print(f"  event {e.kind}: {e.message}", flush=True)
+                    holder.screenshot(path="download_failed.png")
+                    raise
                 done = time.perf_counter()
                 took = done - started
                 download = (took, size, before.row(Window(app)), stage_text(stages, started, done))
