@@ -27,6 +27,7 @@ import math
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 
 import numpy as np
@@ -36,6 +37,7 @@ from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.sim import DEFAULT_AMPLITUDE, LinkSettings
 from telemanip.teleop import PatientSession, RemoteSession, TeleopSession, default_patient, parse_path_csv
+from telemanip_app import viser_wakeups
 from telemanip_app.access import AccessToken
 from telemanip_app.anatomy_view import AnatomyView
 from telemanip_app.console_panel import ConsolePanel
@@ -159,6 +161,7 @@ class TelemanipApp:
         if self.session.latest is None:
             self.session.start()  # a remote engine: its first state tells us how to draw the arm
         self.access = AccessToken(host, token)
+        viser_wakeups.install()  # before the server makes its message buffers
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.lock = ControlLock()
         self.arrows = HandleArrows()
@@ -802,6 +805,7 @@ class TelemanipApp:
                 self.draw(slow=frame % 3 == 0, plots=frame % PLOT_EVERY_FRAMES == 0)
             except Exception as error:  # noqa: BLE001 - the display must never take the control loop down
                 self._log("warning", "display", f"{type(error).__name__}: {error}")
+                traceback.print_exc()  # where, on the server's console (the page's event line names no file)
             frame += 1
 
     def draw(self, slow: bool = True, plots: bool | None = None) -> None:
