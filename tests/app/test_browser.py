@@ -355,8 +355,9 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
     holder, watcher = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
     _take(holder, app)
     watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
-    # the status and the button are two updates: the page may draw one a frame before the other
-    assert wait_until(lambda: not watcher.get_by_role("button", name="Take control").is_visible(), 60.0)
+    # the status and the button are two updates: the page may draw one a frame before the other;
+    # a watcher's Take control stays, greyed, so its panel has the holder's layout
+    assert wait_until(lambda: watcher.get_by_role("button", name="Take control").is_disabled(), 60.0)
     buttons = {
         "Master": ["Handle to tip"],
         "Law": ["Reset adaptation"],
