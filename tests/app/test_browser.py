@@ -279,6 +279,10 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
 
 
 def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(browser, app):
+    # from home: the test before drags the holder's arrow, which can leave the tip in the virtual
+    # fixture's margin, where the fixture bends this drag's path by about 1 mm
+    app.session.reset()
+    app.scene.handle.position = app.session.home_handle_position()
     page = _open(browser, app)
     _take(page, app)
     tip0 = _tip_world(app)
