@@ -37,7 +37,6 @@ from telemanip.controllers import CONTROLLERS
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.sim import DEFAULT_AMPLITUDE, LinkSettings
 from telemanip.teleop import PatientSession, RemoteSession, TeleopSession, default_patient, parse_path_csv
-from telemanip_app import viser_wakeups
 from telemanip_app.access import AccessToken
 from telemanip_app.anatomy_view import AnatomyView
 from telemanip_app.console_panel import ConsolePanel
@@ -57,6 +56,7 @@ from telemanip_app.target_labels import ROOM_CAMERA
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 from telemanip_app.typed_text_flush import install_typed_text_flush
+from telemanip_app.viser_wakeups import install as install_viser_wakeup_fix
 
 #: Display update rate [Hz]; plots, trail and event log every third frame.
 DISPLAY_HZ = 30.0
@@ -161,7 +161,7 @@ class TelemanipApp:
         if self.session.latest is None:
             self.session.start()  # a remote engine: its first state tells us how to draw the arm
         self.access = AccessToken(host, token)
-        viser_wakeups.install()  # before the server makes its message buffers
+        install_viser_wakeup_fix()  # before the server makes its message buffers
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.lock = ControlLock()
         self.arrows = HandleArrows()
