@@ -60,20 +60,8 @@ class GrowingSessionLog:
         attachments: dict[str, bytes],
     ) -> bytes:
         """The log of the rows added so far with these laws, events, configuration and attachments [bytes]."""
-        rest = SessionRecord(
-            t=np.zeros(0),
-            q=np.zeros((0, 0)),
-            qd_true=np.zeros((0, 0)),
-            qd_estimated=np.zeros((0, 0)),
-            tau=np.zeros((0, 0)),
-            q_reference=np.zeros((0, 0)),
-            tip_desired=np.zeros((0, 3)),
-            master=np.zeros((0, 3)),
-            controllers=controllers,
-            events=events,
-        )
         return self._writer.finished_copy(
-            closing_messages(rest),
+            closing_messages(controllers, events),
             metadata=metadata_records(configuration),
             attachments=attachment_records(attachments),
         )

@@ -191,7 +191,13 @@ def session_messages(record: SessionRecord, kinematics: TrocarKinematics) -> Mes
         kinematics: the robot and trocar the session ran (the tip, the RCM error and the frame
             transforms are computed from the logged joint angles).
     """
-    return Messages.join([opening_messages(kinematics), row_messages(record, kinematics), closing_messages(record)])
+    return Messages.join(
+        [
+            opening_messages(kinematics),
+            row_messages(record, kinematics),
+            closing_messages(record.controllers, record.events),
+        ]
+    )
 
 
 def opening_messages(kinematics: TrocarKinematics) -> Messages:
@@ -201,12 +207,17 @@ def opening_messages(kinematics: TrocarKinematics) -> Messages:
     return _listed([("/tf", 0.0, f'{{"transforms": [{first}]}}'.encode())])
 
 
-def closing_messages(record: SessionRecord) -> Messages:
-    """The messages after the rows: every law in ``record.controllers``, then ``record``'s events."""
+def closing_messages(controllers: list[tuple[float, str, dict]], events: list[tuple[float, str, str, str]]) -> Messages:
+    """The messages after the rows: every law (time [s], law, gains), then every event.
+
+    Args:
+        controllers: (time [s], law, gains) at the start and on every change.
+        events: (time [s], severity, kind, message).
+    """
     after = []
-    for t, law, gains in record.controllers:
+    for t, law, gains in controllers:
         after.append(("/controller", t, json.dumps({"timestamp": _stamp(t), "law": law, "gains": gains}).encode()))
-    for t, severity, kind, message in record.events:
+    for t, severity, kind, message in events:
         level = LOG_LEVELS.get(severity, 2)
         event = {"timestamp": _stamp(t), "level": level, "message": message, "name": kind, "file": "", "line": 0}
         after.append(("/events", t, json.dumps(event).encode()))
