@@ -375,8 +375,13 @@ class ConsolePanel:
         button.label = "Reset adaptation" if CONTROLLERS[law].adapts else "Reset adaptation (this law does not adapt)"
         self._law = law
 
-    def set_control(self, holder: int | None, engine_note: str | None) -> None:
-        """Who holds control, as this page sees it; the panel is editable only for the holder."""
+    def set_control(self, holder: int | str | None, engine_note: str | None) -> None:
+        """Who holds control, as this page sees it; the panel is editable only for the holder.
+
+        Args:
+            holder: the page (client id) that holds control, a program's name (``API client ...``), or None.
+            engine_note: why nobody can hold control now (the engine restarts), or None.
+        """
         mine = holder == self.client_id
         if engine_note:
             text = f"**{engine_note}**"
@@ -384,6 +389,8 @@ class ConsolePanel:
             text = "**Control is free.** Take it to move the arm."
         elif mine:
             text = "**You hold control**: only you move the arm."
+        elif isinstance(holder, str):
+            text = f"{holder} holds control; **you are watching**."
         else:
             text = f"Client {holder} holds control; **you are watching**."
         self.control_status.content = fixed_box(inline_markdown(text), 1)

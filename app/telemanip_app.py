@@ -33,11 +33,17 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
-from telemanip.controllers import CONTROLLERS
+from telemanip.controllers import CONTROLLERS, DEFAULT_CONTROLLER
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.sim import DEFAULT_AMPLITUDE, LinkSettings
-from telemanip.teleop import PatientSession, RemoteSession, TeleopSession, default_patient, parse_path_csv
-from telemanip_app.access import AccessToken
+from telemanip.teleop import (
+    AccessToken,
+    PatientSession,
+    RemoteSession,
+    TeleopSession,
+    default_patient,
+    parse_path_csv,
+)
 from telemanip_app.anatomy_view import AnatomyView
 from telemanip_app.console_panel import ConsolePanel
 from telemanip_app.control_lock import ControlLock
@@ -147,6 +153,8 @@ class TelemanipApp:
         host: address to bind (loopback by default; beyond it *Take control* needs a token).
         port: TCP port; 0 picks a free one (see :attr:`port`).
         token: the control token beyond loopback (random if None).
+        api_endpoint: where a new engine's API listens (None: no API); unused with ``session``.
+        controller: the law a new engine starts with; unused with ``session``.
     """
 
     def __init__(
@@ -155,15 +163,20 @@ class TelemanipApp:
         host: str = "127.0.0.1",
         port: int = 8080,
         token: str | None = None,
+        api_endpoint: str | None = None,
+        controller: str = DEFAULT_CONTROLLER,
     ) -> None:
         configure_heap()  # before this process starts its server threads (app/heap.py)
-        self.session = session if session is not None else RemoteSession()
+        if session is None:
+            session = RemoteSession(controller, api_endpoint=api_endpoint)
+        self.session = session
         if self.session.latest is None:
             self.session.start()  # a remote engine: its first state tells us how to draw the arm
         self.access = AccessToken(host, token)
         install_viser_wakeup_fix()  # before the server makes its message buffers
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.lock = ControlLock()
+        self.lock = ControlLock(self.session)
+        self._program_holder: str | None = None  # the API holder the pages last showed
         self.arrows = HandleArrows()
         self._stop = threading.Event()
         self._display_thread: threading.Thread | None = None
@@ -299,13 +312,13 @@ class TelemanipApp:
         if self.lock.is_holder(client_id) and not self._restarting:
             return True
         if client_id is not None:
-            holder = self.lock.holder
+            holder = self.lock.describe_holder()
             if self._restarting:
                 who = "the simulation engine is restarting; take control again when it is back"
             elif holder is None:
                 who = "nobody holds control: press Take control"
             else:
-                who = f"client {holder} holds control"
+                who = f"{holder} holds control"
             self._log("info", "refused", f"client {client_id} tried to {what}; {who}")
             self._tell(client_id, "Not in control", f"{who}.")
         return False
@@ -361,8 +374,11 @@ class TelemanipApp:
             if self.lock.take(panel.client_id):
                 self._log("info", "control", f"client {panel.client_id} took control")
                 panel.say("")
+                self.scene.handle.position = self.session.handle_to_tip()  # a program may have moved the arm
             else:
-                self._tell(panel.client_id, "Not in control", f"client {self.lock.holder} holds control")
+                self._tell(
+                    panel.client_id, "Not in control", f"{self.lock.describe_holder() or 'another'} holds control"
+                )
             self._refresh_control()
 
         self._safely("take control", take)(event)
@@ -688,7 +704,8 @@ class TelemanipApp:
                 panel.show(key, value)
 
     def _refresh_control(self) -> None:
-        holder = self.lock.holder
+        self._program_holder = self.lock.program_holder()
+        holder = self.lock.holder if self.lock.holder is not None else self._program_holder
         for panel in list(self.panels.values()):
             panel.set_control(holder, self._engine_note)
             with self._view_lock:
@@ -814,6 +831,11 @@ class TelemanipApp:
         ``plots`` (default: ``slow``) also pushes the charts' new window.
         """
         latest = self.session.latest
+        if self.lock.program_holder() != self._program_holder:
+            self._refresh_control()  # a program took or gave back control over the API
+        if self._program_holder is not None:
+            # a program drives the arm: the orange ball rides on the tip
+            self.scene.handle.position = self.session.trocar.to_world(latest.snapshot.tip_reference)
         self.task.update(latest)  # scored on the robot as it is; the page sees it through the display link
         state = self.display.delayed(latest)
         snap = state.snapshot

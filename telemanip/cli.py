@@ -16,6 +16,7 @@ from pathlib import Path
 
 from telemanip.controllers import CONTROLLERS, DEFAULT_CONTROLLER
 from telemanip.controllers.estimators import ESTIMATORS
+from telemanip.crtk.keys import DEFAULT_ENDPOINT
 from telemanip.errors import TelemanipError
 from telemanip.model.asset_files import ASSET_ROOT
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, parse_amplitude
@@ -340,6 +341,15 @@ def build_parser() -> argparse.ArgumentParser:
     serve = commands.add_parser("serve", help="start the browser teleoperation app")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
     serve.add_argument("--port", type=_int, default=8080, help="TCP port (default 8080; the next free one if taken)")
+    serve.add_argument(
+        "--headless", action="store_true", help="the engine and its API only, no browser app (programs drive it)"
+    )
+    serve.add_argument(
+        "--api-endpoint",
+        default=DEFAULT_ENDPOINT,
+        help=f"where the API (Zenoh, CRTK keys, docs/api.md) listens (default {DEFAULT_ENDPOINT}, this machine only)",
+    )
+    serve.add_argument("--law", default=DEFAULT_CONTROLLER, help=f"control law (default {DEFAULT_CONTROLLER})")
 
     compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
     compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
@@ -789,6 +799,25 @@ def compare_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def serve_command(args: argparse.Namespace) -> int:
+    """``telemanip serve``: the browser app with the engine and its API, or (``--headless``) the engine alone."""
+    from telemanip.crtk.zenoh_config import check_endpoint
+
+    try:
+        endpoint = check_endpoint(args.api_endpoint)
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    law = _choice(args.law, CONTROLLERS, "law")
+    if args.headless:
+        from telemanip.teleop.engine_process import EngineSettings
+        from telemanip.teleop.headless_server import serve_headless
+
+        return serve_headless(EngineSettings(controller=law, api_endpoint=endpoint))
+    from telemanip_app.main import serve  # the viewer is imported only by this command
+
+    return serve(args.host, args.port, api_endpoint=endpoint, controller=law)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``telemanip`` console script."""
     parser = build_parser()
@@ -800,9 +829,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             return run_command(args)
         if args.command == "serve":
-            from telemanip_app.main import serve  # the viewer is imported only by this command
-
-            return serve(args.host, args.port)
+            return serve_command(args)
         if args.command == "sweep":
             return sweep_command(args)
         if args.command == "bench":

@@ -1,7 +1,8 @@
 """The package's layers: no module imports a layer above its own, and there are no import cycles.
 
-Layers, lowest first: errors < model < sim < controllers < loop < (teleop | studies) < cli < app.
-teleop and studies share a rank and must not import each other. The viser app imports only
+Layers, lowest first: (errors | crtk) < model < sim < controllers < loop < (teleop | studies) < cli < app.
+teleop and studies share a rank and must not import each other; crtk (the API's protocol and
+client) and the masters import nothing of the engine. The viser app imports only
 names a subpackage exports in its ``__all__``.
 """
 
@@ -17,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: group -> rank; groups of equal rank may not import each other.
 RANKS = {
     "errors": 0,
+    "crtk": 0,  # the API's protocol and client: imports nothing of the engine (test below)
     "model": 1,
     "sim": 2,
     "controllers": 3,
@@ -206,3 +208,41 @@ def test_no_batch_twin_of_a_module_or_a_class():
             if isinstance(node, ast.ClassDef) and TWIN_CLASS.match(node.name):
                 classes.append(f"{path.relative_to(ROOT)}: class {node.name}")
     assert classes == [], "one class serves one trial and a batch (trials=N)"
+
+
+#: Packages that are clients of the API: they may import only the API's own package.
+API_CLIENTS = ("telemanip.crtk", "telemanip.masters")
+
+
+def engine_imports(module: str, imports: list[tuple[str, list[str], int, bool]]) -> list[str]:
+    """Imports of the engine (any telemanip module outside the API's package) by an API client."""
+    if not module.startswith(API_CLIENTS):
+        return []
+    bad = []
+    for target, names, line, _ in imports:
+        for imported in [target] + [f"{target}.{name}" for name in names]:
+            if imported.startswith(("telemanip.", "telemanip_app")) and not imported.startswith("telemanip.crtk"):
+                bad.append(f"{module}:{line} imports {imported}")
+                break
+        else:
+            if target == "telemanip" and names:
+                bad.append(f"{module}:{line} imports from the telemanip package root")
+    return bad
+
+
+def test_api_clients_import_nothing_of_the_engine():
+    bad = [line for path in sources() for line in engine_imports(module_name(path), imports_of(path))]
+    assert bad == []
+
+
+@pytest.mark.parametrize(
+    ("module", "source", "caught"),
+    [
+        ("telemanip.crtk.fake", "from telemanip.teleop import session", True),
+        ("telemanip.masters.fake", "import telemanip.model.robot", True),
+        ("telemanip.masters.fake", "from telemanip.crtk import Arm", False),
+        ("telemanip.crtk.fake", "from telemanip.crtk.keys import ECM", False),
+    ],
+)
+def test_the_client_checker_catches_engine_imports(module, source, caught):
+    assert bool(engine_imports(module, imported_modules(source, module))) == caught

@@ -164,6 +164,8 @@ class Simulation:
         self._blend_offset: np.ndarray | None = None
         self._blend_decay = 0.0
         self._last_command = np.zeros(plant.shape)
+        #: the measurement the law saw in the last step (encoder angles, estimated velocity), None before it
+        self.last_measurement = None
 
     @classmethod
     def batch(cls, simulations: Sequence["Simulation"], threads: int = 1) -> "Simulation":
@@ -240,6 +242,11 @@ class Simulation:
             self.estimator.reset()
 
     @property
+    def last_command(self) -> np.ndarray:
+        """The torque the servo loop applied in the last step [N m]."""
+        return self._last_command
+
+    @property
     def dt(self) -> float:
         """Control period [s]."""
         return self.plant.config.dt
@@ -278,6 +285,7 @@ class Simulation:
             measurement = plant.measure()
         else:
             measurement = self.estimator.update(plant.t, self.servo.angles())
+        self.last_measurement = measurement  # what the law saw this step (the API's measured_js)
         reference = self.reference.at(k)
         tau = self.controller(measurement, reference)
         if self._blend_pending or self._blend_offset is not None:

@@ -223,11 +223,38 @@ class TrocarKinematics:
 
     # ---- geometry at a configuration -----------------------------------------------
 
-    def _kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tip position [m], rotation and the (6, 6) tip Jacobian, world-aligned."""
-        J = pin.computeFrameJacobian(self._model, self._data, q, self._tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        placement = self._data.oMf[self._tip_id]
+    def _kinematics(self, q: np.ndarray, data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip position [m], rotation and the (6, 6) tip Jacobian, world-aligned (``data``: another workspace)."""
+        data = self._data if data is None else data
+        J = pin.computeFrameJacobian(self._model, data, q, self._tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        placement = data.oMf[self._tip_id]
         return placement.translation.copy(), placement.rotation.copy(), J
+
+    def tip_frame(
+        self, q: np.ndarray, qd: np.ndarray | None = None, data: pin.Data | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """The tip's pose, and with ``qd`` its twist, all in the trocar frame.
+
+        Args:
+            q: joint angles [rad].
+            qd: joint velocities [rad/s], or None for the pose alone.
+            data: a pinocchio workspace of the robot's model (another thread's: this object's
+                own belongs to the control loop).
+
+        Returns:
+            Position [m], 3x3 rotation (the tip frame's axes), linear velocity [m/s] and angular
+            velocity [rad/s] (None without ``qd``).
+        """
+        data = self._data if data is None else data
+        q = np.asarray(q, float)
+        R0 = self._trocar_rotation
+        if qd is None:
+            pin.forwardKinematics(self._model, data, q)
+            pose = pin.updateFramePlacement(self._model, data, self._tip_id).homogeneous
+            return (pose[:3, 3] - self._origin) @ R0, R0.T @ pose[:3, :3], None, None
+        tip, R, J = self._kinematics(q, data)
+        twist = J @ np.asarray(qd, float)
+        return (tip - self._origin) @ R0, R0.T @ R, twist[:3] @ R0, twist[3:] @ R0
 
     def _constraint_jacobian(self, tip: np.ndarray, R: np.ndarray, J: np.ndarray) -> np.ndarray:
         """(5, 6) Jacobian of [tip; x.h; y.h] with h = (c - tip) x z, valid where h = 0.
@@ -502,12 +529,13 @@ class TrocarKinematics:
         A[5] = R[:, 2] @ J[3:]
         return np.linalg.solve(A, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))
 
-    def roll_angle(self, q: np.ndarray) -> float:
+    def roll_angle(self, q: np.ndarray, data: pin.Data | None = None) -> float:
         """Roll of the tool about its shaft [rad]: its x axis against the trocar x axis projected across the shaft.
 
         Defined while the shaft is not along the trocar's x axis (the cone limits keep it far from that).
+        ``data``: another pinocchio workspace (another thread's).
         """
-        _, R, _ = self._kinematics(np.asarray(q, float))
+        _, R, _ = self._kinematics(np.asarray(q, float), data)
         z = R[:, 2]
         reference = self._trocar_rotation[:, 0] - (self._trocar_rotation[:, 0] @ z) * z
         reference /= np.linalg.norm(reference)

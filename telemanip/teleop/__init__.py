@@ -7,6 +7,7 @@ it away from the viewer's GIL; the patient's stages (virtual fixture, scope roll
 link), the camera-navigation task and the live session's MCAP log. Uses the loop; no viser import.
 """
 
+from telemanip.teleop.access import AccessToken, is_loopback
 from telemanip.teleop.engine_process import EngineSettings, EngineUnavailableError, RemoteSession
 from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixture
 from telemanip.teleop.live_reference import TeleopReference
@@ -32,6 +33,8 @@ from telemanip.teleop.task import CameraNavigationTask, TaskCriteria, TaskScore,
 from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
+    "AccessToken",
+    "is_loopback",
     "Aim",
     "aim_at",
     "pick_tissue",

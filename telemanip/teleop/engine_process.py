@@ -48,11 +48,15 @@ from typing import Any
 import numpy as np
 
 from telemanip.controllers import DEFAULT_CONTROLLER
+from telemanip.crtk.zenoh_config import endpoint_host
 from telemanip.errors import ConfigurationError, TelemanipError
 from telemanip.loop.session_log import SessionRecord, SpooledRecord
 from telemanip.model.robot import puma560
 from telemanip.model.trocar import TrocarKinematics, default_trocar
 from telemanip.sim.history import History
+from telemanip.teleop.access import AccessToken
+from telemanip.teleop.api_server import DEFAULT_WATCHDOG_S, ApiServer
+from telemanip.teleop.control_authority import Grant
 from telemanip.teleop.fixture import DEFAULT_MARGIN
 from telemanip.teleop.patient_session import PatientSession
 from telemanip.teleop.safety import SafetyLimits
@@ -86,7 +90,14 @@ ALLOWED = frozenset(
         "add_roll",
         "set_camera_frame",
         "spooled_session_record",
+        "take_control",
+        "release_control",
     }
+)
+
+#: Page commands that move the arm: refused while a program holds control (the engine is the authority).
+ARM_COMMANDS = frozenset(
+    {"move_handle", "set_clutch", "handle_to_tip", "add_roll", "set_scenario", "reset", "resume_from_fault"}
 )
 
 #: Commands whose reply is followed by a file descriptor: command -> the session's method that gives it.
@@ -112,6 +123,9 @@ class EngineSettings:
         fixture_enabled: virtual fixture on.
         fixture_margin: its distance from tissue [m].
         master_link: master-to-robot (latency [s], jitter [s], loss [0-1)).
+        api_endpoint: where the engine's API listens (None: no API).
+        api_token: the token an API client needs beyond loopback (None: made if needed).
+        api_watchdog_s: how long an API holder may be gone before its control is released [s].
     """
 
     controller: str = DEFAULT_CONTROLLER
@@ -124,6 +138,9 @@ class EngineSettings:
     fixture_enabled: bool = True
     fixture_margin: float = DEFAULT_MARGIN
     master_link: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    api_endpoint: str | None = None
+    api_token: str | None = None
+    api_watchdog_s: float = DEFAULT_WATCHDOG_S
 
 
 def _refusal(method: str, error: BaseException) -> TelemanipError:
@@ -133,7 +150,8 @@ def _refusal(method: str, error: BaseException) -> TelemanipError:
     return ConfigurationError(f"{method} refused: {type(error).__name__}: {error}")
 
 
-def _build_session(settings: EngineSettings) -> PatientSession:
+def build_session(settings: EngineSettings) -> PatientSession:
+    """The engine's session with the user's last settings."""
     session = PatientSession(controller=settings.controller, plant=settings.plant, safety_limits=settings.safety_limits)
     for law, gains in settings.gains.items():
         for name, value in gains.items():
@@ -146,12 +164,10 @@ def _build_session(settings: EngineSettings) -> PatientSession:
     return session
 
 
-def _engine_main(connection, settings: EngineSettings) -> None:
-    """The child process: run the session in real time, serve calls, publish state."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C in the terminal is the viewer's to handle
+def prepare_engine_process(session: PatientSession) -> None:
+    """What the engine's process sets before its loop starts: scheduling, the GIL's switch interval, the heap."""
     # hand the GIL to the control loop within 0.2 ms instead of Python's default 5 ms
     sys.setswitchinterval(2e-4)
-    session = _build_session(settings)
     session.runner.realtime_priority = True  # granted only with the rights for it; logged either way
     # this thread too: if the OS parked it while it holds the GIL (the browser keeps the cores
     # busy), the control loop would wait for the GIL however high its own priority
@@ -161,9 +177,44 @@ def _engine_main(connection, settings: EngineSettings) -> None:
     gc.collect()
     gc.freeze()
     gc.set_threshold(50_000, 20, 100)
+
+
+def start_engine(settings: EngineSettings) -> tuple[PatientSession, ApiServer | None, str]:
+    """Build the session, start its real-time loop and, if asked, its API, in this process.
+
+    The engine's process and ``telemanip serve --headless`` both start here. Returns the session,
+    the API server (None without one, or if it could not start) and one line saying where the API
+    listens or why it does not.
+    """
+    session = build_session(settings)
+    api, api_note = None, "no API (--api-endpoint not given)"
+    if settings.api_endpoint is not None:
+        host = endpoint_host(settings.api_endpoint)
+        api = ApiServer(session, settings.api_endpoint, AccessToken(host, settings.api_token), settings.api_watchdog_s)
+    prepare_engine_process(session)
     session.start()
+    if api is not None:
+        try:
+            api.start()
+            api_note = api.note
+            if api.access.required:
+                api_note += (
+                    f"\ntelemanip: WARNING: the API listens beyond this machine ({settings.api_endpoint}): anyone who"
+                    f" can reach it can read the arm's streams.\ntelemanip: taking control over the API asks for this"
+                    f" token: {api.access.token}"
+                )
+        except TelemanipError as error:
+            api, api_note = None, str(error)
+            session.log("fault", "api", api_note)
     time.sleep(0.05)
     session.log("info", "scheduling", session.runner.priority_note)
+    return session, api, api_note
+
+
+def _engine_main(connection, settings: EngineSettings) -> None:
+    """The child process: run the session in real time, serve calls, publish state."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C in the terminal is the viewer's to handle
+    session, api, api_note = start_engine(settings)
     send_lock = threading.Lock()  # replies (this thread) and states (the forwarder) share the pipe
     stop = threading.Event()
 
@@ -200,9 +251,15 @@ def _engine_main(connection, settings: EngineSettings) -> None:
             request_id, method = None, "?"
             try:
                 request_id, method, args, kwargs = message
-                if method not in ALLOWED:
+                if method == "api_status":
+                    result = api_note
+                elif method not in ALLOWED:
                     raise ConfigurationError(f"the engine has no command {method!r}")
-                result = getattr(session, method)(*args, **kwargs)
+                else:
+                    holder = session.control.holder
+                    if method in ARM_COMMANDS and holder is not None and holder.kind == "api":
+                        raise ConfigurationError(f"{method} refused: {holder.name} holds control")
+                    result = getattr(session, method)(*args, **kwargs)
             except Exception as exc:  # a bad command is refused; the loop never sees it
                 error = _refusal(str(method), exc)
             if request_id is not None and error is None and method in HANDS_OVER_FILE:
@@ -219,6 +276,8 @@ def _engine_main(connection, settings: EngineSettings) -> None:
         pass
     finally:
         stop.set()
+        if api is not None:
+            api.stop()
         session.stop()
 
 
@@ -255,6 +314,8 @@ class RemoteSession:
         controller: str = DEFAULT_CONTROLLER,
         plant: PlantSettings | None = None,
         safety_limits: SafetyLimits | None = None,
+        api_endpoint: str | None = None,
+        api_token: str | None = None,
     ) -> None:
         self.nominal = puma560()
         self.trocar = default_trocar()
@@ -264,7 +325,13 @@ class RemoteSession:
         self._stop_following = threading.Event()
         plant = plant or PlantSettings()
         plant.validate()
-        self.settings = EngineSettings(controller=controller, plant=plant, safety_limits=safety_limits)
+        self.settings = EngineSettings(
+            controller=controller,
+            plant=plant,
+            safety_limits=safety_limits,
+            api_endpoint=api_endpoint,
+            api_token=api_token,
+        )
         self.history = History(int(HISTORY_SECONDS * HISTORY_RATE_HZ), TeleopSession.HISTORY_CHANNELS)
         self._events: list = []  # the last 500 the engine sent; read through :attr:`events`
         self._events_lock = threading.Lock()
@@ -542,6 +609,19 @@ class RemoteSession:
 
     def set_camera_frame(self, optics_deg: float | None) -> None:
         self._call("set_camera_frame", optics_deg)
+
+    # --- control: the engine decides ------------------------------------------------------
+    def take_control(self, name: str) -> Grant:
+        """Ask the engine for control on behalf of a page (``page client 3``)."""
+        return self._call("take_control", name, "page")
+
+    def release_control(self, lease: str | None) -> bool:
+        """Give a page's control back to the engine."""
+        return self._call("release_control", lease)
+
+    def api_status(self) -> str:
+        """Where the engine's API listens, or why it does not (one line)."""
+        return self._call("api_status")
 
     def spooled_session_record(self) -> tuple[SpooledRecord, int]:
         """The engine's session so far without the rows on its spool's file, and a descriptor of that file.

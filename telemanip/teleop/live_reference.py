@@ -70,6 +70,7 @@ class TeleopReference(ReferenceSource):
         self.filter = TipFilter(tip, cutoff_hz, max_speed)
         self.tremor_filter = True
         self._tremor_cutoff = cutoff_hz
+        self._program_driven = False
         self._target = tip.copy()
         self._initial_q = q.copy()
         self._step = 0
@@ -102,6 +103,16 @@ class TeleopReference(ReferenceSource):
         if tip.shape == (3,) and np.all(np.isfinite(tip)):
             self._target = tip
 
+    @property
+    def current(self) -> JointReference:
+        """The newest joint reference made (each step makes a new one; none is changed after)."""
+        return self._next if self._next is not None else self._current
+
+    def turn_roll_by(self, angle: float) -> None:
+        """Aim the roll ``angle`` [rad] beyond the roll applied so far (absolute aiming from any thread)."""
+        if np.isfinite(angle):
+            self._roll_command = self._roll_applied + float(angle)
+
     def add_roll(self, angle: float) -> None:
         """Turn the scope by ``angle`` [rad] about its shaft (relative; from any thread)."""
         if np.isfinite(angle):
@@ -118,7 +129,17 @@ class TeleopReference(ReferenceSource):
             TipFilter(np.zeros(3), cutoff_hz)  # validates before anything changes
             self._tremor_cutoff = float(cutoff_hz)
         self.tremor_filter = bool(enabled)
-        self.filter.set_cutoff(self._tremor_cutoff if self.tremor_filter else UNFILTERED_CUTOFF_HZ)
+        self._apply_cutoff()
+
+    def set_program_driven(self, driven: bool) -> None:
+        """A program drives the target (no hand, no tremor): the filter runs at the unfiltered
+        cutoff, the speed limit stays; False restores the surgeon's tremor filter."""
+        self._program_driven = bool(driven)
+        self._apply_cutoff()
+
+    def _apply_cutoff(self) -> None:
+        filtered = self.tremor_filter and not self._program_driven
+        self.filter.set_cutoff(self._tremor_cutoff if filtered else UNFILTERED_CUTOFF_HZ)
         self.roll_filter.set_cutoff(self.filter.cutoff_hz)
 
     def restart(self, step: int, q: np.ndarray) -> None:

@@ -160,6 +160,19 @@ class RealTimeRunner:
         self._wake_latency = WakeLatencyRequest()
         self._max_lag = 0.0
         self._max_step = 0.0
+        self._step_record: list[float] | None = None
+
+    def record_steps(self) -> list[float]:
+        """From now on, note each step's wall time [s] in the list returned (benchmarks).
+
+        :meth:`stop_recording_steps` ends it.
+        """
+        self._step_record = []
+        return self._step_record
+
+    def stop_recording_steps(self) -> None:
+        """Stop noting step times."""
+        self._step_record = None
 
     def submit(self, command: Callable[[], None]) -> None:
         """Run ``command`` in the loop's thread before its next step (thread safe)."""
@@ -267,6 +280,8 @@ class RealTimeRunner:
                 continue
             took = clock() - now
             self._step_histogram[fine_lag_bin(1e3 * took)] += 1
+            if self._step_record is not None:
+                self._step_record.append(took)
             if took > self._max_step:
                 self._max_step = took
             self.steps += 1

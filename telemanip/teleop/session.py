@@ -28,8 +28,10 @@ from telemanip.sim.plant import Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import StreamingTrajectoryReference
 from telemanip.sim.servo import ServoConfig
 from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory
+from telemanip.teleop.control_authority import ControlAuthority, Grant
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
+from telemanip.teleop.program_arm import ProgramArm
 from telemanip.teleop.realtime import LoopStats, RealTimeRunner
 from telemanip.teleop.safety import SafetyLimits, SafetySupervisor
 
@@ -120,6 +122,9 @@ class SessionState:
         master_target: the unfiltered master target, trocar frame [m].
         limits_acted: master or trocar limits acting on the target.
         recording: the master-path recorder is on.
+        control_holder: who holds control (``page client 3``, ``API client name``), or None.
+        control_kind: ``page`` or ``api`` (None: control is free).
+        operating_state: CRTK's DISABLED, ENABLED, PAUSED or FAULT.
     """
 
     snapshot: Snapshot
@@ -132,6 +137,9 @@ class SessionState:
     master_target: np.ndarray
     limits_acted: tuple[str, ...]
     recording: bool
+    control_holder: str | None = None
+    control_kind: str | None = None
+    operating_state: str = "ENABLED"
 
 
 class TeleopSession:
@@ -190,6 +198,13 @@ class TeleopSession:
         self._record_every = max(1, round(1.0 / (RECORD_RATE_HZ * dt)))
         self._recording: list[tuple[float, float, float, float]] | None = None
         self._record_start = 0.0
+        #: who holds control: the engine is the one authority, for the pages and the API alike
+        self.control = ControlAuthority()
+        #: the arm as programs drive it (the API's servo, move, hold and state commands)
+        self.program = ProgramArm(self)
+        #: called in the loop's thread after every step with the servo command stamp read before it
+        #: (the API server's capture of the streams); None: nobody streams
+        self.stream_sink = None
         self.latest = self._state()
         #: set each time the loop publishes a new :attr:`latest` (another thread may wait on it)
         self.published = threading.Event()
@@ -278,6 +293,10 @@ class TeleopSession:
             # trips (and logs) the watchdog on stale input during a drag: the target then stays
             # where the last input put it, and the next input re-anchors the mapping
             self.safety.master_stale()
+        program = self.program
+        program.tick()
+        sink = self.stream_sink
+        stamp = program.command_stamp  # read before the step: a command applied by now is in its reference
         simulation = self.simulation
         simulation.step()
         k = simulation.plant.steps
@@ -288,6 +307,8 @@ class TeleopSession:
         if k % self._publish_every == 0:
             self.latest = self._state()
             self.published.set()
+        if sink is not None:
+            sink(stamp)  # last: the API's thread it wakes finds the loop done with this step
 
     def _record_history(self) -> None:
         simulation = self.simulation
@@ -307,6 +328,7 @@ class TeleopSession:
     def _state(self) -> SessionState:
         simulation = self.simulation
         reference = simulation.reference.at(simulation.plant.steps)
+        holder = self.control.holder
         return SessionState(
             snapshot=simulation.snapshot(),
             stats=self.runner.stats(),
@@ -318,6 +340,9 @@ class TeleopSession:
             master_target=self.teleop_reference.target,
             limits_acted=tuple(self.mapping.limits_acted) + tuple(self.teleop_reference.limits_acted),
             recording=self._recording is not None,
+            control_holder=None if holder is None else holder.name,
+            control_kind=None if holder is None else holder.kind,
+            operating_state=self.program.operating_state(),
         )
 
     def _loop_error(self, error: BaseException) -> None:
@@ -502,6 +527,39 @@ class TeleopSession:
             self._reanchor_master()
 
         self.submit(apply)
+
+    # --- control: one holder, page or program ------------------------------------------------
+    def take_control(self, name: str, kind: str = "page") -> Grant:
+        """Ask for control for ``name`` (a page: ``page client 3``; a program: ``API client ...``).
+
+        A new holder finds the tip holding where it is; a program's target skips the tremor filter.
+        """
+        if not isinstance(name, str) or not name:
+            raise ConfigurationError(f"control holder name {name!r} must be a non-empty string")
+        if kind not in ("page", "api"):
+            raise ConfigurationError(f"control holder kind {kind!r} must be page or api")
+        before = self.control.holder
+        grant = self.control.take(name, kind)
+        if grant.granted and before is None:
+            self.program.control_changed(program_holds=kind == "api")
+            self.safety.log("info", "control", f"{name} took control")
+        return grant
+
+    def release_control(self, lease: str | None, why: str = "released control") -> bool:
+        """Give control back (``lease`` the holder's); the tip holds where it is. Returns whether it was released."""
+        if lease is not None and not isinstance(lease, str):
+            raise ConfigurationError(f"control lease {lease!r} must be a string")
+        holder = self.control.release(lease)
+        if holder is None:
+            return False
+        self.program.control_changed(program_holds=False)
+        self.safety.log("info", "control", f"{holder.name} {why}")
+        return True
+
+    def control_lease(self) -> str | None:
+        """The holder's lease (for the viewer, which asks on its pages' behalf), or None."""
+        holder = self.control.holder
+        return None if holder is None else holder.lease
 
     # --- master side (thread safe: a lock, no queue, so a drag is never delayed) ------------
     def move_handle(self, position: np.ndarray, dragging: bool = True) -> np.ndarray:

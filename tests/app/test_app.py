@@ -453,7 +453,7 @@ def test_endoscope_camera_looks_along_the_shaft(app):
 
 
 def test_beyond_loopback_take_control_needs_the_token(app):
-    from telemanip_app.access import AccessToken, is_loopback
+    from telemanip.teleop.access import AccessToken, is_loopback
 
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.4")

@@ -121,6 +121,9 @@ BAD_COMMANDS = [
     ("session_record", ("x",), {}),  # no longer an engine command: refused by name
     ("session_log", ("x",), {}),  # no longer an engine command: refused by name
     ("session_log_file", (), {}),  # the spool's descriptor goes only with its record
+    ("take_control", (42,), {}),
+    ("take_control", ("page client 1", "robot"), {}),
+    ("release_control", (42,), {}),
     ("__init__", (), {}),
     ("os.system", ("true",), {}),
 ]

@@ -1,4 +1,4 @@
-"""Who may take control: on loopback anyone at this machine; beyond it, whoever has the token.
+"""Who may take control: on loopback anyone at this machine; beyond it, whoever has the token (page and API alike).
 
 Bound to a non-loopback address the server would let anyone on the network drive the
 arm. As Jupyter does, it then makes a random token, prints it with a warning on the

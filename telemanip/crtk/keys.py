@@ -1,0 +1,55 @@
+"""The API's key expressions, its default endpoint and its limits (docs/api.md lists each key).
+
+Keys are named after CRTK (the Collaborative Robotics Toolkit's convention, as dVRK's topics are):
+``telemanip/<arm>/<crtk name>``. The endoscope arm is ``ECM``, dVRK's name for the camera arm.
+This module is the protocol's: the engine's server and every client import it, and it imports
+nothing of the engine.
+"""
+
+#: Root of every key.
+ROOT = "telemanip"
+
+#: The endoscope-holding arm (dVRK's Endoscope Camera Manipulator).
+ECM = "ECM"
+
+#: Where the engine listens by default: loopback only.
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+#: Streams the engine publishes for each arm.
+STREAMS = ("measured_js", "setpoint_js", "measured_cp", "setpoint_cp", "measured_cv", "operating_state")
+
+#: Streamed commands (Zenoh puts: preemptive setpoints, no answer; a refusal goes to ``error``).
+SERVO_COMMANDS = ("servo_cp", "servo_jp")
+
+#: Commands that answer (Zenoh queries: the reply says whether the command was accepted, and why not).
+QUERY_COMMANDS = ("move_cp", "state_command", "hold")
+
+#: ``state_command`` values (CRTK's operating-state commands that this arm has).
+STATE_COMMANDS = ("enable", "disable", "pause", "resume", "home")
+
+#: CRTK operating states.
+OPERATING_STATES = ("DISABLED", "ENABLED", "PAUSED", "FAULT")
+
+#: Largest payload the engine reads [bytes]; a larger one is refused unread.
+MAX_PAYLOAD_BYTES = 64 * 1024
+
+#: Control: a query here asks for control (``{"token": ..., "name": ...}``), one on release gives it back.
+CONTROL_TAKE = f"{ROOT}/control/take"
+CONTROL_RELEASE = f"{ROOT}/control/release"
+
+#: A client that holds control declares the liveliness token ``telemanip/clients/<lease>``: when it
+#: goes (the client closed, crashed or lost its link) the engine releases control after its watchdog.
+CLIENTS = f"{ROOT}/clients"
+
+#: Safety and API events of the engine (``{"stamp", "severity", "kind", "message"}``).
+EVENTS = f"{ROOT}/events"
+
+
+def arm_key(name: str, arm: str = ECM) -> str:
+    """The key of one arm's stream or command, e.g. ``telemanip/ECM/measured_cp``."""
+    return f"{ROOT}/{arm}/{name}"
+
+
+def client_token_key(lease: str) -> str:
+    """The liveliness token a control holder declares."""
+    return f"{CLIENTS}/{lease}"

@@ -1,0 +1,115 @@
+"""One surgeon at a time: the engine's record of who holds control of the arm, page or program.
+
+The engine is the one authority: the viewer asks it for control on behalf of a page
+(``page client 3``), a program asks it over the API (``API client crtk_circle``). Whoever is
+granted control gets a *lease*, a random string that every command of theirs carries; a command
+whose lease is not the holder's is refused and moves nothing. Control is free again when the
+holder releases it, or (a program) when its liveliness token has been gone for the API's
+watchdog time (:mod:`telemanip.teleop.api_server`).
+"""
+
+import secrets
+import threading
+import time
+from dataclasses import dataclass
+
+#: Who may hold control.
+KINDS = ("page", "api")
+
+
+@dataclass(frozen=True)
+class Holder:
+    """The holder of control.
+
+    Attributes:
+        name: how the page and the logs name it (``page client 3``, ``API client crtk_circle``).
+        kind: ``page`` or ``api``.
+        lease: the string its commands carry.
+        since: when it was granted control (monotonic clock) [s].
+    """
+
+    name: str
+    kind: str
+    lease: str
+    since: float
+
+
+@dataclass(frozen=True)
+class Grant:
+    """The answer to a request for control.
+
+    Attributes:
+        granted: whether the requester holds control now.
+        lease: its lease if granted, else None.
+        holder: the name of whoever holds control now (None: free).
+        reason: why not, if refused.
+    """
+
+    granted: bool
+    lease: str | None
+    holder: str | None
+    reason: str = ""
+
+
+class ControlAuthority:
+    """Who holds control; thread safe."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._holder: Holder | None = None
+        #: bumped at every change of holder (a viewer sees a change it did not make)
+        self.generation = 0
+
+    @property
+    def holder(self) -> Holder | None:
+        """The holder, or None when control is free."""
+        return self._holder
+
+    def take(self, name: str, kind: str) -> Grant:
+        """Take control if it is free; a page that holds it already is given its lease again.
+
+        Args:
+            name: the requester's name (a page's is unique: the viewer numbers its pages; two
+                programs may give the same name, so a program never gets another's lease).
+            kind: ``page`` or ``api``.
+        """
+        if kind not in KINDS:
+            raise ValueError(f"control kind {kind!r} must be one of {KINDS}")
+        with self._lock:
+            holder = self._holder
+            if holder is not None and (holder.name != name or kind == "api"):
+                return Grant(False, None, holder.name, f"{holder.name} holds control")
+            if holder is None:
+                holder = Holder(name, kind, secrets.token_urlsafe(12), time.monotonic())
+                self._holder = holder
+                self.generation += 1
+            return Grant(True, holder.lease, holder.name)
+
+    def release(self, lease: str | None) -> Holder | None:
+        """Give control back; returns the holder that released, or None if ``lease`` is not the holder's."""
+        with self._lock:
+            holder = self._holder
+            if holder is None or lease is None or lease != holder.lease:
+                return None
+            self._holder = None
+            self.generation += 1
+            return holder
+
+    def release_kind(self, kind: str) -> Holder | None:
+        """Release whoever of ``kind`` holds control (the viewer went away: its pages' control goes)."""
+        with self._lock:
+            holder = self._holder
+            if holder is None or holder.kind != kind:
+                return None
+            self._holder = None
+            self.generation += 1
+            return holder
+
+    def refusal(self, lease: str | None) -> str | None:
+        """None if ``lease`` is the holder's, else why a command carrying it is refused."""
+        holder = self._holder
+        if holder is not None and lease == holder.lease:
+            return None
+        if holder is None:
+            return "control is free: take control first (telemanip/control/take)"
+        return f"{holder.name} holds control: this lease is not the holder's"
