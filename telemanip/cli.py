@@ -351,6 +351,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     serve.add_argument("--law", default=DEFAULT_CONTROLLER, help=f"control law (default {DEFAULT_CONTROLLER})")
 
+    master = commands.add_parser("master", help="drive the arm from an input device, through the API")
+    master.add_argument("device", help="spacemouse | gamepad")
+    master.add_argument("--endpoint", default=DEFAULT_ENDPOINT, help=f"the engine's API (default {DEFAULT_ENDPOINT})")
+    master.add_argument("--token", default=None, help="the token `telemanip serve` printed (beyond loopback)")
+    master.add_argument(
+        "--rate", type=_float, default=100.0, help="device reads and setpoints a second [Hz] (default 100)"
+    )
+    master.add_argument("--dead-zone", type=_float, default=0.1, help="deflection that reads zero, 0-0.5 (default 0.1)")
+
     compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
     compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
     compare.add_argument("--duration", type=_float, default=8.0, help="simulated time of every run [s] (default 8)")
@@ -818,6 +827,44 @@ def serve_command(args: argparse.Namespace) -> int:
     return serve(args.host, args.port, api_endpoint=endpoint, controller=law)
 
 
+#: ``telemanip master`` devices: name -> (module, opener).
+MASTER_DEVICES = {
+    "spacemouse": ("telemanip.masters.spacemouse", "open_spacemouse"),
+    "gamepad": ("telemanip.masters.gamepad", "open_gamepad"),
+}
+
+
+def master_command(args: argparse.Namespace) -> int:
+    """``telemanip master DEVICE``: rate control of the tip from a SpaceMouse or a gamepad, over the API."""
+    import importlib
+
+    from telemanip.crtk import Arm, CrtkError
+    from telemanip.masters import MasterLoop, RateControl
+    from telemanip.masters.spacemouse import DeviceMissingError
+
+    name = _choice(args.device, MASTER_DEVICES, "device")
+    if not 1.0 <= args.rate <= 1000.0:
+        raise _UsageError(f"--rate {args.rate:g} Hz must lie in [1, 1000] Hz")
+    try:
+        control = RateControl(dead_zone=args.dead_zone)
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    module, opener = MASTER_DEVICES[name]
+    try:
+        read = getattr(importlib.import_module(module), opener)()
+    except DeviceMissingError as error:
+        print(f"telemanip: error: no {name}: {error}", file=sys.stderr)
+        return 2
+    try:
+        with Arm(endpoint=args.endpoint, token=args.token, client_name=f"{name} master") as arm:
+            sent = MasterLoop(arm, read, control, args.rate).run(say=print)
+    except CrtkError as error:
+        print(f"telemanip: error: {error}", file=sys.stderr)
+        return 2
+    print(f"telemanip: sent {sent} setpoints; control released")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``telemanip`` console script."""
     parser = build_parser()
@@ -842,6 +889,8 @@ def main(argv: list[str] | None = None) -> int:
             return task_command(args)
         if args.command == "compare":
             return compare_command(args)
+        if args.command == "master":
+            return master_command(args)
     except _UsageError as error:
         print(f"telemanip: error: {error}", file=sys.stderr)
         return 2

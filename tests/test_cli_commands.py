@@ -10,6 +10,7 @@ import functools
 import json
 import re
 import signal
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -80,11 +81,12 @@ class _FakeApp:
 
     instances: list["_FakeApp"] = []
 
-    def __init__(self, host: str, port: int) -> None:
-        from telemanip_app.access import AccessToken
+    def __init__(self, host: str, port: int, api_endpoint: str | None = None, controller: str = "") -> None:
+        from telemanip.teleop import AccessToken
 
-        self.host, self.port = host, port
+        self.host, self.port, self.api_endpoint, self.controller = host, port, api_endpoint, controller
         self.access = AccessToken(host)
+        self.session = SimpleNamespace(api_status=lambda: f"API (stand-in) on {api_endpoint}")
         self.url = f"http://{host}:{port}"
         self.started = self.stopped = False
         _FakeApp.instances.append(self)
@@ -96,14 +98,9 @@ class _FakeApp:
         self.stopped = True
 
 
-class _SetAtOnce:
-    """A ``threading.Event`` whose wait returns True: serve's Ctrl-C (or SIGTERM) has come."""
-
-    def set(self) -> None:
-        pass
-
-    def wait(self, timeout: float | None = None) -> bool:
-        return True
+def _sleep_until_sigterm(seconds: float) -> None:
+    """serve's idle sleep: SIGTERM arrives at once (the handler serve installed notes it)."""
+    signal.raise_signal(signal.SIGTERM)
 
 
 @pytest.mark.parametrize(("host", "warned"), [("127.0.0.1", False), ("0.0.0.0", True), ("192.168.1.20", True)])
@@ -113,7 +110,7 @@ def test_serve_prints_the_url_and_beyond_loopback_a_warning_with_the_token(monke
 
     _FakeApp.instances.clear()
     monkeypatch.setattr(telemanip_app.main, "TelemanipApp", _FakeApp)
-    monkeypatch.setattr(telemanip_app.main, "threading", SimpleNamespace(Event=_SetAtOnce))
+    monkeypatch.setattr(telemanip_app.main, "time", SimpleNamespace(sleep=_sleep_until_sigterm))
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         assert main(["serve", "--host", host, "--port", "8123"]) == 0
@@ -122,16 +119,18 @@ def test_serve_prints_the_url_and_beyond_loopback_a_warning_with_the_token(monke
             signal.signal(sig, handler)
     (fake,) = _FakeApp.instances
     assert (fake.host, fake.port, fake.started, fake.stopped) == (host, 8123, True, True)
+    assert fake.api_endpoint == "tcp/127.0.0.1:7447"  # the API on loopback, whatever the page's host
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == f"telemanip: open http://{host}:8123 in a browser (Ctrl-C stops)"
+    assert lines[1] == "telemanip: API (stand-in) on tcp/127.0.0.1:7447"
     assert lines[-1] == "telemanip: stopped"
     if warned:
         assert fake.access.required and len(fake.access.token) >= 16
-        assert lines[1].startswith("telemanip: WARNING: serving beyond this machine")
-        assert lines[2] == f"telemanip: Take control asks for this token: {fake.access.token}"
-        assert len(lines) == 4
+        assert lines[2].startswith("telemanip: WARNING: serving beyond this machine")
+        assert lines[3] == f"telemanip: Take control asks for this token: {fake.access.token}"
+        assert len(lines) == 5
     else:
-        assert not fake.access.required and len(lines) == 2
+        assert not fake.access.required and len(lines) == 3
 
 
 def test_bench_profile_prints_where_the_step_spends_its_time_and_bad_values_are_refused(capsys):
@@ -410,3 +409,29 @@ def test_replay_of_an_app_sessions_log_says_what_it_replayed_against_which_toler
     text = " ".join(capsys.readouterr().out.split())
     assert "telemanip run --log FILE.mcap: replayed from the logged configuration" in text
     assert "The app's Download session log: replayed from the logged joint reference" in text
+
+
+@pytest.mark.parametrize("device", ["spacemouse", "gamepad"])
+def test_master_without_its_device_says_what_it_looked_for_and_exits_2(device, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyspacemouse", None)  # not installed (as on these machines)
+    monkeypatch.setitem(sys.modules, "pygame", None)
+    assert main(["master", device]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "looked for" in err[0] and f"no {device}" in err[0]
+
+
+def test_serve_refuses_a_bad_api_endpoint(capsys):
+    assert main(["serve", "--headless", "--api-endpoint", "tcp/127.0.0.1:notaport"]) == 2
+    assert "port 'notaport'" in capsys.readouterr().err
+
+
+def test_headless_serve_says_when_its_endpoint_is_taken(capsys):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["serve", "--headless", "--api-endpoint", f"tcp/127.0.0.1:{port}"]) == 2
+    out = capsys.readouterr().out
+    assert f"could not listen on tcp/127.0.0.1:{port}" in out

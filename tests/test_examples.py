@@ -38,3 +38,32 @@ def test_replay_a_log_replays_exactly_then_under_another_law(tmp_path):
     assert "largest joint difference 0.000e+00 rad" in out.splitlines()[1]  # a headless log replays exactly
     assert "largest joint difference 0.000e+00 rad" not in out.splitlines()[2]  # another law moves otherwise
     assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_crtk_circle_drives_the_headless_engine_from_another_process(tmp_path):
+    import re
+    import signal
+
+    from telemanip.teleop.api_bench import free_endpoint
+
+    endpoint = free_endpoint()
+    engine = subprocess.Popen(
+        [sys.executable, "-m", "telemanip.cli", "serve", "--headless", "--api-endpoint", endpoint],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert "engine running headless" in engine.stdout.readline()
+        out = run_example("crtk_circle.py", "--endpoint", endpoint, "--seconds", "4", cwd=tmp_path)
+    finally:
+        engine.send_signal(signal.SIGINT)
+        rest, _ = engine.communicate(timeout=30)
+    assert engine.returncode == 0 and "telemanip: stopped" in rest
+    assert "control: free" in rest  # the example released control as it left
+    assert "took control of ECM" in out
+    median = float(re.search(r"distance from the circle: median ([0-9.]+) mm", out).group(1))
+    # the realistic loop tracks the paper's circle to about 0.03 mm on a quiet machine; 0.5 mm is a
+    # lost stream or a wrong frame, not noise
+    assert median < 0.5
+    assert re.search(r"streamed (\d+) servo_cp", out) and int(re.search(r"streamed (\d+)", out).group(1)) > 1000

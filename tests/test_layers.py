@@ -25,6 +25,7 @@ RANKS = {
     "loop": 4,
     "teleop": 5,
     "studies": 5,
+    "masters": 5,  # programs on the API (the rule below: they import only telemanip.crtk)
     "cli": 6,
     "app": 7,
 }
@@ -218,10 +219,11 @@ def engine_imports(module: str, imports: list[tuple[str, list[str], int, bool]])
     """Imports of the engine (any telemanip module outside the API's package) by an API client."""
     if not module.startswith(API_CLIENTS):
         return []
+    own = ".".join(module.split(".")[:2])  # a client package may import itself and the protocol
     bad = []
     for target, names, line, _ in imports:
         for imported in [target] + [f"{target}.{name}" for name in names]:
-            if imported.startswith(("telemanip.", "telemanip_app")) and not imported.startswith("telemanip.crtk"):
+            if imported.startswith(("telemanip.", "telemanip_app")) and not imported.startswith(("telemanip.crtk", own)):
                 bad.append(f"{module}:{line} imports {imported}")
                 break
         else:
@@ -242,6 +244,8 @@ def test_api_clients_import_nothing_of_the_engine():
         ("telemanip.masters.fake", "import telemanip.model.robot", True),
         ("telemanip.masters.fake", "from telemanip.crtk import Arm", False),
         ("telemanip.crtk.fake", "from telemanip.crtk.keys import ECM", False),
+        ("telemanip.masters.fake", "from telemanip.masters.rate_control import RateControl", False),
+        ("telemanip.crtk.fake", "from telemanip.masters import MasterLoop", True),
     ],
 )
 def test_the_client_checker_catches_engine_imports(module, source, caught):
