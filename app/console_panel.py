@@ -67,7 +67,7 @@ HINTS = {
     "follows through the trocar.",
     "holder": "**New here?** Drag an arrow of the **orange ball**: the endoscope tip follows through the trocar. "
     "Drag empty space to turn the camera.",
-    "watcher": "**Watching**: another page moves the arm. Drag empty space to turn your camera; *Take control* "
+    "watcher": "**Watching**: another page or a program moves the arm. Drag empty space to turn your camera; *Take control* "
     "turns on when control is free.",
 }
 

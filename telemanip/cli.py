@@ -315,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--seconds", type=float, default=20.0, help="with --teleop: seconds of the real-time loop per law (20)"
     )
+    bench.add_argument(
+        "--api-seconds",
+        type=float,
+        default=10.0,
+        help="with --teleop: seconds of each phase of the API figures (headless engine, a client streaming "
+        "servo_cp at 1 kHz, two reading measured_cp; default 10, 0 for none)",
+    )
     _add_servo_arguments(bench)
 
     sweep = commands.add_parser("sweep", help="Monte Carlo robustness study over laws, uncertainty, disturbance, seeds")
@@ -689,8 +696,16 @@ def _teleop_bench(args: argparse.Namespace, say) -> int:
         raise _UsageError(f"--seconds {args.seconds!r} must lie in [0, 600]")
     if getattr(args, "servo", "realistic") != "realistic":
         raise _UsageError("bench --teleop runs the live session's servo loop, the realistic one: drop --servo")
+    if not (math.isfinite(args.api_seconds) and 0.0 <= args.api_seconds <= 600.0):
+        raise _UsageError(f"--api-seconds {args.api_seconds!r} must lie in [0, 600]")
     result = run_teleop_bench(steps=max(args.steps, 1000), seconds=args.seconds, progress=say)
     print(format_teleop_bench(result))
+    if args.api_seconds > 0:
+        from telemanip.controllers import DEFAULT_CONTROLLER
+        from telemanip.teleop.api_bench import format_api_bench, run_api_bench
+
+        result["api"] = run_api_bench(DEFAULT_CONTROLLER, args.api_seconds, progress=say)
+        print(format_api_bench(result["api"]))
     if args.json_out:
         _write_json_atomically(Path(args.json_out), _finite(result))
     return 0

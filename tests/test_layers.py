@@ -223,7 +223,9 @@ def engine_imports(module: str, imports: list[tuple[str, list[str], int, bool]])
     bad = []
     for target, names, line, _ in imports:
         for imported in [target] + [f"{target}.{name}" for name in names]:
-            if imported.startswith(("telemanip.", "telemanip_app")) and not imported.startswith(("telemanip.crtk", own)):
+            if imported.startswith(("telemanip.", "telemanip_app")) and not imported.startswith(
+                ("telemanip.crtk", own)
+            ):
                 bad.append(f"{module}:{line} imports {imported}")
                 break
         else:

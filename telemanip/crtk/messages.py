@@ -139,28 +139,6 @@ def parse_command(command: str, payload: bytes | None) -> dict[str, Any]:
     return checked
 
 
-def pose_message(stamp: float, position, orientation, frame: str = "trocar", **extra) -> dict:
-    """A pose message (``measured_cp``, ``setpoint_cp``); ``position`` [m], ``orientation`` (x, y, z, w)."""
-    return {
-        "stamp": stamp,
-        "frame": frame,
-        "position": [float(c) for c in position],
-        "orientation": [float(c) for c in orientation],
-        **extra,
-    }
-
-
-def joint_message(stamp: float, names, position, velocity=None, effort=None) -> dict:
-    """A joint-state message: ``position`` [rad], ``velocity`` [rad/s], ``effort`` [N m] (empty if None)."""
-    return {
-        "stamp": stamp,
-        "name": list(names),
-        "position": [float(c) for c in position],
-        "velocity": [] if velocity is None else [float(c) for c in velocity],
-        "effort": [] if effort is None else [float(c) for c in effort],
-    }
-
-
 def twist_message(stamp: float, linear, angular, frame: str = "trocar") -> dict:
     """A twist message: ``linear`` [m/s] and ``angular`` [rad/s] of the tip."""
     return {

@@ -210,6 +210,7 @@ class TrocarKinematics:
         self._tip_id = robot.frame_id("tip")
         self._origin = trocar.origin.copy()
         self._trocar_rotation = trocar.pose[:3, :3].copy()
+        self._trocar_from_base = pin.SE3(trocar.pose).inverse()
         margin = np.radians(trocar.limits.joint_margin_deg)
         self._lower = robot.joint_lower + margin
         self._upper = robot.joint_upper - margin
@@ -229,6 +230,16 @@ class TrocarKinematics:
         J = pin.computeFrameJacobian(self._model, data, q, self._tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         placement = data.oMf[self._tip_id]
         return placement.translation.copy(), placement.rotation.copy(), J
+
+    def tip_pose_xyzquat(self, q: np.ndarray, data: pin.Data) -> np.ndarray:
+        """The tip's pose in the trocar frame as (x, y, z [m], qx, qy, qz, qw): the API's pose, in 3 pinocchio calls.
+
+        Args:
+            q: joint angles [rad].
+            data: a pinocchio workspace of the robot's model (another thread's or the API's).
+        """
+        pin.forwardKinematics(self._model, data, q)
+        return pin.SE3ToXYZQUAT(self._trocar_from_base * pin.updateFramePlacement(self._model, data, self._tip_id))
 
     def tip_frame(
         self, q: np.ndarray, qd: np.ndarray | None = None, data: pin.Data | None = None

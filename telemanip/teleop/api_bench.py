@@ -66,7 +66,14 @@ def _stream_in_process(session, seconds: float) -> None:
 
 
 def run_api_bench(law: str, seconds: float, progress: Callable[[str], None] | None = None) -> dict:
-    """Both phases for ``law``; returns ``{"in_process": {...}, "api": {...}, "clients": {...}}``."""
+    """Both phases for ``law``.
+
+    Returns:
+        ``{"law", "endpoint", "in_process": {...}, "streaming": {...}, "clients": {...}, "latency_ms": {...}}``:
+        each phase's ``seconds``, ``steps``, ``late_fraction``, ``control_rate_hz``, ``resyncs``,
+        ``max_lag_ms`` and ``step_us`` ({median, p99} [us]); the clients' figures; the
+        servo_cp-to-setpoint_cp latency ({p50, p99, max} [ms]).
+    """
     say = progress or (lambda line: None)
     switch_interval = sys.getswitchinterval()
     endpoint = free_endpoint()
@@ -96,13 +103,14 @@ def run_api_bench(law: str, seconds: float, progress: Callable[[str], None] | No
         before, steps, began = session.runner.stats(), session.runner.record_steps(), time.perf_counter()
         output, _ = clients.communicate(timeout=seconds + 60)
         session.runner.stop_recording_steps()
-        result["api"] = _loop_figures(session, before, steps, time.perf_counter() - began)
+        result["streaming"] = _loop_figures(session, before, steps, time.perf_counter() - began)
         if clients.returncode != 0:
             raise TelemanipError(f"the API bench's clients failed (exit status {clients.returncode})")
         result["clients"] = json.loads(output.strip().splitlines()[-1])
-        result["api"]["published"] = api.published
+        result["latency_ms"] = result["clients"]["latency_ms"]
+        result["streaming"]["published"] = api.published
         say(
-            _line(f"{law} API", result["api"])
+            _line(f"{law} API", result["streaming"])
             + f", servo_cp -> setpoint_cp p99 {result['clients']['latency_ms']['p99']:.2f} ms"
         )
     finally:
@@ -119,6 +127,19 @@ def _line(what: str, figures: dict) -> str:
         f"{100 * figures['late_fraction']:.2f} % late, {figures['control_rate_hz']:.0f} Hz, "
         f"{figures['resyncs']} resyncs"
     )
+
+
+def format_api_bench(result: dict) -> str:
+    """The lines ``telemanip bench --teleop`` prints for the API."""
+    lines = [f"API, headless engine, {result['law']}: a client streaming servo_cp at 1 kHz, two reading measured_cp"]
+    for name, label in (("in_process", "same circle, in process"), ("streaming", "over the API")):
+        lines.append("  " + _line(label, result[name]))
+    latency = result["latency_ms"]
+    lines.append(
+        f"  servo_cp -> setpoint_cp: p50 {latency['p50']:.2f} ms, p99 {latency['p99']:.2f} ms, "
+        f"max {latency['max']:.2f} ms ({result['clients']['setpoints_matched']} setpoints, loopback)"
+    )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":  # python -m telemanip.teleop.api_bench [seconds]

@@ -31,10 +31,9 @@ import numpy as np
 import zenoh
 
 from telemanip.crtk import keys
-from telemanip.crtk.messages import MessageError, encode, joint_message, parse_command, pose_message, twist_message
+from telemanip.crtk.messages import MessageError, encode, parse_command, twist_message
 from telemanip.crtk.zenoh_config import server_config
 from telemanip.errors import TelemanipError
-from telemanip.model.rotations import quaternion_xyzw
 from telemanip.teleop.access import AccessToken
 from telemanip.teleop.api_refusals import RefusalLog
 
@@ -311,25 +310,26 @@ class ApiServer:
         simulation = self.session.simulation
         t = simulation.plant.t
         measurement = simulation.last_measurement
-        q, qd, tau = measurement.q, measurement.qd, simulation.last_command
+        q, qd = measurement.q, measurement.qd
         reference = simulation.reference.at(simulation.plant.steps)
-        kinematics, data, names = self._kinematics, self._data, self._joint_names
-        publishers = self._publishers
+        kinematics, data, names, publishers = self._kinematics, self._data, self._joint_names, self._publishers
         if "measured_js" in listened:
-            publishers["measured_js"].put(encode(joint_message(t, names, q, qd, tau)))
+            message = {"stamp": t, "name": names, "position": q.tolist(), "velocity": qd.tolist()}
+            publishers["measured_js"].put(encode({**message, "effort": simulation.last_command.tolist()}))
         if "setpoint_js" in listened:
-            publishers["setpoint_js"].put(encode(joint_message(t, names, reference.q, reference.qd)))
-        if "measured_cp" in listened or "measured_cv" in listened:
-            twist = "measured_cv" in listened
-            tip, rotation, linear, angular = kinematics.tip_frame(q, qd if twist else None, data=data)
-            if "measured_cp" in listened:
-                publishers["measured_cp"].put(encode(pose_message(t, tip, quaternion_xyzw(rotation))))
-            if twist:
-                publishers["measured_cv"].put(encode(twist_message(t, linear, angular)))
+            message = {"stamp": t, "name": names, "position": reference.q.tolist(), "velocity": reference.qd.tolist()}
+            publishers["setpoint_js"].put(encode({**message, "effort": []}))
+        if "measured_cp" in listened:
+            pose = kinematics.tip_pose_xyzquat(q, data).tolist()
+            message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
+            publishers["measured_cp"].put(encode(message))
+        if "measured_cv" in listened:
+            _, _, linear, angular = kinematics.tip_frame(q, qd, data=data)
+            publishers["measured_cv"].put(encode(twist_message(t, linear, angular)))
         if "setpoint_cp" in listened:
-            reference_tip, reference_rotation, _, _ = kinematics.tip_frame(reference.q, data=data)
-            message = pose_message(t, reference_tip, quaternion_xyzw(reference_rotation), command_stamp=command_stamp)
-            publishers["setpoint_cp"].put(encode(message))
+            pose = kinematics.tip_pose_xyzquat(reference.q, data).tolist()
+            message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
+            publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))
         self.published += 1
 
     def _housekeeping(self, now: float) -> None:

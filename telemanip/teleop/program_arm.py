@@ -36,8 +36,8 @@ SERVO_JUMP_M = 0.02
 SERVO_JP_RCM_TOLERANCE_M = 1e-3
 #: A commanded orientation's z axis this far off the shaft is reported [deg].
 ORIENTATION_TOLERANCE_DEG = 2.0
-#: Peak speed of a ``move_cp`` [m/s] (below the 50 mm/s speed cap, so the filter follows it).
-MOVE_SPEED = 0.04
+#: Peak speed of a ``move_cp`` [m/s] (half the 50 mm/s cap: a camera move, and friction's breakaway kept small).
+MOVE_SPEED = 0.025
 #: A move has arrived when the reference tip is this close to the goal and at rest [m].
 MOVE_ARRIVED_M = 1e-5
 #: A move that has not arrived this long after its planned end is given up [s].
@@ -105,6 +105,7 @@ class ProgramArm:
         home_q = session.kinematics.home()
         self.home_tip, self.home_rotation, _, _ = session.kinematics.tip_frame(home_q, data=self._data)
         self.home_roll, _ = roll_about_shaft(self.home_rotation, self.home_tip / np.linalg.norm(self.home_tip))
+        self._cos_max_angle = math.cos(math.radians(session.mapping.limits.max_angle_deg))
 
     # --- state ---------------------------------------------------------------------------------
     @property
@@ -135,9 +136,9 @@ class ProgramArm:
         """Stream a tip target [m, trocar frame], optionally an orientation (x, y, z, w) for the roll."""
         self._require_enabled("servo_cp")
         session = self.session
-        target, acted = session.mapping.limits.apply(np.asarray(position, float))
-        current = session.teleop_reference.target
-        jump = float(np.linalg.norm(target - current))
+        target, acted = self._within_limits(position)
+        current = session.teleop_reference._target  # swapped whole, never changed in place: no copy needed
+        jump = math.dist(target, current)
         if jump > SERVO_JUMP_M:
             raise ConfigurationError(
                 f"servo_cp refused: {1e3 * jump:.1f} mm from the current target (at most "
@@ -266,11 +267,20 @@ class ProgramArm:
         self.session.teleop_reference.set_program_driven(program_holds)
 
     # --- helpers -------------------------------------------------------------------------------
+    def _within_limits(self, position) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The target inside the master's depth and angle limits (the common case, inside, in plain floats)."""
+        x, y, z = (float(c) for c in position)
+        limits = self.session.mapping.limits
+        depth = math.sqrt(x * x + y * y + z * z)
+        if limits.min_depth <= depth <= limits.max_depth and z >= depth * self._cos_max_angle:
+            return np.array([x, y, z]), ()
+        return limits.apply(np.array([x, y, z]))
+
     def _set_target(self, target: np.ndarray, acted: tuple[str, ...]) -> None:
         session = self.session
         with session._master_lock:
             session.mapping.limits_acted = acted
-            session.teleop_reference.set_target(target)
+            session.teleop_reference.set_target(target)  # checked finite there (the API's gate checked it first)
 
     def _aim_roll(self, target: np.ndarray, rotation: np.ndarray) -> None:
         """Aim the roll at the one ``rotation`` asks about the shaft through ``target``."""

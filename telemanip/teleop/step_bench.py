@@ -109,11 +109,13 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
 
     Returns:
         ``seconds`` [s], ``late_fraction``, ``max_lag_ms`` [ms], ``control_rate_hz`` (steps over
-        wall time) [Hz], ``lag_ms`` ({p50, p99, p99.9} [ms]), ``steps`` and ``resyncs``.
+        wall time) [Hz], ``lag_ms`` ({p50, p99, p99.9} [ms]), ``steps``, ``resyncs`` and ``step_us``
+        ({median, p99} [us] of each step's wall time in the loop).
     """
     reference = session.teleop_reference
     start = reference.target.copy()
     session.start()
+    steps = session.runner.record_steps()
     began = time.perf_counter()
     try:
         k = 0
@@ -131,7 +133,10 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
     finally:
         session.stop()
     p50, p99, p999 = stats.lag_percentiles_ms
+    timed = sorted(1e6 * step for step in steps)
     return {
+        # each step's wall time as the real-time loop ran it [us] (the master driven from another thread)
+        "step_us": {"median": statistics.median(timed), "p99": _percentile(timed, 0.99)} if timed else None,
         "seconds": wall,
         "late_fraction": stats.late_fraction,
         "max_lag_ms": stats.max_lag_ms,

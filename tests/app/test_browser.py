@@ -708,3 +708,45 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
     assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
     _release(page, app)
     page.close()
+
+
+@pytest.fixture()
+def api_app(app):
+    """An app whose engine serves the API on a free loopback port (the module's engine paused meanwhile)."""
+    from telemanip.teleop.api_bench import free_endpoint
+    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip_app.telemanip_app import TelemanipApp
+
+    app.session.pause()
+    endpoint = free_endpoint()
+    application = TelemanipApp(session=RemoteSession(api_endpoint=endpoint), port=0)
+    application.start()
+    application.api_endpoint = endpoint
+    yield application
+    application.stop()
+    app.session.resume()
+
+
+def test_a_program_holding_control_shows_on_the_page_and_the_ball_rides_on_the_tip(browser, api_app):
+    from telemanip.crtk import Arm, CrtkError
+
+    page = _open(browser, api_app)
+    with Arm(endpoint=api_app.api_endpoint, client_name="browser_test") as program:
+        program.take_control()
+        page.get_by_text("API client browser_test holds control").wait_for(timeout=SHOWS_WITHIN_MS)
+        assert page.get_by_role("button", name="Take control").first.is_disabled()
+        start, _ = program.setpoint_cp()
+        goal = start + [0.0, 0.012, 0.0]
+        assert program.move_cp(goal).wait(20.0)
+        tip_world = api_app.session.trocar.to_world(goal)
+        # the orange ball follows the arm a program drives (drawn from the setpoint, 36 states a second)
+        assert wait_until(lambda: np.linalg.norm(np.array(api_app.scene.handle.position) - tip_world) < 1e-3)
+        page.screenshot(path=str(ARTIFACTS / "api_holder.png"))
+        program.release_control()
+        page.get_by_text("Control is free").wait_for(timeout=SHOWS_WITHIN_MS)
+        _take(page, api_app)
+        # the page took control where the program left the arm: the ball sits on the tip, nothing jumps
+        assert np.linalg.norm(np.array(api_app.scene.handle.position) - tip_world) < 1e-3
+        with pytest.raises(CrtkError, match=r"page client \d+ holds control"):
+            program.take_control()
+    _release(page, api_app)

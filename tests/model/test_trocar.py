@@ -458,3 +458,35 @@ def test_the_roll_refuses_workspace_when_the_wrist_has_no_solution(kinematics, m
     q_new, refused = kinematics.roll_about_shaft(q, 0.2)
     assert refused == "workspace"
     np.testing.assert_array_equal(q_new, q)
+
+
+def test_the_apis_pose_and_twist_of_the_tip_agree_with_the_frame_pose_and_finite_differences():
+    """tip_pose_xyzquat and tip_frame (the API's streams) against Robot.frame_pose and a central difference."""
+    from telemanip.model.robot import puma560
+    from telemanip.model.rotations import rotation_from_xyzw
+    from telemanip.model.trocar import TrocarKinematics, default_trocar
+
+    robot, trocar = puma560(), default_trocar()
+    kinematics = TrocarKinematics(robot, trocar)
+    data = robot.model.createData()
+    rng = np.random.default_rng(11)
+    q = kinematics.home()
+    for _ in range(4):
+        q = q + rng.uniform(-0.1, 0.1, 6)
+        qd = rng.uniform(-0.5, 0.5, 6)
+        pose_base = robot.frame_pose(q, "tip")
+        expected_position = trocar.to_trocar(pose_base[:3, 3])
+        expected_rotation = trocar.pose[:3, :3].T @ pose_base[:3, :3]
+        xyzquat = kinematics.tip_pose_xyzquat(q, data)
+        assert np.allclose(xyzquat[:3], expected_position, atol=1e-12)
+        assert np.allclose(rotation_from_xyzw(xyzquat[3:]), expected_rotation, atol=1e-12)
+        position, rotation, linear, angular = kinematics.tip_frame(q, qd, data=data)
+        assert np.allclose(position, expected_position, atol=1e-12) and np.allclose(rotation, expected_rotation)
+        h = 1e-6
+        forward, _, _, _ = kinematics.tip_frame(q + h * qd, data=data)
+        backward, _, _, _ = kinematics.tip_frame(q - h * qd, data=data)
+        assert np.allclose(linear, (forward - backward) / (2 * h), atol=1e-8)  # central difference: O(h^2)
+        _, r_plus, _, _ = kinematics.tip_frame(q + h * qd, data=data)
+        _, r_minus, _, _ = kinematics.tip_frame(q - h * qd, data=data)
+        skew = (r_plus - r_minus) / (2 * h) @ rotation.T  # dR/dt R^T = [w]x
+        assert np.allclose(angular, [skew[2, 1], skew[0, 2], skew[1, 0]], atol=1e-7)

@@ -8,7 +8,7 @@ import pytest
 from telemanip.errors import ConfigurationError
 from telemanip.model.rotations import quaternion_xyzw
 from telemanip.teleop.patient_session import PatientSession
-from telemanip.teleop.program_arm import MinimumJerkMove, roll_about_shaft
+from telemanip.teleop.program_arm import MOVE_SPEED, MinimumJerkMove, roll_about_shaft
 
 
 @pytest.fixture(scope="module")
@@ -103,12 +103,12 @@ def test_servo_jp_is_accepted_only_where_it_keeps_the_trocar(session):
 def test_a_minimum_jerk_move_starts_and_ends_at_rest():
     move = MinimumJerkMove(np.zeros(3), np.array([0.03, 0.0, 0.0]), start_t=1.0)
     h = 1e-4
-    assert move.duration == pytest.approx(1.875 * 0.03 / 0.04)
+    assert move.duration == pytest.approx(1.875 * 0.03 / MOVE_SPEED)
     for t in (1.0, 1.0 + move.duration):  # finite differences: no speed at either end
         assert np.linalg.norm(move.target(t + h) - move.target(t - h)) / (2 * h) < 1e-6
     middle = 1.0 + move.duration / 2
     peak = np.linalg.norm(move.target(middle + h) - move.target(middle - h)) / (2 * h)
-    assert peak == pytest.approx(0.04, rel=1e-6)  # the peak speed it was planned for
+    assert peak == pytest.approx(MOVE_SPEED, rel=1e-6)  # the peak speed it was planned for
 
 
 def test_move_cp_is_busy_until_the_tip_arrives(session):
