@@ -67,8 +67,8 @@ HINTS = {
     "follows through the trocar.",
     "holder": "**New here?** Drag an arrow of the **orange ball**: the endoscope tip follows through the trocar. "
     "Drag empty space to turn the camera.",
-    "watcher": "**Watching**: another page or a program moves the arm. Drag empty space to turn your camera; *Take control* "
-    "turns on when control is free.",
+    "watcher": "**Watching**: another page or a program moves the arm. Drag empty space to turn your camera; "
+    "*Take control* turns on when control is free.",
 }
 
 #: The telesurgery link's fields: key, label, default, the values accepted.

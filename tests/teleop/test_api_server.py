@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 import zenoh
+from waiting import keeps_stepping, wait_until
 
 from telemanip.crtk import Arm, CrtkError, keys
 from telemanip.crtk.messages import encode
@@ -20,7 +21,6 @@ from telemanip.teleop.access import AccessToken
 from telemanip.teleop.api_bench import free_endpoint
 from telemanip.teleop.api_server import ApiServer
 from telemanip.teleop.patient_session import PatientSession
-from waiting import keeps_stepping, wait_until
 
 #: A marker inside bad payloads: no refusal may repeat it.
 MARKER = "payload-marker-7Q"
