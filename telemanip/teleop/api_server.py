@@ -105,6 +105,7 @@ class ApiServer:
         self._joint_names = list(session.nominal.model.names)[1:]
         self._zenoh = None
         self._steps = 0
+        self._stamp_published: float | None = None
         self._leases: dict[str, dict] = {}  # lease -> {"granted": t, "token": seen, "lost": t or None}
         self._state_key = None
         self._events_sent = 0
@@ -140,10 +141,12 @@ class ApiServer:
         self._queries["release"] = z.declare_queryable(keys.CONTROL_RELEASE, ring(QUERY_RING))
         self._tokens = z.liveliness().declare_subscriber(f"{keys.CLIENTS}/*", ring(64))
         self._events_sent = self.session.safety.logged_events()[0]
+        self.session.command_source = self.before_step
         self.session.stream_sink = self.after_step
 
     def stop(self) -> None:
         """Stop serving and close the Zenoh session (a holder's control is released)."""
+        self.session.command_source = None
         self.session.stream_sink = None
         time.sleep(0.005)  # a step in progress finishes its part
         holder = self.session.control.holder
@@ -159,19 +162,32 @@ class ApiServer:
         return f"API (Zenoh, CRTK keys {keys.ROOT}/{keys.ECM}/...) on {self.endpoint}"
 
     # --- the loop's part ------------------------------------------------------------------------
+    def before_step(self) -> None:
+        """Before a control step, in the loop's thread: apply the newest servo setpoints (never raises).
+
+        Read here rather than after the step, a setpoint that arrived while the loop slept is in this
+        step's reference: about a period less from a ``servo_cp`` to the setpoint that follows it.
+        """
+        try:
+            self._servo_commands()
+        except Exception as error:  # the API must never take the loop down
+            self.refusals.refuse("api", "internal", f"{type(error).__name__}: {error}", self._stamp())
+
     def after_step(self, command_stamp: float | None) -> None:
-        """The API's part of a control step, in the loop's thread (never raises).
+        """The API's part after a control step, in the loop's thread (never raises).
 
         Args:
             command_stamp: the servo command stamp that was in effect when the step began (what the
-                step's ``setpoint_cp`` echoes).
+                step's ``setpoint_cp`` echoes). A new one publishes ``setpoint_cp`` at once, whatever
+                the streams' rate: the first setpoint that used a command is never held back.
         """
         self._steps += 1
         steps = self._steps
         try:
-            self._servo_commands()
             if steps % self._stream_every == 0:
                 self._publish_streams(command_stamp)
+            elif command_stamp is not None and command_stamp != self._stamp_published:
+                self._publish_streams(command_stamp, only=("setpoint_cp",))
             if steps % QUERY_EVERY == 0:
                 self._answer_queries()
             if steps % HOUSEKEEPING_EVERY == 0:
@@ -302,9 +318,14 @@ class ApiServer:
             "watchdog_s": self.watchdog_s,
         }
 
-    def _publish_streams(self, command_stamp: float | None) -> None:
-        """One sample of each stream somebody listens to (the tip's pose computed only if asked for)."""
-        listened = self._listened
+    def _publish_streams(self, command_stamp: float | None, only: tuple[str, ...] | None = None) -> None:
+        """One sample of each stream somebody listens to (the tip's pose computed only if asked for).
+
+        Args:
+            command_stamp: the servo command stamp ``setpoint_cp`` echoes.
+            only: publish just these streams (if listened to).
+        """
+        listened = self._listened if only is None else self._listened.intersection(only)
         if not listened:
             return
         simulation = self.session.simulation
@@ -330,6 +351,7 @@ class ApiServer:
             pose = kinematics.tip_pose_xyzquat(reference.q, data).tolist()
             message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
             publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))
+            self._stamp_published = command_stamp
         self.published += 1
 
     def _housekeeping(self, now: float) -> None:

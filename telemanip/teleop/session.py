@@ -202,8 +202,9 @@ class TeleopSession:
         self.control = ControlAuthority()
         #: the arm as programs drive it (the API's servo, move, hold and state commands)
         self.program = ProgramArm(self)
-        #: called in the loop's thread after every step with the servo command stamp read before it
-        #: (the API server's capture of the streams); None: nobody streams
+        #: called in the loop's thread before every step (the API server reads its servo commands),
+        #: and after it with the servo command stamp read before it (the API's streams); None: no API
+        self.command_source = None
         self.stream_sink = None
         self.latest = self._state()
         #: set each time the loop publishes a new :attr:`latest` (another thread may wait on it)
@@ -293,6 +294,9 @@ class TeleopSession:
             # trips (and logs) the watchdog on stale input during a drag: the target then stays
             # where the last input put it, and the next input re-anchors the mapping
             self.safety.master_stale()
+        source = self.command_source
+        if source is not None:
+            source()  # a setpoint that arrived while the loop slept is in this step's reference
         program = self.program
         program.tick()
         sink = self.stream_sink
