@@ -1,8 +1,9 @@
 """The engine's open API: CRTK-named Zenoh keys any program can read and, holding control, command.
 
 It lives in the engine's process beside the session (docs/api.md lists every key, payload, unit,
-frame and rate), and it does its work in the control loop's own thread, at the end of each step
-(:attr:`TeleopSession.stream_sink`), bounded and in a fixed order:
+frame and rate), and it does its work in the control loop's own thread, bounded and in a fixed
+order: the servo setpoints before each step (:attr:`TeleopSession.command_source`), the rest after
+it (:attr:`TeleopSession.stream_sink`):
 
 * commands arrive in Zenoh's ring channels, kept in Zenoh's Rust side, not in Python: a flood
   costs the loop a bounded read (the newest :data:`SERVO_RING` setpoints of a key), and a servo
