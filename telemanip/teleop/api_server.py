@@ -52,6 +52,10 @@ HOUSEKEEPING_EVERY = 20
 TOKEN_GRACE_S = 2.0
 #: Default time a holder may be gone before its control is released [s].
 DEFAULT_WATCHDOG_S = 1.0
+#: Puts on unknown keys of the arm kept between two reads.
+UNKNOWN_RING = 16
+#: What an unknown key's refusal lists.
+KNOWN_COMMANDS = "servo_cp, servo_jp (puts); move_cp, state_command, hold (queries)"
 #: Longest client name shown [characters].
 MAX_NAME = 40
 
@@ -127,9 +131,13 @@ class ApiServer:
         arm = keys.ECM
         # not "express": an express put sends in the caller's thread (measured: 262 us for five puts
         # against 35 us batched by Zenoh's own sender thread, which sends within the same millisecond)
-        self._publishers = {name: z.declare_publisher(keys.arm_key(name, arm)) for name in keys.STREAMS}
+        # REMOTE: the engine's own catch-all subscriber below must not hear its streams
+        remote = zenoh.Locality.REMOTE
+        self._publishers = {
+            name: z.declare_publisher(keys.arm_key(name, arm), allowed_destination=remote) for name in keys.STREAMS
+        }
         self._listened: frozenset[str] = frozenset(keys.STREAMS)  # streams with a subscriber (checked at 50 Hz)
-        self._error_publisher = z.declare_publisher(keys.arm_key("error", arm))
+        self._error_publisher = z.declare_publisher(keys.arm_key("error", arm), allowed_destination=remote)
         self._event_publisher = z.declare_publisher(keys.EVENTS)
         ring = zenoh.handlers.RingChannel
         self._servo = {
@@ -141,6 +149,8 @@ class ApiServer:
         self._queries["take"] = z.declare_queryable(keys.CONTROL_TAKE, ring(QUERY_RING))
         self._queries["release"] = z.declare_queryable(keys.CONTROL_RELEASE, ring(QUERY_RING))
         self._tokens = z.liveliness().declare_subscriber(f"{keys.CLIENTS}/*", ring(64))
+        # every put on a key of this arm, to refuse the ones that are no command of it (read at 50 Hz)
+        self._any_put = z.declare_subscriber(keys.arm_key("*", arm), ring(UNKNOWN_RING))
         self._events_sent = self.session.safety.logged_events()[0]
         self.session.command_source = self.before_step
         self.session.stream_sink = self.after_step
@@ -382,7 +392,24 @@ class ApiServer:
                 self._event_publisher.put(encode({**message, "message": event.message}))
             self._events_sent = count
         self._watch_tokens(now, holder)
+        self._refuse_unknown_keys()
         self.refusals.flush(stamp)
+
+    def _refuse_unknown_keys(self) -> None:
+        """A put on ``telemanip/ECM/<name>`` that is no command of the arm is refused (the name is not repeated)."""
+        for _ in range(UNKNOWN_RING):
+            sample = self._any_put.try_recv()
+            if sample is None:
+                return
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            if name in keys.SERVO_COMMANDS or name in keys.STREAMS or name == "error":
+                continue  # a command read by its own ring, or a stream another engine publishes
+            self.refusals.refuse(
+                "unknown",
+                "unknown_command",
+                f"no command of this arm on that key; known: {KNOWN_COMMANDS}",
+                self._stamp(),
+            )
 
     def _watch_tokens(self, now: float, holder) -> None:
         while (sample := self._tokens.try_recv()) is not None:

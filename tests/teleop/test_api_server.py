@@ -116,6 +116,7 @@ def test_bad_input_moves_nothing_stops_nothing_and_each_kind_is_refused_once_wit
     for payload in bad:
         raw.put(key, payload)
         time.sleep(0.01)
+    raw.put(keys.arm_key("servo_cv"), encode({"lease": arm.lease, "linear": [0.1, 0.0, 0.0]}))  # no such command
     answers = [
         reply.ok.payload.to_bytes()
         for reply in raw.get(keys.arm_key("state_command"), payload=encode({"lease": arm.lease, "command": "fly"}))
@@ -135,6 +136,7 @@ def test_bad_input_moves_nothing_stops_nothing_and_each_kind_is_refused_once_wit
     errors = arm.errors()
     kinds = {error["kind"] for error in errors if error["command"] == "servo_cp"}
     assert {"malformed_json", "wrong_type", "unknown_field", "too_large", "not_holder"} <= kinds
+    assert any(error["kind"] == "unknown_command" for error in errors)
     assert all(MARKER not in error["reason"] for error in errors)
     assert all("intruder" not in error["reason"] for error in errors)
     refused = [event.message for event in session.events if event.kind == "api_refused"]
