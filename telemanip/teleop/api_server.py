@@ -33,7 +33,7 @@ import zenoh
 
 from telemanip.crtk import keys
 from telemanip.crtk.messages import MessageError, encode, parse_command, twist_message
-from telemanip.crtk.zenoh_config import server_config
+from telemanip.crtk.zenoh_config import endpoint_host, server_config
 from telemanip.errors import TelemanipError
 from telemanip.teleop.access import AccessToken
 from telemanip.teleop.api_refusals import RefusalLog
@@ -95,8 +95,6 @@ class ApiServer:
         watchdog_s: float = DEFAULT_WATCHDOG_S,
         stream_rate_hz: float = 500.0,
     ) -> None:
-        from telemanip.crtk.zenoh_config import endpoint_host
-
         self.session = session
         self.endpoint = endpoint
         self.access = access or AccessToken(endpoint_host(endpoint))
