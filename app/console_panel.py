@@ -67,8 +67,8 @@ HINTS = {
     "follows through the trocar.",
     "holder": "**New here?** Drag an arrow of the **orange ball**: the endoscope tip follows through the trocar. "
     "Drag empty space to turn the camera.",
-    "watcher": "**Watching**: another page or a program moves the arm. Drag empty space to turn your camera; "
-    "*Take control* turns on when control is free.",
+    "watcher": "**Watching**: someone else moves the arm. Drag empty space to turn your camera; *Take control* "
+    "turns on when control is free.",
 }
 
 #: The telesurgery link's fields: key, label, default, the values accepted.
@@ -391,8 +391,8 @@ class ConsolePanel:
             text = "**You hold control**: only you move the arm."
         elif isinstance(holder, str):
             text = f"{holder} holds control; **you are watching**."
-        else:
-            text = f"Client {holder} holds control; **you are watching**."
+        else:  # named as the engine names it to programs refused control
+            text = f"Page client {holder} holds control; **you are watching**."
         self.control_status.content = fixed_box(inline_markdown(text), 1)
         # a watcher's Take control stays, greyed: the same strip for every role, so nothing below it moves
         self.take.visible = not mine

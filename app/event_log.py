@@ -1,5 +1,6 @@
 """The event log as the page shows it: newest first, repeats coalesced, a fixed number of lines."""
 
+import re
 from collections.abc import Sequence
 
 from telemanip.teleop import SafetyEvent
@@ -11,15 +12,24 @@ EVENT_LINES = 6
 def coalesce(events: Sequence[SafetyEvent], lines: int = EVENT_LINES) -> list[str]:
     """The last ``lines`` distinct entries, newest first; a run of events of one kind is one line.
 
-    A run is consecutive events of the same kind and severity (e.g. a watchdog trip and its
-    clear count as two kinds); it shows the newest message and how many there were.
+    A run is consecutive events of the same kind and severity whose messages differ only in their
+    numbers (``joint 2 commands 218.6 N m`` repeats ``joint 2 commands 205.1 N m``; a take and a
+    release of control are two runs); it shows the newest message and how many there were.
     """
     runs: list[tuple[SafetyEvent, int]] = []
     for event in reversed(events):
-        if runs and runs[-1][0].kind == event.kind and runs[-1][0].severity == event.severity:
+        if runs and _same_kind(runs[-1][0], event):
             runs[-1] = (runs[-1][0], runs[-1][1] + 1)
             continue
         if len(runs) == lines:
             break
         runs.append((event, 1))
     return [event.format() + (f"  (x{count})" if count > 1 else "") for event, count in runs]
+
+
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def _same_kind(a: SafetyEvent, b: SafetyEvent) -> bool:
+    """Whether two events repeat each other: kind, severity and message alike but for the numbers."""
+    return a.kind == b.kind and a.severity == b.severity and _NUMBER.sub("#", a.message) == _NUMBER.sub("#", b.message)

@@ -245,7 +245,9 @@ class Arm:
         Not answered: a refusal arrives in :meth:`errors`. ``stamp`` (any number) is echoed in the
         ``command_stamp`` of the first ``setpoint_cp`` that used it.
         """
-        fields = {"lease": self.lease or "", "position": [float(c) for c in position]}
+        if self.lease is None:
+            raise CrtkError("servo_cp needs control: call take_control() first")
+        fields = {"lease": self.lease, "position": [float(c) for c in position]}
         if orientation is not None:
             fields["orientation"] = [float(c) for c in orientation]
         if stamp is not None:
@@ -254,7 +256,9 @@ class Arm:
 
     def servo_jp(self, position, stamp: float | None = None) -> None:
         """Stream joint angles [rad] (accepted only where they keep the trocar)."""
-        fields = {"lease": self.lease or "", "position": [float(c) for c in position]}
+        if self.lease is None:
+            raise CrtkError("servo_jp needs control: call take_control() first")
+        fields = {"lease": self.lease, "position": [float(c) for c in position]}
         if stamp is not None:
             fields["stamp"] = float(stamp)
         self._servo["servo_jp"].put(encode(fields))

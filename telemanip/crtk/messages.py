@@ -117,7 +117,9 @@ def parse_command(command: str, payload: bytes | None) -> dict[str, Any]:
         raise MessageError("missing_field", f"missing field {missing[0]!r}")
     checked: dict[str, Any] = {}
     for name, value in fields.items():
-        if name in ("lease", "name"):
+        if name == "lease" and value == "":
+            checked[name] = value  # no lease: refused as not the holder's, where the lease is checked
+        elif name in ("lease", "name"):
             checked[name] = _text(value, name)
         elif name == "token":
             checked[name] = None if value is None else _text(value, name)

@@ -52,8 +52,8 @@ HOUSEKEEPING_EVERY = 20
 TOKEN_GRACE_S = 2.0
 #: Default time a holder may be gone before its control is released [s].
 DEFAULT_WATCHDOG_S = 1.0
-#: Puts on unknown keys of the arm kept between two reads.
-UNKNOWN_RING = 16
+#: Puts on any key of the arm kept between two reads (a servo stream's copies among them).
+UNKNOWN_RING = 8
 #: What an unknown key's refusal lists.
 KNOWN_COMMANDS = "servo_cp, servo_jp (puts); move_cp, state_command, hold (queries)"
 #: Longest client name shown [characters].
@@ -147,7 +147,7 @@ class ApiServer:
         self._queries["take"] = z.declare_queryable(keys.CONTROL_TAKE, ring(QUERY_RING))
         self._queries["release"] = z.declare_queryable(keys.CONTROL_RELEASE, ring(QUERY_RING))
         self._tokens = z.liveliness().declare_subscriber(f"{keys.CLIENTS}/*", ring(64))
-        # every put on a key of this arm, to refuse the ones that are no command of it (read at 50 Hz)
+        # every put on a key of this arm, to refuse the ones that are no command of it (read each step)
         self._any_put = z.declare_subscriber(keys.arm_key("*", arm), ring(UNKNOWN_RING))
         self._events_sent = self.session.safety.logged_events()[0]
         self.session.command_source = self.before_step
@@ -179,6 +179,7 @@ class ApiServer:
         """
         try:
             self._servo_commands()
+            self._refuse_unknown_keys()  # each step: a servo stream's copies here would crowd out a rarer put
         except Exception as error:  # the API must never take the loop down
             self.refusals.refuse("api", "internal", f"{type(error).__name__}: {error}", self._stamp())
 
@@ -390,7 +391,6 @@ class ApiServer:
                 self._event_publisher.put(encode({**message, "message": event.message}))
             self._events_sent = count
         self._watch_tokens(now, holder)
-        self._refuse_unknown_keys()
         self.refusals.flush(stamp)
 
     def _refuse_unknown_keys(self) -> None:

@@ -43,6 +43,11 @@ from telemanip.teleop.tip_filter import UNFILTERED_CUTOFF_HZ, TipFilter
 #: Roll speed limit of the scope [rad/s] (about 60 deg/s).
 MAX_ROLL_SPEED = 1.0
 
+#: Tip acceleration limit while a program drives the target [m/s^2]. At the unfiltered cutoff
+#: (25 Hz) a 10 mm setpoint step would ask 250 m/s^2 of the first sample and saturate the joints'
+#: torque; 1 m/s^2 is 20 times a 20-mm circle's at 31 mm/s and 10 times a 10-mm move_cp's peak.
+PROGRAM_MAX_ACCELERATION = 1.0
+
 
 class TeleopReference(ReferenceSource):
     """A reference that follows a live tip target.
@@ -133,8 +138,10 @@ class TeleopReference(ReferenceSource):
 
     def set_program_driven(self, driven: bool) -> None:
         """A program drives the target (no hand, no tremor): the filter runs at the unfiltered
-        cutoff, the speed limit stays; False restores the surgeon's tremor filter."""
+        cutoff under :data:`PROGRAM_MAX_ACCELERATION`, the speed limit stays; False restores the
+        surgeon's tremor filter."""
         self._program_driven = bool(driven)
+        self.filter.max_acceleration = PROGRAM_MAX_ACCELERATION if driven else None
         self._apply_cutoff()
 
     def _apply_cutoff(self) -> None:

@@ -546,7 +546,8 @@ class TeleopSession:
         grant = self.control.take(name, kind)
         if grant.granted and before is None:
             self.program.control_changed(program_holds=kind == "api")
-            self.safety.log("info", "control", f"{name} took control")
+            if kind == "api":  # a page's take is logged by its viewer, which names the page as the page does
+                self.safety.log("info", "control", f"{name} took control")
         return grant
 
     def release_control(self, lease: str | None, why: str = "released control") -> bool:
@@ -557,7 +558,8 @@ class TeleopSession:
         if holder is None:
             return False
         self.program.control_changed(program_holds=False)
-        self.safety.log("info", "control", f"{holder.name} {why}")
+        if holder.kind == "api":
+            self.safety.log("info", "control", f"{holder.name} {why}")
         return True
 
     def control_lease(self) -> str | None:

@@ -54,6 +54,8 @@ class TipFilter:
     def __init__(self, position: np.ndarray, cutoff_hz: float = 2.0, max_speed: float = 0.05) -> None:
         self.set_cutoff(cutoff_hz)
         self.set_max_speed(max_speed)
+        #: acceleration limit [m/s^2], or None (the tremor filter's low cutoff keeps a hand's moves gentle)
+        self.max_acceleration: float | None = None
         self.reset(position)
 
     def set_cutoff(self, cutoff_hz: float) -> None:
@@ -83,6 +85,11 @@ class TipFilter:
         """
         w = self._omega
         acceleration = w * w * (target - self.position) - 2.0 * w * self.velocity
+        limit = self.max_acceleration
+        if limit is not None:
+            size = float(np.sqrt(acceleration @ acceleration))
+            if size > limit:
+                acceleration *= limit / size
         velocity = self.velocity + dt * acceleration
         speed = float(np.sqrt(velocity @ velocity))
         if speed > self.max_speed:

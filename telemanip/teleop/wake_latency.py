@@ -63,7 +63,12 @@ class WakeLatencyRequest:
             self.note = f"CPUs may halt when idle (wake-up latency request refused: {error.strerror or error})"
             return self.note
         self._fd = fd
-        self.note = f"idle CPUs kept within {self.bound_us} us of waking ({self.device} held: they poll, not halt)"
+        # the event log reaches every page, which never names a path on the server: "the CPU
+        # wake-up latency request", not the device's path
+        self.note = (
+            f"idle CPUs kept within {self.bound_us} us of waking (a CPU wake-up latency request held: "
+            "they poll, not halt)"
+        )
         return self.note
 
     def release(self) -> None:

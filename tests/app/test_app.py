@@ -429,6 +429,19 @@ def test_repeated_events_are_coalesced():
     assert len(lines) == 2 and "(x5)" in lines[1] and "trip 4" in lines[1]
 
 
+def test_events_of_one_kind_with_different_words_stay_apart():
+    events = [
+        SafetyEvent(1.0, 0.0, "info", "control", "client 0 took control"),
+        SafetyEvent(2.0, 0.0, "info", "control", "client 0 released control"),
+        SafetyEvent(3.0, 0.0, "info", "control", "API client x took control"),
+        SafetyEvent(4.0, 0.0, "warning", "saturation", "joint 2 commands 205.1 N m, limit 161.7 N m"),
+        SafetyEvent(4.1, 0.0, "warning", "saturation", "joint 2 commands 218.6 N m, limit 161.7 N m"),
+    ]
+    lines = coalesce(events)
+    assert len(lines) == 4 and "218.6" in lines[0] and "(x2)" in lines[0]
+    assert "API client x took control" in lines[1] and "released" in lines[2] and "(x" not in "".join(lines[1:])
+
+
 def test_shaft_colour_follows_the_rcm_error():
     """Green below 1 mm, amber below 2 mm, red from 2 mm: each band one colour, the bands all different."""
     assert shaft_color(0.0) == shaft_color(0.99) == SHAFT_GREEN

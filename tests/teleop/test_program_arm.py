@@ -64,6 +64,17 @@ def test_servo_cp_goes_through_the_master_limits_and_refuses_jumps(session):
     session.program.hold()
 
 
+def test_a_programs_setpoint_step_reaches_its_target_without_saturating_a_joint():
+    session = PatientSession()
+    session.take_control("API client step", "api")
+    session.advance(300)
+    target = session.teleop_reference.target + [0.0, 0.010, 0.0]
+    session.program.servo_cp(target)  # a 10 mm step, as a jittery or late stream may give
+    session.advance(1500)
+    assert [event.message for event in session.events if event.kind == "saturation"] == []
+    assert np.linalg.norm(session.simulation.metrics.last_tip - target) < 1e-4
+
+
 def test_an_orientation_sets_the_roll_about_the_shaft_only(session):
     session.program.hold()
     session.advance(200)
