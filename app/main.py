@@ -19,18 +19,19 @@ def serve(
         api_endpoint: where the engine's API listens (None: no API).
         controller: the law the engine starts with.
     """
-    app = TelemanipApp(host=host, port=port, api_endpoint=api_endpoint, controller=controller)
-    app.start()
-    print(f"telemanip: open {app.url} in a browser (Ctrl-C stops)", flush=True)
-    if api_endpoint is not None:
-        print(f"telemanip: {app.session.api_status()}", flush=True)
-    warning = app.access.warning(app.url)
-    if warning:
-        print(warning, flush=True)
+    # first: a Ctrl-C that comes while the app starts or prints stops it cleanly once it runs
     signalled: list[int] = []  # a handler only appends: Event.set() there can deadlock with a wait it interrupts
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda number, frame: signalled.append(number))
+    app = TelemanipApp(host=host, port=port, api_endpoint=api_endpoint, controller=controller)
+    app.start()
     try:
+        print(f"telemanip: open {app.url} in a browser (Ctrl-C stops)", flush=True)
+        if api_endpoint is not None:
+            print(f"telemanip: {app.session.api_status()}", flush=True)
+        warning = app.access.warning(app.url)
+        if warning:
+            print(warning, flush=True)
         while not signalled:
             time.sleep(0.2)
     finally:

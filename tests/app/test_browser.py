@@ -744,6 +744,8 @@ def test_a_program_holding_control_shows_on_the_page_and_the_ball_rides_on_the_t
         page.screenshot(path=str(ARTIFACTS / "api_holder.png"))
         program.release_control()
         page.get_by_text("Control is free").wait_for(timeout=SHOWS_WITHIN_MS)
+        take = page.get_by_role("button", name="Take control").first
+        assert wait_until(take.is_enabled)  # the button's state may reach the page a message after the text
         _take(page, api_app)
         # the page took control where the program left the arm: the ball sits on the tip, nothing jumps
         assert np.linalg.norm(np.array(api_app.scene.handle.position) - tip_world) < 1e-3
