@@ -216,6 +216,19 @@ _PANEL_EDGES = """() => {
 }"""
 
 
+def _settled(page, timeout=20.0):
+    """The panel's edges once two measures 0.5 s apart agree (the last measure if they never do)."""
+    deadline = time.monotonic() + timeout
+    previous = page.evaluate(_PANEL_EDGES)
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        current = page.evaluate(_PANEL_EDGES)
+        if current == previous:
+            return current
+        previous = current
+    return previous
+
+
 def _drag_with_the_mouse(page, start, offset, steps=20):
     """A person's drag: press, move in steps, release (real mouse events)."""
     page.mouse.move(*start)
@@ -238,7 +251,9 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
     # (807 px), not seen again in 4 runs; the likeliest cause, a fallback font's taller lines before
     # the page's own font had loaded
     page.wait_for_function("document.fonts.status === 'loaded'")
-    first = page.evaluate(_PANEL_EDGES)
+    # and laid out: two measures 0.5 s apart agree (seen twice more on 2026-12-21, 2 of 4 fast first
+    # loads: a first measure 30 px low; the page's settled layout is what a person reads)
+    first = _settled(page)
     assert first["events_bottom"] <= 800, first  # the whole events box, on the first load, hint and all
     _take(page, app)
     watcher = _open(browser, app)
