@@ -17,6 +17,7 @@ import math
 from typing import Any
 
 import msgspec
+import numpy as np
 
 from telemanip.crtk.keys import MAX_PAYLOAD_BYTES, STATE_COMMANDS
 
@@ -51,6 +52,18 @@ class MessageError(ValueError):
         super().__init__(reason)
         self.kind = kind
         self.reason = reason
+
+
+def rotation_of(orientation) -> np.ndarray:
+    """The 3x3 rotation matrix of an ``orientation`` (x, y, z, w), normalised first (closed form)."""
+    x, y, z, w = np.asarray(orientation, float) / np.linalg.norm(orientation)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def encode(message: dict) -> bytes:

@@ -14,21 +14,11 @@ from collections.abc import Callable
 import numpy as np
 
 from telemanip.crtk.client import Arm
+from telemanip.crtk.messages import rotation_of
 from telemanip.masters.rate_control import DeviceReading, RateControl
 
 #: Largest distance the integrated target may run ahead of the engine's setpoint [m].
 MAX_LEAD_M = 0.005
-
-
-def _rotation(quaternion) -> np.ndarray:
-    x, y, z, w = np.asarray(quaternion, float) / np.linalg.norm(quaternion)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _about_z(quaternion, angle: float) -> list[float]:
@@ -67,7 +57,7 @@ class MasterLoop:
         velocity, roll_rate = self.control.command(self.read())
         setpoint, _ = self.arm.setpoint_cp()
         # the picture's axes in the trocar frame: the scope's tip frame (0 deg optics)
-        self.target = self.target + _rotation(self.orientation) @ velocity * self.dt
+        self.target = self.target + rotation_of(self.orientation) @ velocity * self.dt
         lead = self.target - setpoint
         distance = float(np.linalg.norm(lead))
         if distance > MAX_LEAD_M:

@@ -21,15 +21,3 @@ def quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
 def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of a 3x3 rotation matrix (viser's order)."""
     return quaternion_xyzw(rotation)[[3, 0, 1, 2]]
-
-
-def rotation_from_xyzw(quaternion) -> np.ndarray:
-    """3x3 rotation matrix of a quaternion (x, y, z, w); normalised first (closed form, no pinocchio call)."""
-    x, y, z, w = np.asarray(quaternion, float) / np.linalg.norm(quaternion)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )

@@ -114,9 +114,8 @@ class ApiServer:
         self._events_sent = 0
         self._flood_windows: dict[str, list] = {}
         self.refusals = RefusalLog(session.log, self._publish_error)
-        #: figures of the API thread: publishes made, commands applied
+        #: publications of the streams made (the bench reports it)
         self.published = 0
-        self.applied = 0
 
     # --- life cycle ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -246,7 +245,6 @@ class ApiServer:
                     program.servo_cp(newest["position"], newest.get("orientation"), newest.get("stamp"))
                 else:
                     program.servo_jp(newest["position"], newest.get("stamp"))
-                self.applied += 1
             except TelemanipError as error:
                 self.refusals.refuse(command, "refused", str(error), self._stamp())
             note, program.orientation_note = program.orientation_note, None

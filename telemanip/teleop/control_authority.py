@@ -57,8 +57,6 @@ class ControlAuthority:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._holder: Holder | None = None
-        #: bumped at every change of holder (a viewer sees a change it did not make)
-        self.generation = 0
 
     @property
     def holder(self) -> Holder | None:
@@ -82,7 +80,6 @@ class ControlAuthority:
             if holder is None:
                 holder = Holder(name, kind, secrets.token_urlsafe(12), time.monotonic())
                 self._holder = holder
-                self.generation += 1
             return Grant(True, holder.lease, holder.name)
 
     def release(self, lease: str | None) -> Holder | None:
@@ -92,17 +89,6 @@ class ControlAuthority:
             if holder is None or lease is None or lease != holder.lease:
                 return None
             self._holder = None
-            self.generation += 1
-            return holder
-
-    def release_kind(self, kind: str) -> Holder | None:
-        """Release whoever of ``kind`` holds control (the viewer went away: its pages' control goes)."""
-        with self._lock:
-            holder = self._holder
-            if holder is None or holder.kind != kind:
-                return None
-            self._holder = None
-            self.generation += 1
             return holder
 
     def refusal(self, lease: str | None) -> str | None:

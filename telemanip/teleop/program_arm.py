@@ -27,8 +27,9 @@ import threading
 
 import numpy as np
 
+from telemanip.crtk.messages import rotation_of
 from telemanip.errors import ConfigurationError
-from telemanip.model.rotations import quaternion_xyzw, rotation_from_xyzw
+from telemanip.model.rotations import quaternion_xyzw
 
 #: Largest distance of a ``servo_cp`` target from the current one [m].
 SERVO_JUMP_M = 0.02
@@ -104,7 +105,6 @@ class ProgramArm:
         self.orientation_note: str | None = None
         home_q = session.kinematics.home()
         self.home_tip, self.home_rotation, _, _ = session.kinematics.tip_frame(home_q, data=self._data)
-        self.home_roll, _ = roll_about_shaft(self.home_rotation, self.home_tip / np.linalg.norm(self.home_tip))
         self._cos_max_angle = math.cos(math.radians(session.mapping.limits.max_angle_deg))
 
     # --- state ---------------------------------------------------------------------------------
@@ -148,7 +148,7 @@ class ProgramArm:
             self._move = None
             self._set_target(target, acted)
             if orientation is not None:
-                self._aim_roll(target, rotation_from_xyzw(orientation))
+                self._aim_roll(target, rotation_of(orientation))
             if stamp is not None:
                 self.command_stamp = stamp
 
@@ -184,7 +184,7 @@ class ProgramArm:
             self._move = MinimumJerkMove(session.teleop_reference.target, goal, t)
             self._move_goal = goal
             if orientation is not None:
-                self._aim_roll(goal, rotation_from_xyzw(orientation))
+                self._aim_roll(goal, rotation_of(orientation))
             if acted:
                 session.mapping.limits_acted = acted
         return t

@@ -562,11 +562,6 @@ class TeleopSession:
             self.safety.log("info", "control", f"{holder.name} {why}")
         return True
 
-    def control_lease(self) -> str | None:
-        """The holder's lease (for the viewer, which asks on its pages' behalf), or None."""
-        holder = self.control.holder
-        return None if holder is None else holder.lease
-
     # --- master side (thread safe: a lock, no queue, so a drag is never delayed) ------------
     def move_handle(self, position: np.ndarray, dragging: bool = True) -> np.ndarray:
         """The master handle moved to ``position`` (world frame) [m]; returns the new tip target.

@@ -462,8 +462,8 @@ def test_the_roll_refuses_workspace_when_the_wrist_has_no_solution(kinematics, m
 
 def test_the_apis_pose_and_twist_of_the_tip_agree_with_the_frame_pose_and_finite_differences():
     """tip_pose_xyzquat and tip_frame (the API's streams) against Robot.frame_pose and a central difference."""
+    from telemanip.crtk.messages import rotation_of
     from telemanip.model.robot import puma560
-    from telemanip.model.rotations import rotation_from_xyzw
     from telemanip.model.trocar import TrocarKinematics, default_trocar
 
     robot, trocar = puma560(), default_trocar()
@@ -479,7 +479,7 @@ def test_the_apis_pose_and_twist_of_the_tip_agree_with_the_frame_pose_and_finite
         expected_rotation = trocar.pose[:3, :3].T @ pose_base[:3, :3]
         xyzquat = kinematics.tip_pose_xyzquat(q, data)
         assert np.allclose(xyzquat[:3], expected_position, atol=1e-12)
-        assert np.allclose(rotation_from_xyzw(xyzquat[3:]), expected_rotation, atol=1e-12)
+        assert np.allclose(rotation_of(xyzquat[3:]), expected_rotation, atol=1e-12)
         position, rotation, linear, angular = kinematics.tip_frame(q, qd, data=data)
         assert np.allclose(position, expected_position, atol=1e-12) and np.allclose(rotation, expected_rotation)
         h = 1e-6
