@@ -1,8 +1,9 @@
 """The package's layers: no module imports a layer above its own, and there are no import cycles.
 
-Layers, lowest first: (errors | crtk) < model < sim < controllers < loop < (teleop | studies) < cli < app.
-teleop and studies share a rank and must not import each other; crtk (the API's protocol and
-client) and the masters import nothing of the engine. The viser app imports only
+Layers, lowest first: (errors | crtk) < autocamera < model < sim < controllers < loop < (teleop | studies)
+< cli < app. teleop and studies share a rank and must not import each other; crtk (the API's protocol
+and client), the autocamera and the masters import nothing of the engine (the autocamera's rule sits
+low so that the engine can run it in its own loop too). The viser app imports only
 names a subpackage exports in its ``__all__``.
 """
 
@@ -19,15 +20,16 @@ ROOT = Path(__file__).resolve().parents[1]
 RANKS = {
     "errors": 0,
     "crtk": 0,  # the API's protocol and client: imports nothing of the engine (test below)
-    "model": 1,
-    "sim": 2,
-    "controllers": 3,
-    "loop": 4,
-    "teleop": 5,
-    "studies": 5,
-    "masters": 5,  # programs on the API (the rule below: they import only telemanip.crtk)
-    "cli": 6,
-    "app": 7,
+    "autocamera": 1,  # a program on the API, run by the engine too: imports only telemanip.crtk
+    "model": 2,
+    "sim": 3,
+    "controllers": 4,
+    "loop": 5,
+    "teleop": 6,
+    "studies": 6,
+    "masters": 6,  # programs on the API (the rule below: they import only telemanip.crtk)
+    "cli": 7,
+    "app": 8,
 }
 
 
@@ -212,7 +214,7 @@ def test_no_batch_twin_of_a_module_or_a_class():
 
 
 #: Packages that are clients of the API: they may import only the API's own package.
-API_CLIENTS = ("telemanip.crtk", "telemanip.masters")
+API_CLIENTS = ("telemanip.crtk", "telemanip.masters", "telemanip.autocamera")
 
 
 def engine_imports(module: str, imports: list[tuple[str, list[str], int, bool]]) -> list[str]:
@@ -248,6 +250,8 @@ def test_api_clients_import_nothing_of_the_engine():
         ("telemanip.crtk.fake", "from telemanip.crtk.keys import ECM", False),
         ("telemanip.masters.fake", "from telemanip.masters.rate_control import RateControl", False),
         ("telemanip.crtk.fake", "from telemanip.masters import MasterLoop", True),
+        ("telemanip.autocamera.fake", "from telemanip.model.endoscope_camera import EndoscopeCamera", True),
+        ("telemanip.autocamera.fake", "from telemanip.crtk.client import Arm", False),
     ],
 )
 def test_the_client_checker_catches_engine_imports(module, source, caught):

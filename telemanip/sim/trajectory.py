@@ -184,6 +184,51 @@ def _clamped_cubic_spline_second_derivatives(t: np.ndarray, y: np.ndarray) -> np
     return second
 
 
+def read_text_file(path: str | Path, what: str) -> str:
+    """A text file's content, or a ConfigurationError naming ``what`` and the path (missing, unreadable)."""
+    path = Path(path)
+    try:
+        return path.read_text()
+    except FileNotFoundError:
+        raise ConfigurationError(f"{what} {str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigurationError(f"{what} {str(path)!r} cannot be read: {error}") from None
+
+
+def read_csv_rows(text: str, header: tuple[str, ...], source: str) -> np.ndarray:
+    """The numeric rows of a CSV text under its header line, checked: ``(n, len(header))``.
+
+    Messages name the line and the problem, never the content (an uploaded file may be
+    anything; its text is not repeated back to whoever reads the message). Blank lines are skipped.
+
+    Args:
+        text: the CSV text.
+        header: the column names the first line must hold (case and spaces ignored).
+        source: how messages name it, e.g. ``path file 'a.csv'``.
+
+    Raises:
+        ConfigurationError: empty, a wrong header, a row of the wrong length, a value not numeric,
+            or NaN/inf.
+    """
+    rows = list(csv.reader(text.splitlines()))
+    _require(len(rows) > 0, f"{source} is empty")
+    found = [cell.strip().lower() for cell in rows[0]]
+    _require(found == list(header), f"{source}: the first line must be the header {','.join(header)}")
+    values = []
+    for number, row in enumerate(rows[1:], start=2):
+        if not row or all(not cell.strip() for cell in row):
+            continue
+        _require(len(row) == len(header), f"{source} line {number}: expected {len(header)} values, got {len(row)}")
+        try:
+            values.append([float(cell) for cell in row])
+        except ValueError:
+            raise ConfigurationError(f"{source} line {number}: a value is not numeric") from None
+    data = np.array(values, float).reshape(-1, len(header))
+    bad = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
+    _require(bad.size == 0, f"{source}: row {bad[0] + 1 if bad.size else 0} holds NaN or inf")
+    return data
+
+
 class PathTrajectory(TipTrajectory):
     """Replay of a recorded master path, interpolated by a C^2 cubic spline.
 
@@ -219,14 +264,7 @@ class PathTrajectory(TipTrajectory):
         Raises:
             ConfigurationError: the file is missing, unreadable, malformed or holds NaN.
         """
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except FileNotFoundError:
-            raise ConfigurationError(f"path file {str(path)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as error:
-            raise ConfigurationError(f"path file {str(path)!r} cannot be read: {error}") from None
-        return cls.from_text(text, f"path file {str(path)!r}")
+        return cls.from_text(read_text_file(path, "path file"), f"path file {str(path)!r}")
 
     @classmethod
     def from_text(cls, text: str, source: str = "path") -> "PathTrajectory":
@@ -242,22 +280,7 @@ class PathTrajectory(TipTrajectory):
         Raises:
             ConfigurationError: malformed, too short, not increasing, or holding NaN/inf.
         """
-        rows = list(csv.reader(text.splitlines()))
-        _require(len(rows) > 0, f"{source} is empty")
-        header = [cell.strip().lower() for cell in rows[0]]
-        _require(header == ["t", "x", "y", "z"], f"{source}: the first line must be the header t,x,y,z")
-        values = []
-        for number, row in enumerate(rows[1:], start=2):
-            if not row or all(not cell.strip() for cell in row):
-                continue
-            _require(len(row) == 4, f"{source} line {number}: expected 4 values, got {len(row)}")
-            try:
-                values.append([float(cell) for cell in row])
-            except ValueError:
-                raise ConfigurationError(f"{source} line {number}: a value is not numeric") from None
-        data = np.array(values, float).reshape(-1, 4)
-        bad = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
-        _require(bad.size == 0, f"{source}: row {bad[0] + 1 if bad.size else 0} holds NaN or inf")
+        data = read_csv_rows(text, ("t", "x", "y", "z"), source)
         return cls(data[:, 0] - data[0, 0] if len(data) else data[:, 0], data[:, 1:], source=source)
 
     @property

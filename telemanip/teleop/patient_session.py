@@ -14,6 +14,7 @@ from telemanip.errors import ConfigurationError
 from telemanip.loop.session_log import SpooledRecord
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.sim.latency import LinkSettings
+from telemanip.teleop.instruments import Instruments
 from telemanip.teleop.patient import Patient, attach_patient, default_patient
 from telemanip.teleop.session import TeleopSession
 from telemanip.teleop.session_logging import attach_session_recorder, session_log_bytes, spooled_session_record
@@ -57,6 +58,7 @@ class PatientSession(TeleopSession):
         self.recorder = attach_session_recorder(self, rate_hz=log_rate_hz)
         #: the endoscope optics the handle is mapped in [deg], or None for the world-frame mapping
         self.camera_frame_optics: float | None = None
+        self.instruments = Instruments.of_patient(self.patient)
 
     # --- virtual fixture --------------------------------------------------------------------
     def set_fixture(self, enabled: bool, margin: float | None = None) -> None:
@@ -130,6 +132,34 @@ class PatientSession(TeleopSession):
                 rotation = camera.pose(self.nominal.frame_pose(q, "tip"))[:3, :3]
                 self.mapping.set_camera_frame(self.handle_position, rotation)
             self.camera_frame_optics = optics_deg
+
+    # --- instruments and the camera's mode -------------------------------------------------
+    def set_instrument_target(
+        self, name: str, position, roll: float | None = None, jaw: float | None = None
+    ) -> tuple[str, ...]:
+        """Send instrument ``name``'s tip towards ``position`` [m, trocar frame]; returns the limits that acted.
+
+        Args:
+            name: ``PSM1`` (the right hand's) or ``PSM2`` (the left's).
+            position: the tip target; clamped to the port's limits and kept clear by the fixture.
+            roll: roll about the shaft [rad], or None to keep it.
+            jaw: jaw opening [rad], clamped to [0, 60 deg], or None to keep it.
+
+        Raises:
+            ConfigurationError: an unknown instrument or a value that is not finite (nothing moves).
+        """
+        if not isinstance(name, str):
+            raise ConfigurationError(f"instrument name {name!r} must be PSM1 or PSM2")
+        arm = self.instruments[name]
+        if roll is not None:
+            roll = _finite(roll, f"{name} roll", "rad")
+        if jaw is not None:
+            jaw = _finite(jaw, f"{name} jaw", "rad")
+        return arm.set_target(position, roll, jaw)
+
+    def set_camera_mode(self, mode: str) -> None:
+        """``manual`` or ``auto`` (the scope follows the instruments; docs/autocamera.md)."""
+        self.camera.set_mode(mode)
 
     # --- session log ------------------------------------------------------------------------
     def session_log(self) -> bytes:

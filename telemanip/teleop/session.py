@@ -28,6 +28,7 @@ from telemanip.sim.plant import Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import StreamingTrajectoryReference
 from telemanip.sim.servo import ServoConfig
 from telemanip.sim.trajectory import CircleTrajectory, PathTrajectory
+from telemanip.teleop.camera_modes import CAMERA_EVERY, CameraModes
 from telemanip.teleop.control_authority import ControlAuthority, Grant
 from telemanip.teleop.live_reference import TeleopReference
 from telemanip.teleop.master import MasterLimits, MasterMapping
@@ -125,6 +126,8 @@ class SessionState:
         control_holder: who holds control (``page client 3``, ``API client name``), or None.
         control_kind: ``page`` or ``api`` (None: control is free).
         operating_state: CRTK's DISABLED, ENABLED, PAUSED or FAULT.
+        camera_mode: ``manual`` or ``auto``.
+        instruments: per instrument (name, 4x4 tip pose in the trocar frame, jaw opening [rad]), or () without them.
     """
 
     snapshot: Snapshot
@@ -140,6 +143,8 @@ class SessionState:
     control_holder: str | None = None
     control_kind: str | None = None
     operating_state: str = "ENABLED"
+    camera_mode: str = "manual"
+    instruments: tuple = ()
 
 
 class TeleopSession:
@@ -206,6 +211,10 @@ class TeleopSession:
         #: and after it with the servo command stamp read before it (the API's streams); None: no API
         self.command_source = None
         self.stream_sink = None
+        #: the instruments in the patient (:class:`~telemanip.teleop.instruments.Instruments`), or None
+        self.instruments = None
+        #: the camera's mode and the autocamera it runs (:mod:`telemanip.teleop.camera_modes`)
+        self.camera = CameraModes(self)
         self.latest = self._state()
         #: set each time the loop publishes a new :attr:`latest` (another thread may wait on it)
         self.published = threading.Event()
@@ -297,6 +306,14 @@ class TeleopSession:
         source = self.command_source
         if source is not None:
             source()  # a setpoint that arrived while the loop slept is in this step's reference
+        instruments = self.instruments
+        if instruments is not None:
+            # the hands' tools and the autocamera at the master's 100 Hz, on different steps
+            phase = self.simulation.plant.steps % CAMERA_EVERY
+            if phase == 0:
+                instruments.step(CAMERA_EVERY * self.dt)
+            elif phase == CAMERA_EVERY // 2:
+                self.camera.tick()
         program = self.program
         program.tick()
         sink = self.stream_sink
@@ -347,6 +364,10 @@ class TeleopSession:
             control_holder=None if holder is None else holder.name,
             control_kind=None if holder is None else holder.kind,
             operating_state=self.program.operating_state(),
+            camera_mode=self.camera.mode,
+            instruments=()
+            if self.instruments is None
+            else tuple((arm.name, arm.pose(), arm.jaw) for arm in self.instruments.arms.values()),
         )
 
     def _loop_error(self, error: BaseException) -> None:
@@ -560,6 +581,8 @@ class TeleopSession:
         self.program.control_changed(program_holds=False)
         if holder.kind == "api":
             self.safety.log("info", "control", f"{holder.name} {why}")
+        if self.camera.mode == "auto":
+            self.camera.set_mode("manual", "control was given back")
         return True
 
     # --- master side (thread safe: a lock, no queue, so a drag is never delayed) ------------
@@ -582,6 +605,12 @@ class TeleopSession:
             if self.scenario != "teleoperation" or self.safety.fault is not None:
                 self.mapping.anchor(position)
                 return self.mapping.target
+            camera = self.camera
+            if camera.mode == "auto":
+                camera.surgeon_input()  # the surgeon wins: the autocamera yields
+            if camera.moved_by_rule:
+                self.mapping.anchor(position, self.teleop_reference.target)  # on from where the camera went
+                camera.moved_by_rule = False
             target = self.mapping.update(position)
             self.teleop_reference.set_target(target)
             return target
