@@ -64,27 +64,36 @@ def _choice(value: str, known, what: str) -> str:
     raise _UsageError(f"unknown {what} {value!r}{hint} known: {', '.join(known)}")
 
 
-def shipped_paths() -> dict[str, Path]:
-    """The master paths that ship with telemanip (``assets/paths/*.csv``), by name."""
-    return {path.stem: path for path in sorted((ASSET_ROOT / "paths").glob("*.csv"))}
+#: Shipped instrument paths' names begin so (``assets/paths/bimanual_1.csv``); the others are scope paths.
+INSTRUMENT_PATH_PREFIX = "bimanual_"
 
 
-def path_argument(text: str) -> str:
-    """A ``--path`` value: a CSV file, or else the name of a shipped path (``camera_task``, ``camera_task.csv``).
+def shipped_paths(instruments: bool = False) -> dict[str, Path]:
+    """The scope's master paths that ship with telemanip (``assets/paths/*.csv``), or its instrument paths, by name."""
+    paths = sorted((ASSET_ROOT / "paths").glob("*.csv"))
+    return {path.stem: path for path in paths if path.stem.startswith(INSTRUMENT_PATH_PREFIX) == instruments}
+
+
+def path_argument(text: str, option: str = "--path") -> str:
+    """A path option's value: a CSV file, or else the name of a shipped path (``camera_task``, ``camera_task.csv``).
 
     A file of that name in the working folder wins. A name that is neither is left for the CSV
     reader to refuse, unless it is close to a shipped path's name.
+
+    Args:
+        text: the value given.
+        option: ``--path`` (the scope's paths) or ``--instruments`` (the instruments' paths).
     """
     if Path(text).exists():
         return text
-    shipped = shipped_paths()
+    shipped = shipped_paths(instruments=option == "--instruments")
     name = text[:-4] if text.endswith(".csv") else text
     if name in shipped:
         return str(shipped[name])
     nearest = _nearest(name, shipped) if Path(text).name == text else None
     if nearest is not None:
         raise _UsageError(
-            f"--path {text!r} is neither a file nor a shipped path; did you mean {nearest!r}? "
+            f"{option} {text!r} is neither a file nor a shipped path; did you mean {nearest!r}? "
             f"shipped: {', '.join(shipped)}"
         )
     return text
@@ -275,13 +284,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     replay.add_argument("--quiet", action="store_true", help="no progress lines")
 
-    task = commands.add_parser("task", help="score a recorded master path on the camera-navigation task")
+    task = commands.add_parser(
+        "task", help="score a recorded master path on the camera-navigation task, or a camera on instruments"
+    )
     task.add_argument(
         "--path",
-        default=DEFAULT_TASK_PATH,
+        default=None,
         metavar="FILE|NAME",
         help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), or a shipped path's name "
-        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, each centred 50 mm away and held)",
+        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, each centred 50 mm away and held; "
+        "with --instruments: none, the scope holds still or follows on auto)",
+    )
+    task.add_argument(
+        "--instruments",
+        default=None,
+        metavar="FILE|NAME",
+        help="CSV of t,left_x,left_y,left_z,right_x,right_y,right_z [s, m, trocar frame] for both instruments, "
+        "or a shipped one's name ("
+        + ", ".join(shipped_paths(instruments=True))
+        + "): score how the camera shows them",
+    )
+    task.add_argument(
+        "--camera",
+        default=None,
+        metavar="MODE",
+        help="with --instruments: auto (the autocamera follows them; the default) or manual (--path, or still)",
     )
     task.add_argument("--controller", default=DEFAULT_CONTROLLER, help=f"control law (default {DEFAULT_CONTROLLER})")
     task.add_argument("--optics", type=_float, default=0.0, help="optics angle of the scope [deg] (0)")
@@ -530,6 +557,11 @@ def task_command(args: argparse.Namespace) -> int:
     from telemanip.teleop.session import PlantSettings
 
     _choice(args.controller, CONTROLLERS, "controller")
+    if args.instruments is not None:
+        return _instrument_task(args)
+    if args.camera is not None:
+        raise _UsageError("--camera chooses how the scope follows the instruments: give --instruments too")
+    args.path = DEFAULT_TASK_PATH if args.path is None else args.path
     path = path_argument(args.path)
     link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
@@ -549,6 +581,41 @@ def task_command(args: argparse.Namespace) -> int:
     else:
         print(score.format())
         print(score.format_trainer())
+        if args.json_out:
+            _write_json_atomically(Path(args.json_out), _finite(payload))
+    return 0
+
+
+def _instrument_task(args: argparse.Namespace) -> int:
+    """``telemanip task --instruments``: both tools on their path, the camera on auto, manual or still, scored."""
+    from telemanip.teleop.instrument_task import CAMERA_CHOICES, score_instruments
+    from telemanip.teleop.session import PlantSettings
+
+    camera = _choice(args.camera or "auto", CAMERA_CHOICES, "camera")
+    if args.optics != 0.0:
+        raise _UsageError(f"--optics {args.optics:g}: the instrument task scores 0 deg optics (the autocamera's)")
+    if any((args.latency_ms, args.jitter_ms, args.loss)):
+        raise _UsageError("--latency-ms, --jitter-ms and --loss apply to the camera-navigation task only")
+    if camera == "auto" and args.path is not None:
+        raise _UsageError("--path drives the scope by hand: give it with --camera manual, not auto")
+    instruments = path_argument(args.instruments, "--instruments")
+    scope_path = None if args.path is None else path_argument(args.path)
+    if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
+        raise _UsageError(f"--json {args.json_out!r}: its folder does not exist")
+    score = score_instruments(
+        instruments,
+        camera=camera,
+        scope_path=scope_path,
+        controller=args.controller,
+        plant=PlantSettings(seed=args.seed),
+        progress=_progress(args.quiet),
+    )
+    payload = {**score.to_dict(), "configuration": {**vars(args), "camera": camera, "command": "task"}}
+    if args.json_out == "-":
+        json.dump(_finite(payload), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(score.format())
         if args.json_out:
             _write_json_atomically(Path(args.json_out), _finite(payload))
     return 0

@@ -37,6 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Largest step of one command [m] (under the engine's 20 mm servo_cp jump, docs/api.md).
+MAX_STEP = 0.019
+
 #: The patient's cranial direction in the trocar frame (the horizon is level when the picture's up is it).
 CRANIAL = np.array([1.0, 0.0, 0.0])
 
@@ -261,7 +264,10 @@ class AutoCamera:
         """The commanded tip one update on, speed- and acceleration-limited (a re-planned trapezoid)."""
         s = self.settings
         if not s.calm_path:
-            self._target = goal.copy()
+            # the goal itself, but never beyond the arm's servo jump: the arm's own speed cap then acts
+            offset = goal - self._target
+            distance = float(np.linalg.norm(offset))
+            self._target = goal.copy() if distance <= MAX_STEP else self._target + offset * (MAX_STEP / distance)
             return self._target.copy()
         offset = goal - self._target
         distance = float(np.linalg.norm(offset))

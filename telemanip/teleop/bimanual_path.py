@@ -10,13 +10,14 @@ epigastric port). Between samples each tip follows a C^2 cubic spline, as a scop
 space under the liver's edge, one hand retracting while the other makes short strokes (then the
 other way round), and carry both tips together from site to site on minimum-jerk transfers at
 :data:`TRANSFER_SPEED`. Every sample keeps both tips :data:`CLEARANCE` from tissue and inside
-their ports' limits (a site that would not is drawn again). The shipped ``assets/paths/bimanual_<n>.csv``
+their ports' limits (a site, or a transfer to it, that would not is drawn again). The shipped ``assets/paths/bimanual_<n>.csv``
 are the seeds :data:`SHIPPED_SEEDS`; to write them again::
 
     python -m telemanip.teleop.bimanual_path assets/paths
 """
 
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,31 +99,25 @@ class BimanualPath:
         return self.left.sample(t)[0], self.right.sample(t)[0]
 
 
-def _segments(rng: np.random.Generator, sites: list[np.ndarray]) -> list[tuple[float, callable]]:
-    """(duration [s], t -> (left, right)) of each part of the task: the work at a site, then the transfer."""
-    parts = []
-    previous = None
-    for site in sites:
-        spread = rng.uniform(*SPREAD_RANGE)
-        heading = rng.uniform(-0.6, 0.6)  # across the patient (y), turned up to 34 deg
-        across = np.array([np.sin(heading), np.cos(heading), 0.0])
-        left0, right0 = site + 0.5 * spread * across, site - 0.5 * spread * across
-        if previous is not None:
-            parts.append(_transfer(previous, (left0, right0)))
-        dwell = rng.uniform(*DWELL_RANGE)
-        amplitude = rng.uniform(*STROKE_AMPLITUDE)
-        period = rng.uniform(*STROKE_PERIOD)
-        direction = rng.normal(size=3)
-        direction /= np.linalg.norm(direction)
+def _work_at(rng: np.random.Generator, site: np.ndarray) -> tuple[float, Callable, tuple[np.ndarray, np.ndarray]]:
+    """(duration [s], t -> (left, right), the tips at rest) of the work at one site, drawn from ``rng``."""
+    spread = rng.uniform(*SPREAD_RANGE)
+    heading = rng.uniform(-0.6, 0.6)  # across the patient (y), turned up to 34 deg
+    across = np.array([np.sin(heading), np.cos(heading), 0.0])
+    left0, right0 = site + 0.5 * spread * across, site - 0.5 * spread * across
+    dwell = rng.uniform(*DWELL_RANGE)
+    amplitude = rng.uniform(*STROKE_AMPLITUDE)
+    half = 0.5 * dwell
+    period = half / max(1, round(half / rng.uniform(*STROKE_PERIOD)))  # whole strokes: each hand ends at rest
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
 
-        def work(t, left0=left0, right0=right0, dwell=dwell, amplitude=amplitude, period=period, d=direction):
-            # the first half the right hand strokes while the left retracts, then the other way
-            stroke = amplitude * np.sin(2 * np.pi * t / period) ** 2 * d
-            return (left0, right0 + stroke) if t < 0.5 * dwell else (left0 + stroke, right0)
+    def work(t: float) -> tuple[np.ndarray, np.ndarray]:
+        # the first half the right hand strokes while the left retracts, then the other way
+        stroke = amplitude * np.sin(np.pi * t / period) ** 2 * direction
+        return (left0, right0 + stroke) if t < half else (left0 + stroke, right0)
 
-        parts.append((dwell, work))
-        previous = (left0, right0)
-    return parts
+    return dwell, work, (left0, right0)
 
 
 def _transfer(start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.ndarray]):
@@ -136,17 +131,15 @@ def _transfer(start: tuple[np.ndarray, np.ndarray], goal: tuple[np.ndarray, np.n
     return duration, move
 
 
-def _allowed(patient: Patient, ports, points: np.ndarray, clearance: float) -> bool:
-    """Every (left, right) sample clear of tissue and inside its port's limits."""
-    left_port, right_port = ports[1], ports[0]  # the left hand holds PSM2, the right PSM1
-    distances = patient.grid.sample_many(points.reshape(-1, 3))
-    if distances.min() < clearance:
+def _allowed(patient: Patient, ports, parts: list[tuple[float, Callable]], clearance: float) -> bool:
+    """Every sample of ``parts`` keeps both tips clear of tissue and inside their ports' limits."""
+    samples = _sampled(parts)[:, 1:].reshape(-1, 2, 3)
+    if patient.grid.sample_many(samples.reshape(-1, 3)).min() < clearance:
         return False
-    for column, port in ((0, left_port), (1, right_port)):
-        for p in points[:, column]:
-            if port.limit(p)[1]:
-                return False
-    return True
+    left_port, right_port = ports[1], ports[0]  # the left hand holds PSM2, the right PSM1
+    return not any(
+        port.limit(p)[1] for column, port in ((0, left_port), (1, right_port)) for p in samples[::5, column]
+    )
 
 
 def bimanual_task_csv(seed: int, patient: Patient | None = None, sites: int = SITES) -> str:
@@ -158,47 +151,37 @@ def bimanual_task_csv(seed: int, patient: Patient | None = None, sites: int = SI
         sites: how many sites the tools work at.
 
     Raises:
-        ConfigurationError: a bad seed, or no allowed site found in 200 draws.
+        ConfigurationError: a bad seed, or too few allowed sites in 400 draws.
     """
     if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
         raise ConfigurationError(f"path seed {seed!r} must be a non-negative integer")
     patient = patient or default_patient()
     ports = place_ports(patient.anatomy)
     rng = np.random.default_rng(int(seed))
-    chosen: list[np.ndarray] = []
-    for _ in range(200):
-        if len(chosen) == sites:
+    parts: list[tuple[float, Callable]] = []
+    rest: tuple[np.ndarray, np.ndarray] | None = None  # where the tips wait at the last site
+    chosen = 0
+    for _ in range(400):
+        if chosen == sites:
             break
         site = rng.uniform(SITE_LOW, SITE_HIGH)
-        if chosen and np.linalg.norm(site - chosen[-1]) < 0.025:
+        dwell, work, here = _work_at(rng, site)
+        if rest is not None and np.linalg.norm(sum(here) / 2 - sum(rest) / 2) < 0.025:
             continue  # a new site is a new place to look at
-        state = rng.bit_generator.state
-        parts = _segments(np.random.default_rng(rng.integers(2**32)), [*chosen, site])
-        samples = _sampled(parts)
-        if _allowed(patient, ports, samples[:, 1:].reshape(-1, 2, 3), CLEARANCE):
-            chosen.append(site)
-        else:
-            rng.bit_generator.state = state
-            rng.uniform(size=4)  # step on: the same draw must not come again
-    if len(chosen) < sites:
-        raise ConfigurationError(f"seed {seed}: only {len(chosen)} of {sites} sites clear of tissue in 200 draws")
-    final_rng = np.random.default_rng([int(seed), 1])
-    samples = _sampled(_segments(final_rng, chosen))
-    if not _allowed(patient, ports, samples[:, 1:].reshape(-1, 2, 3), CLEARANCE):
-        # the final draw of spreads and strokes is checked too; redraw those until it is allowed
-        for attempt in range(2, 50):
-            samples = _sampled(_segments(np.random.default_rng([int(seed), attempt]), chosen))
-            if _allowed(patient, ports, samples[:, 1:].reshape(-1, 2, 3), CLEARANCE):
-                break
-        else:
-            raise ConfigurationError(f"seed {seed}: no stroke draw keeps the tips clear of tissue")
+        new = ([_transfer(rest, here)] if rest is not None else []) + [(dwell, work)]
+        if _allowed(patient, ports, new, CLEARANCE):
+            parts += new
+            rest, chosen = here, chosen + 1
+    if chosen < sites:
+        raise ConfigurationError(f"seed {seed}: only {chosen} of {sites} sites clear of tissue in 400 draws")
+    samples = _sampled(parts)
     lines = [",".join(HEADER)]
     for row in samples:
         lines.append(f"{row[0]:.4f}," + ",".join(f"{v:.7f}" for v in row[1:]))
     return "\n".join(lines) + "\n"
 
 
-def _sampled(parts) -> np.ndarray:
+def _sampled(parts: list[tuple[float, Callable]]) -> np.ndarray:
     """(n, 7) rows at the recorder's rate: t, left xyz, right xyz."""
     total = sum(duration for duration, _ in parts)
     rows = []

@@ -18,6 +18,7 @@ acting, and each instrument tip's nearest approach to tissue.
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -130,7 +131,7 @@ class _Onsets:
 def score_instruments(
     instruments: str | BimanualPath,
     camera: str = "auto",
-    scope_path: str | None = None,
+    scope_path: str | Path | PathTrajectory | None = None,
     controller: str = DEFAULT_CONTROLLER,
     plant: PlantSettings | None = None,
     patient: Patient | None = None,
@@ -143,7 +144,8 @@ def score_instruments(
     Args:
         instruments: the instrument CSV file, or a parsed path.
         camera: ``auto`` or ``manual``.
-        scope_path: with ``manual``, the scope's master path CSV (``t,x,y,z``); None holds the scope still.
+        scope_path: with ``manual``, the scope's master path (a ``t,x,y,z`` CSV or a parsed path); None holds
+            the scope still.
         controller: the scope's law.
         plant: plant settings (the app's defaults if None).
         patient: the anatomy (the default patient if None).
@@ -159,7 +161,7 @@ def score_instruments(
     if camera == "auto" and scope_path is not None:
         raise ConfigurationError("a scope path drives the scope by hand: give it with --camera manual, not auto")
     path = instruments if isinstance(instruments, BimanualPath) else BimanualPath.from_csv(instruments)
-    scope = PathTrajectory.from_csv(scope_path) if scope_path is not None else None
+    scope = PathTrajectory.from_csv(scope_path) if isinstance(scope_path, str | Path) else scope_path
     patient = patient or default_patient()
     session = TeleopSession(controller=controller, plant=plant)
     attach_patient(session, patient)
