@@ -300,9 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="FILE|NAME",
         help="CSV of t,left_x,left_y,left_z,right_x,right_y,right_z [s, m, trocar frame] for both instruments, "
-        "or a shipped one's name ("
-        + ", ".join(shipped_paths(instruments=True))
-        + "): score how the camera shows them",
+        "or a shipped one's name (" + ", ".join(shipped_paths(instruments=True)) + "): score how the camera shows them",
     )
     task.add_argument(
         "--camera",
@@ -393,6 +391,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--rate", type=_float, default=100.0, help="device reads and setpoints a second [Hz] (default 100)"
     )
     master.add_argument("--dead-zone", type=_float, default=0.1, help="deflection that reads zero, 0-0.5 (default 0.1)")
+
+    camera = commands.add_parser("camera", help="run the autocamera as its own program, through the API")
+    camera.add_argument("mode", help="auto: the scope follows the instruments (PSM1, PSM2)")
+    camera.add_argument("--endpoint", default=DEFAULT_ENDPOINT, help=f"the engine's API (default {DEFAULT_ENDPOINT})")
+    camera.add_argument("--token", default=None, help="the token `telemanip serve` printed (beyond loopback)")
 
     compare = commands.add_parser("compare", help="the paper's comparison: every law, three conditions, targets")
     compare.add_argument("--out", default=None, help="folder for comparison.json, comparison.csv and the PNG figures")
@@ -947,6 +950,21 @@ def master_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def camera_command(args: argparse.Namespace) -> int:
+    """``telemanip camera auto``: the autocamera as its own process, holding the camera's grant."""
+    import signal
+
+    from telemanip.autocamera.api_client import run_camera
+
+    _choice(args.mode, ("auto",), "camera mode")
+    interrupted: list[int] = []  # a handler must not take a lock: it appends, the loop polls
+    previous = signal.signal(signal.SIGINT, lambda number, frame: interrupted.append(number))
+    try:
+        return run_camera(args.endpoint, args.token, should_stop=lambda: bool(interrupted), say=print)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``telemanip`` console script."""
     parser = build_parser()
@@ -973,6 +991,8 @@ def main(argv: list[str] | None = None) -> int:
             return compare_command(args)
         if args.command == "master":
             return master_command(args)
+        if args.command == "camera":
+            return camera_command(args)
     except _UsageError as error:
         print(f"telemanip: error: {error}", file=sys.stderr)
         return 2

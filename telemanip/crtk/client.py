@@ -77,6 +77,7 @@ class Arm:
         token: str | None = None,
         client_name: str = "python",
         timeout: float = 2.0,
+        _owner: "Arm | None" = None,
     ) -> None:
         self.name, self.endpoint, self.token, self.client_name, self.timeout = (
             name,
@@ -85,12 +86,16 @@ class Arm:
             client_name,
             timeout,
         )
-        try:
-            self._zenoh = zenoh.open(client_config(endpoint))
-        except zenoh.ZError as error:
-            raise CrtkError(f"no telemanip engine at {endpoint} ({error}): is `telemanip serve` running?") from None
-        atexit.register(self._close_at_exit)  # a script that forgets close() still exits, releasing control
-        self.lease: str | None = None
+        self._owner = _owner
+        if _owner is not None:
+            self._zenoh = _owner._zenoh  # one connection and one lease for every arm of a program
+        else:
+            try:
+                self._zenoh = zenoh.open(client_config(endpoint))
+            except zenoh.ZError as error:
+                raise CrtkError(f"no telemanip engine at {endpoint} ({error}): is `telemanip serve` running?") from None
+            atexit.register(self._close_at_exit)  # a script that forgets close() still exits, releasing control
+        self._lease: str | None = None
         self._token = None
         self._latest: dict[str, dict] = {}
         # a stream is subscribed at its first read: the engine publishes only what somebody reads
@@ -98,13 +103,31 @@ class Arm:
         # kept in Zenoh's ring, read by errors(): no Python thread of Zenoh's runs for this client
         # (a callback's thread would keep the interpreter from exiting until the session closes)
         self._errors = self._zenoh.declare_subscriber(keys.arm_key("error", name), zenoh.handlers.RingChannel(256))
-        self._servo = {
-            command: self._zenoh.declare_publisher(keys.arm_key(command, name)) for command in keys.SERVO_COMMANDS
-        }
+        commands = keys.INSTRUMENT_SERVO_COMMANDS if name in keys.PSMS else keys.SERVO_COMMANDS
+        self._servo = {command: self._zenoh.declare_publisher(keys.arm_key(command, name)) for command in commands}
+
+    def arm(self, name: str) -> "Arm":
+        """Another arm of the same engine on this connection, sharing this one's control: ``arm("PSM1")``."""
+        owner = self._owner or self
+        return Arm(name, self.endpoint, self.token, self.client_name, self.timeout, _owner=owner)
+
+    @property
+    def lease(self) -> str | None:
+        """The lease this program holds (control's, or the camera's), or None."""
+        return self._owner.lease if self._owner is not None else self._lease
+
+    @lease.setter
+    def lease(self, value: str | None) -> None:
+        if self._owner is not None:
+            self._owner.lease = value
+        else:
+            self._lease = value
 
     # --- life cycle -----------------------------------------------------------------------------
     def close(self) -> None:
-        """Release control (if held) and close the connection."""
+        """Release control (if held) and close the connection (an arm from :meth:`arm`: its owner's)."""
+        if self._owner is not None:
+            return self._owner.close()
         if self._zenoh.is_closed():
             return
         if self.lease is not None:
@@ -208,18 +231,33 @@ class Arm:
 
     def take_control(self) -> str:
         """Take control of the arm; returns the lease. Raises :class:`CrtkError` naming the holder if refused."""
+        return self._take(keys.CONTROL_TAKE, "control")
+
+    def take_camera(self) -> str:
+        """Take the camera's grant: the endoscope arm's motion alone, beside whoever holds control.
+
+        The surgeon's scope input suspends it (its commands are refused for 2 s after), their Release
+        control or *manual* ends it. Returns the lease.
+        """
+        return self._take(keys.CONTROL_CAMERA, "the camera")
+
+    def _take(self, key: str, what: str) -> str:
+        if self._owner is not None:
+            return self._owner._take(key, what)
         if self.lease is not None:
             return self.lease
-        answer = self._query(keys.CONTROL_TAKE, {"token": self.token, "name": self.client_name})
+        answer = self._query(key, {"token": self.token, "name": self.client_name})
         if not answer.get("granted"):
-            raise CrtkError(f"control refused: {answer.get('reason') or answer.get('holder')}")
+            raise CrtkError(f"{what} refused: {answer.get('reason') or answer.get('holder')}")
         self.lease = answer["lease"]
         # the engine's watchdog watches this token: it goes with this session, however it ends
         self._token = self._zenoh.liveliness().declare_token(keys.client_token_key(self.lease))
         return self.lease
 
     def release_control(self) -> None:
-        """Give control back (the tip holds where it is)."""
+        """Give control (or the camera) back (the tip holds where it is)."""
+        if self._owner is not None:
+            return self._owner.release_control()
         if self.lease is None:
             return
         lease, self.lease = self.lease, None
@@ -262,6 +300,15 @@ class Arm:
         if stamp is not None:
             fields["stamp"] = float(stamp)
         self._servo["servo_jp"].put(encode(fields))
+
+    def jaw_servo_jp(self, angle: float, stamp: float | None = None) -> None:
+        """An instrument's jaw opening [rad] (0 closed, at most 60 deg); dVRK's ``jaw/servo_jp``."""
+        if self.lease is None:
+            raise CrtkError("jaw/servo_jp needs control: call take_control() first")
+        fields = {"lease": self.lease, "position": [float(angle)]}
+        if stamp is not None:
+            fields["stamp"] = float(stamp)
+        self._servo["jaw/servo_jp"].put(encode(fields))
 
     def move_cp(self, position, orientation=None) -> MoveHandle:
         """Go to a tip goal [m, trocar frame] on a smooth path; ``.wait()`` on the handle blocks until there."""

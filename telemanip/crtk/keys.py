@@ -15,6 +15,15 @@ ECM = "ECM"
 #: Where the engine listens by default: loopback only.
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
+#: The instruments' arms (dVRK's Patient Side Manipulators): PSM1 the surgeon's right hand, PSM2 the left.
+PSMS = ("PSM1", "PSM2")
+
+#: Streams the engine publishes for each instrument (``measured_js`` carries the jaw: one joint, ``jaw``).
+INSTRUMENT_STREAMS = ("measured_cp", "setpoint_cp", "measured_js")
+
+#: Streamed commands of an instrument (the jaw's as dVRK names it: ``PSM1/jaw/servo_jp``).
+INSTRUMENT_SERVO_COMMANDS = ("servo_cp", "jaw/servo_jp")
+
 #: Streams the engine publishes for each arm.
 STREAMS = ("measured_js", "setpoint_js", "measured_cp", "setpoint_cp", "measured_cv", "operating_state")
 
@@ -36,6 +45,11 @@ MAX_PAYLOAD_BYTES = 64 * 1024
 #: Control: a query here asks for control (``{"token": ..., "name": ...}``), one on release gives it back.
 CONTROL_TAKE = f"{ROOT}/control/take"
 CONTROL_RELEASE = f"{ROOT}/control/release"
+
+#: Control of the camera alone: a query here (``{"token": ..., "name": ...}``) asks for the ECM's motion
+#: commands only (an autocamera's grant, beside the surgeon's control); the surgeon's scope input
+#: suspends it, and the surgeon's Release control or *manual* ends it.
+CONTROL_CAMERA = f"{ROOT}/control/camera"
 
 #: A client that holds control declares the liveliness token ``telemanip/clients/<lease>``: when it
 #: goes (the client closed, crashed or lost its link) the engine releases control after its watchdog.

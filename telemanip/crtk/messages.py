@@ -28,10 +28,12 @@ _decoder = msgspec.json.Decoder()
 COMMAND_FIELDS: dict[str, tuple[frozenset[str], frozenset[str]]] = {
     "servo_cp": (frozenset({"lease", "position"}), frozenset({"orientation", "stamp"})),
     "servo_jp": (frozenset({"lease", "position"}), frozenset({"stamp"})),
+    "jaw/servo_jp": (frozenset({"lease", "position"}), frozenset({"stamp"})),
     "move_cp": (frozenset({"lease", "position"}), frozenset({"orientation", "stamp"})),
     "state_command": (frozenset({"lease", "command"}), frozenset({"stamp"})),
     "hold": (frozenset({"lease"}), frozenset({"stamp"})),
     "take": (frozenset(), frozenset({"token", "name"})),
+    "camera": (frozenset(), frozenset({"token", "name"})),
     "release": (frozenset({"lease"}), frozenset()),
 }
 
@@ -139,7 +141,7 @@ def parse_command(command: str, payload: bytes | None) -> dict[str, Any]:
         elif name == "stamp":
             checked[name] = _numbers([value], "stamp", 1)[0]
         elif name == "position":
-            checked[name] = _numbers(value, "position", 6 if command == "servo_jp" else 3)
+            checked[name] = _numbers(value, "position", {"servo_jp": 6, "jaw/servo_jp": 1}.get(command, 3))
         elif name == "orientation":
             quaternion = _numbers(value, "orientation", 4)
             norm = math.sqrt(sum(c * c for c in quaternion))

@@ -37,6 +37,8 @@ from telemanip.crtk.zenoh_config import endpoint_host, server_config
 from telemanip.errors import TelemanipError
 from telemanip.teleop.access import AccessToken
 from telemanip.teleop.api_refusals import RefusalLog
+from telemanip.teleop.camera_modes import SURGEON_OVERRIDE_S
+from telemanip.teleop.instrument_api import InstrumentApi
 
 #: Servo setpoints kept per key between two reads (Zenoh's ring keeps the newest).
 SERVO_RING = 8
@@ -56,6 +58,8 @@ DEFAULT_WATCHDOG_S = 1.0
 UNKNOWN_RING = 8
 #: What an unknown key's refusal lists.
 KNOWN_COMMANDS = "servo_cp, servo_jp (puts); move_cp, state_command, hold (queries)"
+#: Refusal labels of the endoscope's motion commands: the camera's grant may send them.
+CAMERA_COMMANDS = frozenset({"servo_cp", "servo_jp", "move_cp", "hold"})
 #: Longest client name shown [characters].
 MAX_NAME = 40
 
@@ -144,10 +148,12 @@ class ApiServer:
             name: z.declare_queryable(keys.arm_key(name, arm), ring(QUERY_RING)) for name in keys.QUERY_COMMANDS
         }
         self._queries["take"] = z.declare_queryable(keys.CONTROL_TAKE, ring(QUERY_RING))
+        self._queries["camera"] = z.declare_queryable(keys.CONTROL_CAMERA, ring(QUERY_RING))
         self._queries["release"] = z.declare_queryable(keys.CONTROL_RELEASE, ring(QUERY_RING))
         self._tokens = z.liveliness().declare_subscriber(f"{keys.CLIENTS}/*", ring(64))
         # every put on a key of this arm, to refuse the ones that are no command of it (read each step)
         self._any_put = z.declare_subscriber(keys.arm_key("*", arm), ring(UNKNOWN_RING))
+        self._instruments = None if self.session.instruments is None else InstrumentApi(self, z, SERVO_RING)
         self._events_sent = self.session.safety.logged_events()[0]
         self.session.command_source = self.before_step
         self.session.stream_sink = self.after_step
@@ -178,6 +184,8 @@ class ApiServer:
         """
         try:
             self._servo_commands()
+            if self._instruments is not None:
+                self._instruments.read_commands(_payload)
             self._refuse_unknown_keys()  # each step: a servo stream's copies here would crowd out a rarer put
         except Exception as error:  # the API must never take the loop down
             self.refusals.refuse("api", "internal", f"{type(error).__name__}: {error}", self._stamp())
@@ -208,20 +216,45 @@ class ApiServer:
         return float(self.session.simulation.plant.t)
 
     def _publish_error(self, message: dict) -> None:
-        self._error_publisher.put(encode(message))
+        instruments = self._instruments
+        if instruments is None or not instruments.publish_error(message["command"], message):
+            self._error_publisher.put(encode(message))
 
-    def _checked(self, command: str, payload: bytes | None, needs_lease: bool = True) -> tuple[dict | None, str]:
-        """The payload's fields and "", or None and the reason, reported, why it is refused."""
+    def _checked(
+        self, command: str, payload: bytes | None, needs_lease: bool = True, label: str | None = None
+    ) -> tuple[dict | None, str]:
+        """The payload's fields and "", or None and the reason, reported, why it is refused.
+
+        Args:
+            command: the command's name (its payload's fields).
+            payload: the raw bytes.
+            needs_lease: the holder's lease must come with it (or, for the endoscope's motion commands,
+                the camera's, unless the surgeon moved the scope just now).
+            label: how refusals name it (the command if None; ``PSM1/servo_cp`` for an instrument's).
+        """
+        label = label or command
         try:
             fields = parse_command(command, payload)
         except MessageError as error:
-            self.refusals.refuse(command, error.kind, error.reason, self._stamp())
+            self.refusals.refuse(label, error.kind, error.reason, self._stamp())
             return None, error.reason
         if needs_lease:
-            refusal = self.session.control.refusal(fields.get("lease"))
+            control = self.session.control
+            camera_command = label in CAMERA_COMMANDS
+            refusal = control.refusal(fields.get("lease"), camera_command=camera_command)
             if refusal is not None:
-                self.refusals.refuse(command, "not_holder", refusal, self._stamp())
+                self.refusals.refuse(label, "not_holder", refusal, self._stamp())
                 return None, refusal
+            camera = control.camera
+            if camera_command and camera is not None and fields.get("lease") == camera.lease:
+                if self.session.camera.suspended():
+                    wait = f"{SURGEON_OVERRIDE_S:g} s"
+                    refusal = f"the surgeon moves the scope: the camera waits {wait} after their last input"
+                    self.refusals.refuse(label, "surgeon_override", refusal, self._stamp())
+                    return None, refusal
+                self.session.camera.moved_by_rule = True  # the surgeon's handle re-anchors where it went
+            elif camera_command and camera is not None:
+                self.session.camera.surgeon_input()  # the holder's own scope command wins over the camera
         return fields, ""
 
     def _servo_commands(self) -> None:
@@ -286,8 +319,8 @@ class ApiServer:
 
     def _answer(self, command: str, payload: bytes | None) -> dict:
         session, program = self.session, self.session.program
-        if command == "take":
-            return self._take(payload)
+        if command in ("take", "camera"):
+            return self._take(payload, camera=command == "camera")
         fields, reason = self._checked(command, payload, needs_lease=command != "release")
         if fields is None:
             return {"accepted": False, "reason": reason}
@@ -306,16 +339,19 @@ class ApiServer:
             self.refusals.refuse(command, "refused", str(error), self._stamp())
             return {"accepted": False, "reason": str(error)}
 
-    def _take(self, payload: bytes | None) -> dict:
-        fields, reason = self._checked("take", payload, needs_lease=False)
-        holder = self.session.control.holder
+    def _take(self, payload: bytes | None, camera: bool = False) -> dict:
+        """Answer a take of control, or (``camera``) of the camera's grant."""
+        command = "camera" if camera else "take"
+        fields, reason = self._checked(command, payload, needs_lease=False)
+        holder = self.session.control.camera if camera else self.session.control.holder
         if fields is None:
             return {"granted": False, "lease": None, "holder": holder and holder.name, "reason": reason}
         if not self.access.accepts(fields.get("token")):
             reason = "a token is needed beyond loopback: the one `telemanip serve` printed"
-            self.refusals.refuse("take", "bad_token", reason, self._stamp())
+            self.refusals.refuse(command, "bad_token", reason, self._stamp())
             return {"granted": False, "lease": None, "holder": holder and holder.name, "reason": reason}
-        grant = self.session.take_control(f"API client {_client_name(fields.get('name'))}", "api")
+        name = f"API client {_client_name(fields.get('name'))}"
+        grant = self.session.take_camera(name) if camera else self.session.take_control(name, "api")
         if grant.granted:
             self._leases[grant.lease] = {"granted": time.monotonic(), "token": False, "lost": None}
         return {
@@ -334,7 +370,7 @@ class ApiServer:
             only: publish just these streams (if listened to).
         """
         listened = self._listened if only is None else self._listened.intersection(only)
-        if not listened:
+        if not listened and (only is not None or self._instruments is None):
             return
         simulation = self.session.simulation
         t = simulation.plant.t
@@ -360,6 +396,8 @@ class ApiServer:
             message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
             publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))
             self._stamp_published = command_stamp
+        if only is None and self._instruments is not None:
+            self._instruments.publish(t)
         self.published += 1
 
     def _housekeeping(self, now: float) -> None:
@@ -367,6 +405,8 @@ class ApiServer:
         self._listened = frozenset(
             name for name, publisher in self._publishers.items() if publisher.matching_status.matching
         )
+        if self._instruments is not None:
+            self._instruments.update_listened()
         stamp = self._stamp()
         holder = session.control.holder
         program = session.program
@@ -417,8 +457,12 @@ class ApiServer:
                 state["token"], state["lost"] = True, None
             else:
                 state["lost"] = now
-        if holder is None or holder.kind != "api":
-            return
+        for watched in (holder, self.session.control.camera):
+            if watched is not None and watched.kind == "api":
+                self._watch(now, watched)
+
+    def _watch(self, now: float, holder) -> None:
+        """Release a program's control (or camera) whose liveliness token did not come, or went."""
         state = self._leases.setdefault(holder.lease, {"granted": now, "token": False, "lost": None})
         why = None
         if not state["token"] and now - state["granted"] > TOKEN_GRACE_S:

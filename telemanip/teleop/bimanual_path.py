@@ -10,8 +10,8 @@ epigastric port). Between samples each tip follows a C^2 cubic spline, as a scop
 space under the liver's edge, one hand retracting while the other makes short strokes (then the
 other way round), and carry both tips together from site to site on minimum-jerk transfers at
 :data:`TRANSFER_SPEED`. Every sample keeps both tips :data:`CLEARANCE` from tissue and inside
-their ports' limits (a site, or a transfer to it, that would not is drawn again). The shipped ``assets/paths/bimanual_<n>.csv``
-are the seeds :data:`SHIPPED_SEEDS`; to write them again::
+their ports' limits (a site, or a transfer to it, that would not is drawn again). The shipped
+``assets/paths/bimanual_<n>.csv`` are the seeds :data:`SHIPPED_SEEDS`; to write them again::
 
     python -m telemanip.teleop.bimanual_path assets/paths
 """
@@ -137,9 +137,7 @@ def _allowed(patient: Patient, ports, parts: list[tuple[float, Callable]], clear
     if patient.grid.sample_many(samples.reshape(-1, 3)).min() < clearance:
         return False
     left_port, right_port = ports[1], ports[0]  # the left hand holds PSM2, the right PSM1
-    return not any(
-        port.limit(p)[1] for column, port in ((0, left_port), (1, right_port)) for p in samples[::5, column]
-    )
+    return not any(port.limit(p)[1] for column, port in ((0, left_port), (1, right_port)) for p in samples[::5, column])
 
 
 def bimanual_task_csv(seed: int, patient: Patient | None = None, sites: int = SITES) -> str:

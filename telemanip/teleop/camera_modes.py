@@ -8,10 +8,16 @@ limits, the 20 mm jump check, the fixture, the 50 mm/s speed cap and the trocar 
 logged (coalesced) and the rule starts afresh. So it moves the camera at most as fast as the master
 may.
 
-The surgeon always wins: a scope handle input suspends the rule for :data:`SURGEON_OVERRIDE_S`
-after the last one (and the handle's mapping re-anchors where the camera went, so nothing jumps),
-and giving control back (*Release control*) turns *auto* off. The rule assumes 0 deg optics (the
-view along the shaft): with angled optics *auto* is refused.
+*Auto* may also be a program's: an autocamera that runs as its own process
+(``telemanip camera auto``) asks the API for the camera's grant
+(:meth:`~telemanip.teleop.control_authority.ControlAuthority.take_camera`); the camera is then on
+*auto* with that program named (:attr:`CameraModes.external`), and the engine's rule stays idle.
+
+The surgeon always wins: a scope handle input suspends the rule, or the program's camera commands,
+for :data:`SURGEON_OVERRIDE_S` after the last one (and the handle's mapping re-anchors where the
+camera went, so nothing jumps); giving control back (*Release control*) or choosing *manual* turns
+*auto* off, and ends a program's camera grant. The rule assumes 0 deg optics (the view along the
+shaft): with angled optics *auto* is refused.
 """
 
 import numpy as np
@@ -44,6 +50,27 @@ class CameraModes:
         #: the rule moved the scope since the surgeon's last input (the handle re-anchors on the next one)
         self.moved_by_rule = False
         self._refused = False
+        #: the program that has the camera's grant (``API client autocamera``), or None
+        self.external: str | None = None
+
+    def suspended(self) -> bool:
+        """The surgeon moved the scope less than :data:`SURGEON_OVERRIDE_S` ago."""
+        return self.session.simulation.plant.t < self._suspended_until
+
+    def external_taken(self, name: str) -> None:
+        """A program has the camera's grant: *auto* is its."""
+        self.external = name
+        self.rule.reset()
+        self.mode = "auto"
+        self.session.safety.log("info", "camera", f"camera on auto: {name} follows the instruments")
+
+    def external_released(self, why: str) -> None:
+        """The program's camera grant ended (it released it, it went, or the surgeon took the camera back)."""
+        if self.external is None:
+            return
+        self.external = None
+        self.mode = "manual"
+        self.session.safety.log("info", "camera", f"camera on manual: {why}")
 
     def set_mode(self, mode: str, why: str = "") -> None:
         """``manual`` or ``auto`` (refused for an unknown mode or angled optics, naming it)."""
@@ -53,6 +80,10 @@ class CameraModes:
         if mode == "auto" and optics not in (None, 0.0):
             raise ConfigurationError(f"the autocamera aims 0 deg optics; the scope has {optics:g} deg")
         if mode == self.mode:
+            return
+        if self.external is not None:  # manual: the surgeon takes the camera back from the program
+            program = self.session.control.revoke_camera()
+            self.external_released(f"{program.name if program else self.external} lost the camera: {why or 'manual'}")
             return
         self.rule.reset()
         self.mode = mode
@@ -69,7 +100,9 @@ class CameraModes:
         """One update of the rule (the loop's thread; never raises into it)."""
         session = self.session
         t = session.simulation.plant.t
-        if self.mode != "auto" or t < self._suspended_until or session.instruments is None:
+        if self.mode != "auto" or self.external is not None or t < self._suspended_until:
+            return
+        if session.instruments is None:
             return
         program = session.program
         if session.scenario != "teleoperation" or program.operating_state() != "ENABLED":

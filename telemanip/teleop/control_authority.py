@@ -6,6 +6,11 @@ granted control gets a *lease*, a random string that every command of theirs car
 whose lease is not the holder's is refused and moves nothing. Control is free again when the
 holder releases it, or (a program) when its liveliness token has been gone for the API's
 watchdog time (:mod:`telemanip.teleop.api_server`).
+
+Beside the surgeon's control there is one narrower grant, the *camera*: a program (an autocamera)
+may move the endoscope arm alone, whoever holds control. The surgeon always wins: their scope
+input suspends the camera's commands (:mod:`telemanip.teleop.camera_modes`), and their Release
+control, or the camera mode set to *manual*, ends the camera's grant.
 """
 
 import secrets
@@ -26,12 +31,14 @@ class Holder:
         kind: ``page`` or ``api``.
         lease: the string its commands carry.
         since: when it was granted control (monotonic clock) [s].
+        role: ``control`` (the surgeon's: every arm) or ``camera`` (the endoscope arm's motion alone).
     """
 
     name: str
     kind: str
     lease: str
     since: float
+    role: str = "control"
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,27 @@ class ControlAuthority:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._holder: Holder | None = None
+        self._camera: Holder | None = None
+
+    @property
+    def camera(self) -> Holder | None:
+        """The camera's grant (a program moving the endoscope alone), or None."""
+        return self._camera
+
+    def take_camera(self, name: str) -> Grant:
+        """Grant a program the endoscope arm's motion commands, if no other program has them."""
+        with self._lock:
+            camera = self._camera
+            if camera is not None:
+                return Grant(False, None, camera.name, f"{camera.name} moves the camera")
+            self._camera = Holder(name, "api", secrets.token_urlsafe(12), time.monotonic(), "camera")
+            return Grant(True, self._camera.lease, name)
+
+    def revoke_camera(self) -> Holder | None:
+        """End the camera's grant (the surgeon's Release control, or *manual*); returns it, or None."""
+        with self._lock:
+            camera, self._camera = self._camera, None
+            return camera
 
     @property
     def holder(self) -> Holder | None:
@@ -85,17 +113,30 @@ class ControlAuthority:
     def release(self, lease: str | None) -> Holder | None:
         """Give control back; returns the holder that released, or None if ``lease`` is not the holder's."""
         with self._lock:
+            camera = self._camera
+            if camera is not None and lease is not None and lease == camera.lease:
+                self._camera = None
+                return camera
             holder = self._holder
             if holder is None or lease is None or lease != holder.lease:
                 return None
             self._holder = None
             return holder
 
-    def refusal(self, lease: str | None) -> str | None:
-        """None if ``lease`` is the holder's, else why a command carrying it is refused."""
+    def refusal(self, lease: str | None, camera_command: bool = False) -> str | None:
+        """None if ``lease`` is the holder's (or, for a camera command, the camera's), else why a command
+        carrying it is refused.
+
+        Args:
+            lease: the lease the command carries.
+            camera_command: the command moves the endoscope arm only (``ECM`` servo, move, hold).
+        """
         holder = self._holder
         if holder is not None and lease == holder.lease:
             return None
+        camera = self._camera
+        if camera is not None and lease == camera.lease:
+            return None if camera_command else f"{camera.name} has the camera alone: this command needs control"
         if holder is None:
             return "control is free: take control first (telemanip/control/take)"
         return f"{holder.name} holds control: this lease is not the holder's"

@@ -571,13 +571,29 @@ class TeleopSession:
                 self.safety.log("info", "control", f"{name} took control")
         return grant
 
+    def take_camera(self, name: str) -> Grant:
+        """Grant a program (an autocamera) the endoscope arm's motion alone: the camera goes on *auto*."""
+        if not isinstance(name, str) or not name:
+            raise ConfigurationError(f"camera client name {name!r} must be a non-empty string")
+        grant = self.control.take_camera(name)
+        if grant.granted:
+            self.camera.external_taken(name)
+        return grant
+
     def release_control(self, lease: str | None, why: str = "released control") -> bool:
-        """Give control back (``lease`` the holder's); the tip holds where it is. Returns whether it was released."""
+        """Give control back (``lease`` the holder's, or the camera's); the tip holds where it is.
+
+        The surgeon's Release control ends the camera's grant too, and turns *auto* off. Returns
+        whether anything was released.
+        """
         if lease is not None and not isinstance(lease, str):
             raise ConfigurationError(f"control lease {lease!r} must be a string")
         holder = self.control.release(lease)
         if holder is None:
             return False
+        if holder.role == "camera":
+            self.camera.external_released(f"{holder.name} {why}")
+            return True
         self.program.control_changed(program_holds=False)
         if holder.kind == "api":
             self.safety.log("info", "control", f"{holder.name} {why}")
