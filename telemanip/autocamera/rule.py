@@ -229,10 +229,8 @@ class AutoCamera:
             self._target = np.asarray(tip, float).copy()  # from where the scope is: no jump
         position = self._step_towards(goal, dt)
         done_centre = off_centre <= (s.recentre_to if s.hysteresis else s.dead_zone)
-        if done_centre and float(np.linalg.norm(position - goal)) < 2e-4 and not self._velocity.any():
+        if done_centre and np.array_equal(position, goal) and not self._velocity.any():
             self._goal = None  # arrived: hold until the next trigger
-        elif done_centre and float(np.linalg.norm(goal - tip)) < 5e-4:
-            self._goal, self._velocity = None, np.zeros(3)
         orientation = quaternion_xyzw(level_rotation(position)) if s.level_horizon else None
         return CameraCommand(position, orientation, goal, self._reason)
 
@@ -275,19 +273,21 @@ class AutoCamera:
             self._velocity = np.zeros(3)
             return self._target.copy()
         direction = offset / distance
-        speed_along = float(self._velocity @ direction)
-        # the fastest speed from which the goal can still be reached at the acceleration limit
-        stopping = math.sqrt(2.0 * s.max_acceleration * distance)
+        # the fastest speed from which the goal can still be reached at the acceleration limit, in whole
+        # updates (k steps of a dt each: a dt^2 k (k + 1) / 2 <= distance)
+        a_dt = s.max_acceleration * dt
+        stopping = a_dt * (math.sqrt(0.25 + 2.0 * distance / (a_dt * dt)) - 0.5)
         desired = direction * min(s.max_speed, stopping)
         change = desired - self._velocity
         norm = float(np.linalg.norm(change))
         limit = s.max_acceleration * dt
         if norm > limit:
             change *= limit / norm
-        self._velocity = self._velocity + change
-        step = self._velocity * dt
-        if float(np.linalg.norm(step)) >= distance and speed_along >= 0.0:
+        # arrive on this update when reaching the goal and stopping there stays within the acceleration
+        arrive = offset / dt
+        if float(np.linalg.norm(arrive - self._velocity)) <= limit and float(np.linalg.norm(arrive)) <= limit:
             self._target, self._velocity = goal.copy(), np.zeros(3)
-        else:
-            self._target = self._target + step
+            return self._target.copy()
+        self._velocity = self._velocity + change
+        self._target = self._target + self._velocity * dt
         return self._target.copy()

@@ -127,7 +127,7 @@ class InstrumentPort:
         if not self.min_depth <= depth <= self.max_depth:
             depth = min(max(depth, self.min_depth), self.max_depth)
             acted.append("insertion")
-        limited = self.pivot + depth * direction
+        limited = self.pivot + depth * direction if acted else tip  # a tip inside passes as it came
         boxed = np.minimum(np.maximum(limited, self.box_low), self.box_high)
         if not np.array_equal(boxed, limited):
             acted.append("box")

@@ -60,7 +60,10 @@ class InstrumentArm:
         return self._target
 
     def _checked(self, position) -> np.ndarray:
-        p = np.asarray(position, float)
+        try:
+            p = np.asarray(position, float)
+        except (TypeError, ValueError):
+            p = np.full(1, np.nan)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ConfigurationError(f"{self.name} target {position!r} must be three finite numbers [m]")
         limited, acted = self.port.limit(p)
@@ -112,7 +115,14 @@ class InstrumentArm:
             return
         tip = self.tip + offset * (reach / distance)
         if self.fixture.enabled:
-            tip = self.fixture.project(tip).point  # the straight line may cut a corner of tissue
+            # the straight line may cut a corner of tissue: project the step, then keep it within the
+            # speed along the chord to the projected point (both ends clear; on a surface of 15 mm
+            # radius a 1.5 mm chord dips 0.02 mm, inside the fixture's stated 0.25 mm error)
+            tip = self.fixture.project(tip).point
+            step = tip - self.tip
+            length = math.sqrt(float(step @ step))
+            if length > reach:
+                tip = self.tip + step * (reach / length)
         self.tip = tip
 
     def pose(self) -> np.ndarray:
