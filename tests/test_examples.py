@@ -67,3 +67,34 @@ def test_crtk_circle_drives_the_headless_engine_from_another_process(tmp_path):
     # lost stream or a wrong frame, not noise
     assert median < 0.5
     assert re.search(r"streamed (\d+) servo_cp", out) and int(re.search(r"streamed (\d+)", out).group(1)) > 1000
+
+
+def test_instruments_and_autocamera_move_the_tools_while_the_camera_process_follows(tmp_path):
+    import re
+    import signal
+
+    from telemanip.teleop.api_bench import free_endpoint
+
+    endpoint = free_endpoint()
+    command = [sys.executable, "-m", "telemanip.cli"]
+    engine = subprocess.Popen(
+        [*command, "serve", "--headless", "--api-endpoint", endpoint], cwd=tmp_path, stdout=subprocess.PIPE, text=True
+    )
+    camera = None
+    try:
+        assert "engine running headless" in engine.stdout.readline()
+        camera = subprocess.Popen(
+            [*command, "camera", "auto", "--endpoint", endpoint], cwd=tmp_path, stdout=subprocess.PIPE, text=True
+        )
+        assert "the scope follows PSM1 and PSM2" in camera.stdout.readline()
+        out = run_example("instruments_and_autocamera.py", "--endpoint", endpoint, "--seconds", "6", cwd=tmp_path)
+    finally:
+        if camera is not None:
+            camera.send_signal(signal.SIGINT)
+            camera_rest, _ = camera.communicate(timeout=30)
+        engine.send_signal(signal.SIGINT)
+        engine.communicate(timeout=30)
+    assert camera.returncode == 0 and re.search(r"stopped \(after (\d+) commands\)", camera_rest)
+    assert int(re.search(r"after (\d+) commands", camera_rest).group(1)) > 10  # the camera moved the scope
+    worst = float(re.search(r"largest distance of the midpoint from the centre: ([0-9.]+)", out).group(1))
+    assert worst < 1.0  # both tools' midpoint stayed inside the field stop all along

@@ -200,3 +200,61 @@ def test_a_holder_that_dies_loses_control_after_the_watchdog_and_a_newcomer_take
             newcomer.servo_cp(position, orientation)
             time.sleep(0.002)
         assert np.linalg.norm(session.simulation.metrics.last_tip - tip) < 1e-4  # nothing jumped
+
+
+def test_the_instruments_stream_and_the_holder_moves_them_within_their_ports(engine, arm):
+    session, _, _ = engine
+    arm.take_control()
+    psm1 = arm.arm("PSM1")
+    instrument = session.instruments["PSM1"]
+    position, orientation = psm1.measured_cp()
+    assert np.allclose(position, instrument.tip) and np.linalg.norm(orientation) == pytest.approx(1.0)
+    assert psm1.message("measured_js")["name"] == ["jaw"]
+    goal = instrument.tip + [0.0, 0.005, 0.0]
+    for _ in range(20):
+        psm1.servo_cp(goal)
+        psm1.jaw_servo_jp(0.4)
+        time.sleep(0.01)
+    assert wait_until(lambda: np.allclose(psm1.measured_cp()[0], goal, atol=1e-9), 3.0)
+    assert wait_until(lambda: psm1.message("measured_js")["position"] == [0.4], 2.0)
+    psm1.errors()
+    psm1.servo_cp(instrument.port.pivot + 0.5 * instrument.port.axis)  # beyond the insertion limit
+    assert wait_until(lambda: any(e["kind"] == "clamped" and "insertion" in e["reason"] for e in psm1.errors()), 2.0)
+    assert np.linalg.norm(instrument.target - instrument.port.pivot) <= instrument.port.max_depth + 1e-12
+    arm.release_control()
+    with pytest.raises(CrtkError, match="needs control"):
+        psm1.servo_cp(goal)  # a watcher moves no instrument: the client refuses to send it without a lease
+
+
+def test_the_cameras_grant_moves_the_scope_alone_and_the_surgeon_always_wins(engine):
+    session, _, endpoint = engine
+    page = session.take_control("page client 2", "page")
+    camera = Arm(endpoint=endpoint, client_name="autocamera")
+    try:
+        camera.take_camera()
+        assert session.camera.mode == "auto" and session.camera.external == "API client autocamera"
+        with pytest.raises(CrtkError, match="the camera refused: API client autocamera moves the camera"):
+            Arm(endpoint=endpoint, client_name="other").take_camera()
+        start = session.teleop_reference.target.copy()
+        for k in range(50):
+            camera.servo_cp(start + [0.0, 2e-5 * k, 0.0])
+            time.sleep(0.004)
+        assert wait_until(lambda: session.teleop_reference.target[1] == pytest.approx(start[1] + 2e-5 * 49), 2.0)
+        psm1 = camera.arm("PSM1")
+        psm1.servo_cp(session.instruments["PSM1"].tip)
+        with pytest.raises(CrtkError, match="needs control"):
+            camera.enable()  # a state command is the surgeon's
+        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in psm1.errors()), 2.0)  # no instrument
+        session.move_handle(session.handle_position.copy())  # the surgeon's scope input
+        held = session.teleop_reference.target.copy()
+        camera.servo_cp(held + [0.0, 0.001, 0.0])
+        assert wait_until(lambda: any(e["kind"] == "surgeon_override" for e in camera.errors()), 2.0)
+        assert np.array_equal(session.teleop_reference.target, held)
+        session.release_control(page.lease)  # Release control ends the camera's grant too
+        assert session.control.camera is None and session.camera.mode == "manual"
+        camera.errors()
+        camera.servo_cp(held)
+        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in camera.errors()), 2.0)
+    finally:
+        camera.close()
+        session.release_control(page.lease)
