@@ -20,7 +20,7 @@ import viser
 
 from telemanip.controllers import CONTROLLERS, Gain
 from telemanip.sim import DISTURBANCE_KINDS, SERVO_PROFILES
-from telemanip.teleop import FEEDBACK_GAINS, SCENARIOS
+from telemanip.teleop import CAMERA_MODES, FEEDBACK_GAINS, SCENARIOS
 from telemanip_app.fixed_box import fixed_box, inline_markdown
 from telemanip_app.number_field import NumberField, format_number
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS
@@ -253,6 +253,16 @@ class ConsolePanel:
                     "picture right, green tilts it down, blue zooms in; off: the room's axes",
                 ),
             )
+            self._input(
+                "camera_mode",
+                gui.add_dropdown(
+                    "Camera",
+                    CAMERA_MODES,
+                    initial_value=values["camera_mode"],
+                    hint="auto: the scope follows the instruments (both in view, their midpoint centred, the "
+                    "horizon level); your own scope input pauses it 2 s, Release control ends it",
+                ),
+            )
             with gui.add_folder("Scope roll (about the shaft)"):
                 self._button("roll_left", gui.add_button("Roll -15 deg", hint="turn the scope about its shaft"))
                 self._button("roll_right", gui.add_button("Roll +15 deg", hint="turn the scope about its shaft"))
@@ -284,6 +294,7 @@ class ConsolePanel:
             )
             self._input("trainer", gui.add_checkbox(TRAINER_LABEL, values["trainer"], hint=TRAINER_HINT))
             self.task_text = gui.add_markdown(task_text)
+            self.follow_text = gui.add_markdown(app.follow.text)
 
     # --- wiring -----------------------------------------------------------------------------
     def _input(self, key: str, handle: viser.GuiInputHandle) -> None:

@@ -14,7 +14,9 @@ limits all act on it, and the orange ball in the room moves with it:
   the picture's height moves the tip by the scale times the height of the view at 50 mm
   (70 mm for the 70 deg optics), in the picture's axes frozen at the drag's start;
 * **shift-drag** up / down: insert / withdraw along the view, at the same scale;
-* **ctrl-drag** (cmd on a Mac) around the picture's centre: roll the scope so the picture turns with the pointer.
+* **ctrl-drag** (cmd on a Mac) around the picture's centre: roll the scope so the picture turns with the pointer;
+* **alt-drag** from an instrument's tip: that instrument's tip follows the pointer in the picture's
+  plane at its depth (through its port's limits and the fixture, as its handle's drag).
 
 Only the control holder's gestures move anything: a watcher's are refused, and told so. In
 trainer mode (:mod:`telemanip_app.trainer_mode`) a click is refused too, with the reason; while the
@@ -32,6 +34,9 @@ from telemanip_app.trainer_mode import click_refusal
 
 #: The viewing distance a drag's pointer travel is measured at [m] (the middle of the task's range).
 DRAG_DISTANCE = 0.05
+
+#: An alt-drag takes the instrument whose tip is this near the pointer [half heights of the picture].
+INSTRUMENT_REACH = 0.35
 
 
 def picture_height(field_of_view_deg: float, distance: float = DRAG_DISTANCE) -> float:
@@ -181,9 +186,12 @@ class PictureSteering:
             if not self._steerable(client_id, "steer the scope"):
                 return
             app = self.app
-            mode = {"shift": "zoom", "cmd/ctrl": "roll"}.get(event.modifier or "", "pan")
+            mode = {"shift": "zoom", "cmd/ctrl": "roll", "alt": "instrument"}.get(event.modifier or "", "pan")
             client = event.client
             aspect = self._aspect(client)
+            if mode == "instrument":
+                self._start_instrument_drag(event, aspect)
+                return
             if app.values["camera_frame"] is False and mode != "roll":
                 app._apply("camera_frame", True)  # a drag in the picture is in the picture's axes
                 app._show_everywhere("camera_frame", True)
@@ -208,7 +216,9 @@ class PictureSteering:
             return
         now = tuple(event.end_screen_pos)
         session = self.app.session
-        if drag["mode"] == "roll":
+        if drag["mode"] == "instrument":
+            self._drag_instrument(drag, now, event.phase)
+        elif drag["mode"] == "roll":
             angle = pointer_angle(now, drag["aspect"])
             increment = roll_increment(drag["angle"], angle)
             drag["angle"] = angle
@@ -222,9 +232,51 @@ class PictureSteering:
             self.app._arm_probe()
             session.move_handle(handle, dragging=event.phase != "end")
         if event.phase == "end":
-            session.end_drag()
+            if drag["mode"] != "instrument":
+                session.end_drag()
             with self._lock:
                 self._drags.pop(client_id, None)
+
+    # --- alt-drag: an instrument in the picture ---------------------------------------------
+    def _start_instrument_drag(self, event, aspect: float) -> None:
+        """Take the instrument whose tip is nearest the pointer (within :data:`INSTRUMENT_REACH`)."""
+        app = self.app
+        session = app.session
+        tip_pose = session.nominal.frame_pose(session.latest.snapshot.q, "tip")
+        camera = app.anatomy.camera_pose(tip_pose, self._optics(event.client_id))
+        u, v = event.end_screen_pos
+        pointer = np.array([(u - 0.5) * 2.0 * aspect, (v - 0.5) * 2.0])  # half heights, x right, y down
+        half = np.tan(0.5 * np.radians(session.nominal.tool.field_of_view_deg))
+        best = None
+        for name, (pose, _) in app.instruments.drawn().items():
+            local = camera[:3, :3].T @ (pose[:3, 3] - camera[:3, 3])
+            if local[2] <= 0.0:
+                continue
+            seen = local[:2] / (local[2] * half)
+            distance = float(np.linalg.norm(seen - pointer))
+            if distance <= INSTRUMENT_REACH and (best is None or distance < best[0]):
+                best = (distance, name, pose[:3, 3].copy(), local[2])
+        if best is None:
+            app._tell(event.client_id, "No instrument there", "alt-drag starts on an instrument's tip in the picture")
+            return
+        _, name, start, depth = best
+        with self._lock:
+            self._drags[event.client_id] = {
+                "mode": "instrument",
+                "name": name,
+                "start": tuple(event.end_screen_pos),
+                "tip": start,
+                "axes": camera[:3, :3],
+                "span": 2.0 * depth * half,  # the picture's height at the tip's depth [m]
+                "aspect": aspect,
+            }
+
+    def _drag_instrument(self, drag: dict, now: tuple[float, float], phase: str) -> None:
+        """The instrument's tip follows the pointer in the picture's plane at its depth, 1:1."""
+        du, dv = now[0] - drag["start"][0], now[1] - drag["start"][1]
+        moved = drag["axes"] @ np.array([du * drag["aspect"] * drag["span"], dv * drag["span"], 0.0])
+        session = self.app.session
+        session.set_instrument_target(drag["name"], session.trocar.to_trocar(drag["tip"] + moved))
 
     def forget(self, client_id: int) -> None:
         """A page left or its scope view closed."""

@@ -1,7 +1,7 @@
 """The room as a picture-in-picture of the endoscope view: where the arm is, drawn in the scope picture's frame.
 
 A live miniature, not a second render: the arm's links (their frames' origins joined, then the
-scope to its tip), the trocar point, the patient's outline on the table and the master handle,
+scope to its tip), the instruments' shafts, the trocar point, the patient's outline on the table and the master handle,
 seen from the room camera's side and projected orthographically onto a dark card in a corner of
 the picture, the lower left unless that would hide a task target (:func:`choose_corner`: the
 card covers 13 % of the round picture, and with target 2 centred it sat on the done target 1).
@@ -47,6 +47,8 @@ ROOM_HALF_SPAN = 0.75
 #: Colours: card, arm, scope, patient, handle (RGB 0-255).
 CARD_COLOR, ARM_COLOR, SCOPE_COLOR = (40, 44, 52), (225, 225, 230), (60, 190, 90)
 PATIENT_COLOR, HANDLE_COLOR = (226, 180, 160), (255, 120, 0)
+#: The instruments' shafts (their steel).
+INSTRUMENT_COLOR = (170, 175, 185)
 
 
 def card_covers(corner: str, points: np.ndarray, margins: np.ndarray | float = 0.0) -> np.ndarray:
@@ -177,11 +179,24 @@ class RoomMiniature:
         self.frame.position = ((cx - CARD_CENTRE[0]) * self.half_height, (cy - CARD_CENTRE[1]) * self.half_height, 0.0)
         self.corner = corner
 
-    def update(self, link_origins: np.ndarray, tip: np.ndarray, handle: np.ndarray) -> None:
-        """Redraw the arm (its links' origins, world [m], base first), the scope to ``tip`` and the handle."""
+    def update(
+        self,
+        link_origins: np.ndarray,
+        tip: np.ndarray,
+        handle: np.ndarray,
+        instruments: list[tuple[np.ndarray, np.ndarray]] = (),
+    ) -> None:
+        """Redraw the arm (its links' origins, world [m], base first), the scope to ``tip``, the handle and
+        each instrument's shaft (its far end and its tip, world [m])."""
         points = project(np.vstack([link_origins, tip[None]]), self.centre, self.axes, self.half_height)
         segments = np.stack([points[:-1], points[1:]], axis=1)
         colors = np.array([ARM_COLOR] * (len(segments) - 1) + [SCOPE_COLOR], np.uint8)
+        if len(instruments):
+            shafts = project(
+                np.array([p for shaft in instruments for p in shaft]), self.centre, self.axes, self.half_height
+            )
+            segments = np.concatenate([segments, shafts.reshape(-1, 2, 3)])
+            colors = np.concatenate([colors, np.array([INSTRUMENT_COLOR] * len(instruments), np.uint8)])
         colors = np.repeat(colors[:, None, :], 2, axis=1)
         if self.arm is None:
             self.arm = self.scene.add_line_segments(

@@ -33,6 +33,7 @@ import numpy as np
 import viser
 
 from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
+from telemanip_app.instrument_view import BALLS_NODE
 from telemanip_app.room_miniature import RoomMiniature, choose_corner
 from telemanip_app.scope_targets import ARROW_LENGTH, ScopeTargets, picture_points
 
@@ -58,14 +59,14 @@ SCOPE_AMBIENT = 0.08
 #: commanded tip, the tip's trail, the targets' callouts): hidden for this page by hidden client-scoped
 #: namesakes. (The handle's arrows too, by :class:`telemanip_app.handle_arrows.HandleArrows`, which decides
 #: them for every page.)
-ROOM_AIDS = ("/master_ball", "/master_link", "/tip_command", "/tip_trail", "/target_labels")
+ROOM_AIDS = ("/master_ball", "/master_link", "/tip_command", "/tip_trail", "/target_labels", BALLS_NODE)
 
 #: What the inset costs where it hides something: the current target (or the arrow to it), a done
 #: target, a pending one. The inset goes to the corner that hides the least.
 HIDE_COST = {"current": 100.0, "pointer": 50.0, "done": 10.0, "pending": 1.0}
 
 #: Gestures the mask and the backdrop listen to: (button, modifier); what they do is PictureSteering's.
-GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"))
+GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"), ("left", "alt"))
 
 
 def field_stop_mesh(

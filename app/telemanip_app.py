@@ -49,8 +49,10 @@ from telemanip_app.console_panel import ConsolePanel
 from telemanip_app.control_lock import ControlLock
 from telemanip_app.event_log import coalesce
 from telemanip_app.fixed_box import fixed_box
+from telemanip_app.follow_measures import FollowMeasures
 from telemanip_app.handle_arrows import HandleArrows
 from telemanip_app.heap import configure_heap, release_free_heap
+from telemanip_app.instrument_view import InstrumentView
 from telemanip_app.live_plots import LivePlots
 from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
@@ -100,12 +102,12 @@ PLOT_EVERY_FRAMES = 6
 #: What the picture does, said on the page's note line when it starts looking through the scope.
 SCOPE_HINT = (
     "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
-    "the centre to roll."
+    "the centre to roll, alt-drag a tool's tip to move it."
 )
 #: The same in trainer mode, where a click does not aim (telemanip_app.trainer_mode).
 SCOPE_HINT_TRAINER = (
     "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
-    "ctrl-drag around the centre to roll."
+    "ctrl-drag around the centre to roll, alt-drag a tool's tip to move it."
 )
 
 #: One press of a roll button [deg].
@@ -139,6 +141,7 @@ WHAT = {
     "margin": "change the fixture margin",
     "task": "start the task",
     "trainer": "switch the trainer mode",
+    "camera_mode": "change the camera mode",
     **{f"{d}_{k}": "change the telesurgery link" for d in "md" for k in LINK_KEYS},
     **{key: "change the plant" for key in PLANT_KEYS},
 }
@@ -217,6 +220,7 @@ class TelemanipApp:
             "fixture": True,
             "margin": 5.0,
             "trainer": False,  # telemanip_app.trainer_mode
+            "camera_mode": "manual",  # telemanip.teleop.camera_modes
             **{f"{d}_{k}": 0.0 for d in "md" for k in LINK_KEYS},
         }
         #: gains set per law [their units]; defaults for the others
@@ -234,6 +238,9 @@ class TelemanipApp:
         self.anatomy = AnatomyView(self.server, patient, session.trocar, session.nominal.tool.field_of_view_deg)
         self.task = TaskPanel(patient, session.nominal, session.trocar, self.anatomy)
         self._task_text = self.task.text
+        self.instruments = InstrumentView(self.server, session.trocar.pose, self._on_instrument_handle)
+        self.follow = FollowMeasures(session.nominal, session.trocar)
+        self._follow_text = self.follow.text
         #: the robot-to-display link (the master-to-robot one runs in the session)
         self.display = DelayedDisplay()
         self.status = self.server.gui.add_html("", order=1.0)
@@ -609,6 +616,8 @@ class TelemanipApp:
             self.session.set_fixture(bool(self.values["fixture"]), float(value) / 1e3)
         elif key[:2] in ("m_", "d_") and key[2:] in LINK_KEYS:
             self._set_link(key, float(value))
+        elif key == "camera_mode":
+            session.set_camera_mode(str(value))
         elif key == "scenario":
             if value == "path":
                 raise TelemanipError("to replay a path, upload its CSV with Replay a path CSV... (Run tab)")
@@ -741,6 +750,30 @@ class TelemanipApp:
         else:
             self.session.move_handle(np.array(handle.position, float), dragging=True)
 
+    def _on_instrument_handle(self, name: str, event: viser.TransformControlsEvent) -> None:
+        """A drag of an instrument's handle: the holder's moves the tool (through its port's limits and the
+        fixture, in the engine); anyone else's is refused and snapped back."""
+        self._safely("move an instrument", lambda event: self._move_instrument(name, event))(event)
+
+    def _move_instrument(self, name: str, event: viser.TransformControlsEvent) -> None:
+        view = self.instruments
+        if not self.lock.is_holder(event.client_id) or self._restarting:
+            if event.phase in ("start", "end"):
+                self._allowed(event.client_id, "move an instrument")
+            view.dragging.discard(name)
+            view.snap_back(name)
+            return
+        if event.phase == "start":
+            view.dragging.add(name)
+            panel = self.panels.get(event.client_id)
+            if panel is not None:
+                panel.found_the_handle()
+        position = np.array(event.target.position, float)
+        view.balls[name].position = tuple(position)
+        self.session.set_instrument_target(name, self.session.trocar.to_trocar(position))
+        if event.phase == "end":
+            view.dragging.discard(name)
+
     # --- engine supervision -----------------------------------------------------------------
     def _check_engine(self) -> None:
         """If the engine process died: tell every page, release control, and restart it with the last settings."""
@@ -837,6 +870,7 @@ class TelemanipApp:
             # a program drives the arm: the orange ball rides on the tip
             self.scene.handle.position = self.session.trocar.to_world(latest.snapshot.tip_reference)
         self.task.update(latest)  # scored on the robot as it is; the page sees it through the display link
+        self.follow.update(latest)
         state = self.display.delayed(latest)
         snap = state.snapshot
         tip_world = self.session.trocar.to_world(snap.tip)
@@ -848,6 +882,7 @@ class TelemanipApp:
             self.scene.add_trail_point(tip_world)
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
+            self.instruments.update(state.instruments)
             # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
             progress = self.task.progress()  # a target done at rest redraws the scope view's marks
             optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())), progress.key)
@@ -869,7 +904,10 @@ class TelemanipApp:
                                 if origins is None:
                                     origins = self._link_origins(snap.q)
                                 entry[0].miniature.update(
-                                    origins, tip_pose[:3, 3], np.array(self.scene.handle.position)
+                                    origins,
+                                    tip_pose[:3, 3],
+                                    np.array(self.scene.handle.position),
+                                    self.instruments.shafts_world(),
                                 )
         self.frames_drawn += 1
         self.last_frame_time = time.perf_counter()
@@ -890,6 +928,10 @@ class TelemanipApp:
                 self._task_text = self.task.text
                 for panel in list(self.panels.values()):
                     panel.task_text.content = self._task_text
+            if self.follow.text != self._follow_text:
+                self._follow_text = self.follow.text
+                for panel in list(self.panels.values()):
+                    panel.follow_text.content = self._follow_text
             lines = coalesce(self.session.events)
             # each event whole (a refusal's reason must be readable): long ones wrap, older ones scroll
             self.events_html.content = fixed_box(
@@ -907,7 +949,11 @@ class TelemanipApp:
             self._sync_now(state)
 
     def _sync_now(self, state) -> None:
-        for key, value in (("law", state.snapshot.controller), ("scenario", state.scenario)):
+        for key, value in (
+            ("law", state.snapshot.controller),
+            ("scenario", state.scenario),
+            ("camera_mode", state.camera_mode),  # a program's autocamera, or a release, changes it
+        ):
             if self.values.get(key) != value and not self._restarting:
                 self.values[key] = value
                 if key == "law":
@@ -943,12 +989,13 @@ class TelemanipApp:
             f"late {100 * stats.late_fraction:.2f} % · "
             f"lag p50/p99/p99.9 {_lags(stats.lag_percentiles_ms)} ms · max {stats.max_lag_ms:.1f} ms",
         ]
+        camera = "<b>camera on auto</b> · " if state.camera_mode == "auto" else ""
         if state.fault:
             lines.append(f"<b style='color:#c00'>FAULT</b> {html.escape(state.fault)}")
         elif state.limits_acted:
-            lines.append("limits acting: " + html.escape(", ".join(sorted(set(state.limits_acted)))))
+            lines.append(camera + "limits acting: " + html.escape(", ".join(sorted(set(state.limits_acted)))))
         else:
-            lines.append("&nbsp;")
+            lines.append(camera.removesuffix(" · ") or "&nbsp;")
         if self._engine_note:  # the last state's numbers would be stale: say so instead of showing them
             lines = [
                 f"<b style='color:#c00'>{html.escape(self._engine_note)}</b>",

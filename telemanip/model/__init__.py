@@ -27,7 +27,24 @@ from telemanip.model.trocar import (
 )
 from telemanip.model.visual_model import RobotVisuals, VisualPart
 
+from telemanip.model.instruments import (
+    INSTRUMENT_NAMES,
+    JAW_LENGTH,
+    MAX_JAW_ANGLE,
+    SHAFT_DIAMETER,
+    WORKING_LENGTH,
+    InstrumentPort,
+    place_ports,
+)
+
 __all__ = [
+    "INSTRUMENT_NAMES",
+    "JAW_LENGTH",
+    "MAX_JAW_ANGLE",
+    "SHAFT_DIAMETER",
+    "WORKING_LENGTH",
+    "InstrumentPort",
+    "place_ports",
     "ASSET_DIR",
     "GRID_ERROR",
     "HOME_SEED",

@@ -8,6 +8,8 @@ link), the camera-navigation task and the live session's MCAP log. Uses the loop
 """
 
 from telemanip.teleop.access import AccessToken, is_loopback
+from telemanip.teleop.camera_metrics import CameraFollowMetrics, CameraFollowScore
+from telemanip.teleop.camera_modes import CAMERA_MODES, SURGEON_OVERRIDE_S
 from telemanip.teleop.engine_process import EngineSettings, EngineUnavailableError, RemoteSession
 from telemanip.teleop.fixture import DEFAULT_MARGIN, FixtureResult, VirtualFixture
 from telemanip.teleop.live_reference import TeleopReference
@@ -34,6 +36,10 @@ from telemanip.teleop.tip_filter import TipFilter
 
 __all__ = [
     "AccessToken",
+    "CAMERA_MODES",
+    "CameraFollowMetrics",
+    "CameraFollowScore",
+    "SURGEON_OVERRIDE_S",
     "is_loopback",
     "Aim",
     "aim_at",

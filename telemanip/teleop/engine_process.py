@@ -97,7 +97,17 @@ ALLOWED = frozenset(
 
 #: Page commands that move the arm: refused while a program holds control (the engine is the authority).
 ARM_COMMANDS = frozenset(
-    {"move_handle", "set_clutch", "handle_to_tip", "add_roll", "set_scenario", "reset", "resume_from_fault"}
+    {
+        "move_handle",
+        "set_clutch",
+        "handle_to_tip",
+        "add_roll",
+        "set_scenario",
+        "reset",
+        "resume_from_fault",
+        "set_instrument_target",
+        "set_camera_mode",
+    }
 )
 
 #: Commands whose reply is followed by a file descriptor: command -> the session's method that gives it.
@@ -609,6 +619,13 @@ class RemoteSession:
 
     def set_camera_frame(self, optics_deg: float | None) -> None:
         self._call("set_camera_frame", optics_deg)
+
+    def set_instrument_target(self, name: str, position, roll: float | None = None, jaw: float | None = None) -> None:
+        """A hand moved an instrument (not answered: a drag is never held up; a refusal is logged)."""
+        self._cast("set_instrument_target", name, np.asarray(position, float).copy(), roll, jaw)
+
+    def set_camera_mode(self, mode: str) -> None:
+        self._call("set_camera_mode", mode)
 
     # --- control: the engine decides ------------------------------------------------------
     def take_control(self, name: str) -> Grant:

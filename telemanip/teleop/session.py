@@ -359,7 +359,9 @@ class TeleopSession:
             rcm_alarm=self.safety.rcm_alarm,
             tip_command=reference.tip.copy(),
             master_target=self.teleop_reference.target,
-            limits_acted=tuple(self.mapping.limits_acted) + tuple(self.teleop_reference.limits_acted),
+            limits_acted=tuple(self.mapping.limits_acted)
+            + tuple(self.teleop_reference.limits_acted)
+            + (() if self.instruments is None else self.instruments.limits_acted()),
             recording=self._recording is not None,
             control_holder=None if holder is None else holder.name,
             control_kind=None if holder is None else holder.kind,

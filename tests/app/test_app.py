@@ -302,7 +302,8 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         scenario="teleoperation",
         recording=True,
         fault=None,
-        limits_acted=("fixture",),
+        limits_acted=("fixture", "PSM1 insertion"),
+        camera_mode="auto",
     )
     app.values["clutch"] = True
     inner = re.search(r"'>(.*)</div>$", app._status_html(state)).group(1)
