@@ -14,6 +14,15 @@ from telemanip.model.drive import DriveData
 from telemanip.model.dynamics import Dynamics, column_major
 from telemanip.model.endoscope import Endoscope
 from telemanip.model.endoscope_camera import EndoscopeCamera
+from telemanip.model.instruments import (
+    INSTRUMENT_NAMES,
+    JAW_LENGTH,
+    MAX_JAW_ANGLE,
+    SHAFT_DIAMETER,
+    WORKING_LENGTH,
+    InstrumentPort,
+    place_ports,
+)
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
 from telemanip.model.rotations import quaternion_wxyz, quaternion_xyzw
 from telemanip.model.signals import JointReference, Measurement
@@ -26,16 +35,6 @@ from telemanip.model.trocar import (
     default_trocar,
 )
 from telemanip.model.visual_model import RobotVisuals, VisualPart
-
-from telemanip.model.instruments import (
-    INSTRUMENT_NAMES,
-    JAW_LENGTH,
-    MAX_JAW_ANGLE,
-    SHAFT_DIAMETER,
-    WORKING_LENGTH,
-    InstrumentPort,
-    place_ports,
-)
 
 __all__ = [
     "INSTRUMENT_NAMES",
