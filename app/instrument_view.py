@@ -25,6 +25,8 @@ from telemanip.model import JAW_LENGTH, SHAFT_DIAMETER, WORKING_LENGTH, quaterni
 COLORS = {"PSM1": (40, 110, 230), "PSM2": (30, 170, 90)}
 #: What the page calls them.
 LABELS = {"PSM1": "right tool (PSM1)", "PSM2": "left tool (PSM2)"}
+#: Where each ball's label hangs from it, world [m]: apart and below the scope handle's, so the three read.
+LABEL_OFFSETS = {"PSM1": (0.0, -0.05, -0.03), "PSM2": (0.0, 0.05, -0.03)}
 #: Shaft and jaw colours (steel, and a darker jaw).
 SHAFT_COLOR, JAW_COLOR = (170, 175, 185), (90, 95, 105)
 #: The handles' balls: radius [m], and the arrows' scale.
@@ -87,18 +89,24 @@ class InstrumentView:
             handle.on_update(lambda event, name=name: on_drag(name, event))
             self.handles[name] = handle
             self.balls[name] = scene.add_icosphere(f"{BALLS_NODE}/{name}", radius=BALL_RADIUS, color=color)
-            scene.add_label(f"{BALLS_NODE}/{name}/label", LABELS[name], position=(0.0, 0.0, 0.03))
+            scene.add_label(f"{BALLS_NODE}/{name}/label", LABELS[name], position=LABEL_OFFSETS[name])
 
     def to_world(self, pose_trocar: np.ndarray) -> np.ndarray:
         return self.trocar_pose @ pose_trocar
 
-    def update(self, instruments: tuple) -> None:
-        """Pose each instrument from the state's ``(name, 4x4 pose in the trocar frame, jaw [rad])``."""
+    def update(self, instruments: tuple) -> bool:
+        """Pose each instrument from the state's ``(name, 4x4 pose in the trocar frame, jaw [rad])``; returns
+        whether any moved (nothing is sent for one at rest)."""
+        moved = False
         for name, pose_trocar, jaw in instruments:
             drawn = self._drawn.get(name)
             pose = self.to_world(pose_trocar)
             if drawn is not None and np.abs(pose - drawn[0]).max() < DEADBAND and abs(jaw - drawn[1]) < DEADBAND:
+                handle = self.handles[name]
+                if name not in self.dragging and np.abs(np.subtract(handle.position, pose[:3, 3])).max() > DEADBAND:
+                    handle.position = tuple(pose[:3, 3])  # a drag that ended beyond a limit: back on the tip
                 continue
+            moved = True
             self._drawn[name] = (pose, jaw)
             frame = self.frames[name]
             frame.position = tuple(pose[:3, 3])
@@ -110,6 +118,7 @@ class InstrumentView:
             if name not in self.dragging:
                 self.handles[name].position = tuple(pose[:3, 3])
             self.balls[name].position = tuple(pose[:3, 3] if name not in self.dragging else self.handles[name].position)
+        return moved
 
     def snap_back(self, name: str) -> None:
         """Put a handle back on its tip (a refused drag)."""

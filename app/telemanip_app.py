@@ -536,7 +536,12 @@ class TelemanipApp:
         )
         overlay.follow(self.anatomy.camera_pose(tip_pose, optics), self.task.progress())
         q = self.session.latest.snapshot.q
-        overlay.miniature.update(self._link_origins(q), tip_pose[:3, 3], np.array(self.scene.handle.position, float))
+        overlay.miniature.update(
+            self._link_origins(q),
+            tip_pose[:3, 3],
+            np.array(self.scene.handle.position, float),
+            self.instruments.shafts_world(),
+        )
         on_click = self._safely("steer the scope", self.steering.on_click)
         client.scene.on_click()(on_click)
         self._overlays[client.client_id] = (overlay, on_click)
@@ -882,12 +887,12 @@ class TelemanipApp:
             self.scene.add_trail_point(tip_world)
             self.scene.set_link(np.array(self.scene.handle.position, float), tip_world)
             self.scene.set_clutch(bool(self.values["clutch"]))
-            self.instruments.update(state.instruments)
+            tools_moved = self.instruments.update(state.instruments)
             # the light and the scope cameras move only when the tip or the optics did: at rest, nothing is sent
             progress = self.task.progress()  # a target done at rest redraws the scope view's marks
             optics_key = (self._holder_optics(), tuple(sorted(self._endoscope_view.items())), progress.key)
             moved = self._scope_drawn is None or optics_key != self._scope_drawn[1]
-            moved = moved or np.abs(tip_pose - self._scope_drawn[0]).max() >= SCOPE_DEADBAND
+            moved = moved or tools_moved or np.abs(tip_pose - self._scope_drawn[0]).max() >= SCOPE_DEADBAND
             if moved:
                 self._scope_drawn = (tip_pose, optics_key)
                 self.anatomy.follow_scope(tip_pose, optics_key[0])

@@ -61,6 +61,7 @@ class AutoCameraSettings:
         zoom_tolerance: a zoom starts only for a change of viewing distance larger than this [m].
         max_speed: fastest the commanded tip moves [m/s].
         max_acceleration: its largest acceleration [m/s^2].
+        max_roll_rate_deg: fastest the levelling rolls the picture [deg/s].
         level_horizon: command the roll that keeps the picture's up towards the head.
         hysteresis: recentre fully (True), or only back to the dead zone's edge (the published rule).
         edge_zoom: zoom out at once when a tip nears the edge (True), or only when the tools are still.
@@ -79,6 +80,7 @@ class AutoCameraSettings:
     zoom_tolerance: float = 0.005
     max_speed: float = 0.035
     max_acceleration: float = 0.15
+    max_roll_rate_deg: float = 30.0
     level_horizon: bool = True
     hysteresis: bool = True
     edge_zoom: bool = True
@@ -231,8 +233,20 @@ class AutoCamera:
         done_centre = off_centre <= (s.recentre_to if s.hysteresis else s.dead_zone)
         if done_centre and np.array_equal(position, goal) and not self._velocity.any():
             self._goal = None  # arrived: hold until the next trigger
-        orientation = quaternion_xyzw(level_rotation(position)) if s.level_horizon else None
+        orientation = quaternion_xyzw(self._towards_level(rotation, position, dt)) if s.level_horizon else None
         return CameraCommand(position, orientation, goal, self._reason)
+
+    def _towards_level(self, rotation: np.ndarray, position: np.ndarray, dt: float) -> np.ndarray:
+        """The tip frame at ``position`` turned from the picture's tilt now towards level by at most
+        :attr:`AutoCameraSettings.max_roll_rate` a second (a whole turn at once saturates the wrist)."""
+        level = level_rotation(position)
+        # the present picture's right (x) carried across to the new shaft, and its angle from level's
+        x = rotation[:, 0] - (rotation[:, 0] @ level[:, 2]) * level[:, 2]
+        tilt = math.atan2(float(np.cross(level[:, 0], x) @ level[:, 2]), float(x @ level[:, 0]))
+        step = math.radians(self.settings.max_roll_rate_deg) * dt
+        remaining = tilt - max(-step, min(step, tilt))
+        c, s = math.cos(remaining), math.sin(remaining)
+        return level @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
     def _note_stillness(self, t: float, left: np.ndarray, right: np.ndarray) -> bool:
         s = self.settings

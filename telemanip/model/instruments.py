@@ -57,9 +57,9 @@ MIN_INSERTION = 0.04
 MAX_PORT_ANGLE_DEG = 40.0
 #: Depth of a pivot above the inner wall surface [m] (as the scope's trocar point).
 PIVOT_DEPTH_IN_WALL = 0.02
-#: Where the two working ports' cannulas point (trocar frame) [m]: the middle of the free space
-#: under the liver's free edge, where the tools work (30 mm from the nearest tissue).
-PORT_AIM = np.array([0.0, 0.0, 0.12])
+#: Where the two working ports' cannulas point (trocar frame) [m]: in the free space under the liver's
+#: free edge, 35 mm ahead of the scope's home tip (18 mm from the nearest tissue).
+PORT_AIM = np.array([0.0, 0.0, 0.135])
 
 #: The arms, in dVRK's names: PSM1 is the surgeon's right hand, PSM2 the left.
 INSTRUMENT_NAMES = ("PSM1", "PSM2")

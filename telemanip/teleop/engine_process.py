@@ -89,6 +89,8 @@ ALLOWED = frozenset(
         "set_master_link",
         "add_roll",
         "set_camera_frame",
+        "set_instrument_target",
+        "set_camera_mode",
         "spooled_session_record",
         "take_control",
         "release_control",

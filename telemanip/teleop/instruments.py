@@ -27,8 +27,9 @@ from telemanip.teleop.fixture import VirtualFixture
 MAX_HAND_SPEED = 0.15
 
 #: The two tips start this far apart about the ports' aim point, across the patient (y): the right
-#: hand's tool (PSM1) on the patient's left of it, the left hand's (PSM2) on the right [m].
-START_SPREAD = 0.03
+#: hand's tool (PSM1) on the patient's left of it, the left hand's (PSM2) on the right [m]. From the
+#: scope's home pose both are in the picture, half way to the field stop.
+START_SPREAD = 0.024
 
 
 class InstrumentArm:

@@ -135,3 +135,22 @@ def test_settings_out_of_range_are_refused():
         AutoCameraSettings(max_speed=0.2)
     with pytest.raises(ValueError, match="recentre_to"):
         AutoCameraSettings(recentre_to=0.5)
+
+
+def test_the_levelling_rolls_at_most_its_rate():
+    from telemanip.crtk.messages import rotation_of
+
+    settings = AutoCameraSettings(still_time=100.0)
+    rule = AutoCamera(settings)
+    c, s = math.cos(math.radians(60.0)), math.sin(math.radians(60.0))
+    rolled = frame(TIP) @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # the picture tilted 60 deg
+    midpoint = np.array([0.02, 0.01, 0.12])  # off the centre: the rule moves
+    tilts = []
+    for k in range(5):
+        command = rule.update(k / 100, TIP, rolled, midpoint - [0, 0.01, 0], midpoint + [0, 0.01, 0])
+        pose = np.eye(4)
+        pose[:3, :3] = rotation_of(command.orientation)
+        tilts.append(horizon_tilt_deg(pose))
+        rolled = pose[:3, :3]  # the scope turned as commanded
+    steps = np.abs(np.diff([60.0, *tilts]))
+    assert np.allclose(steps, settings.max_roll_rate_deg * 0.01, atol=0.02)  # 0.3 deg an update, not 60 at once

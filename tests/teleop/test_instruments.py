@@ -8,7 +8,7 @@ import pytest
 from telemanip.errors import ConfigurationError
 from telemanip.model.distance_grid import GRID_ERROR
 from telemanip.model.instruments import MAX_JAW_ANGLE, PORT_AIM
-from telemanip.teleop.instruments import MAX_HAND_SPEED, Instruments
+from telemanip.teleop.instruments import MAX_HAND_SPEED, START_SPREAD, Instruments
 from telemanip.teleop.patient import default_patient
 
 
@@ -24,7 +24,7 @@ def instruments(patient):
 
 def test_the_tools_start_apart_about_the_ports_aim_clear_of_tissue(instruments, patient):
     right, left = instruments.tips()
-    assert np.linalg.norm(right - left) == pytest.approx(0.03)
+    assert np.linalg.norm(right - left) == pytest.approx(START_SPREAD)
     assert np.allclose(0.5 * (right + left), PORT_AIM)
     assert min(patient.fixture.distance(p) for p in (right, left)) > patient.fixture.margin
 
