@@ -435,3 +435,54 @@ def test_headless_serve_says_when_its_endpoint_is_taken(capsys):
         assert main(["serve", "--headless", "--api-endpoint", f"tcp/127.0.0.1:{port}"]) == 2
     out = capsys.readouterr().out
     assert f"could not listen on tcp/127.0.0.1:{port}" in out
+
+
+def test_task_with_instruments_reaches_the_scoring_and_writes_every_measure(monkeypatch, tmp_path, capsys):
+    import telemanip.teleop.instrument_task as instrument_task
+
+    calls = []
+    real = instrument_task.score_instruments
+
+    def spy(path, **kwargs):
+        calls.append((path, kwargs))
+        return real(path, **kwargs, settle_s=0.1)
+
+    monkeypatch.setattr(instrument_task, "score_instruments", spy)
+    tools = tmp_path / "tools.csv"
+    tools.write_text(
+        "t,left_x,left_y,left_z,right_x,right_y,right_z\n0,0,0.012,0.135,0,-0.012,0.135\n0.3,0,0.014,0.135,0,-0.01,0.135\n"
+    )
+    out = tmp_path / "score.json"
+    assert main(["task", "--instruments", str(tools), "--controller", "pd_ctc", "--json", str(out), "--quiet"]) == 0
+    ((path, kwargs),) = calls
+    assert path == str(tools) and kwargs["camera"] == "auto" and kwargs["scope_path"] is None
+    record = json.loads(out.read_text())
+    for key in ("tools_in_view_fraction", "midpoint_centred_fraction", "camera_moves", "camera_path_mm"):
+        assert key in record
+    assert record["horizon_tilt_deg_max"] >= 0.0 and record["configuration"]["camera"] == "auto"
+    assert record["camera"] == "auto"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--instruments", "bimanual_9"], "did you mean 'bimanual_3'?"),
+        (["--instruments", "bimanual_1", "--camera", "manul"], "did you mean 'manual'?"),
+        (["--instruments", "bimanual_1", "--path", "camera_task"], "--path drives the scope by hand"),
+        (["--camera", "auto"], "give --instruments too"),
+        (["--instruments", "bimanual_1", "--optics", "30"], "0 deg optics"),
+        (["--instruments", "bimanual_1", "--latency-ms", "40"], "camera-navigation task only"),
+    ],
+)
+def test_a_bad_instrument_task_is_refused_in_one_line(argv, message, capsys, tmp_path):
+    assert main(["task", *argv, "--json", str(tmp_path / "out.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bad_instrument_csv_is_refused_naming_the_line(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,left_x,left_y,left_z,right_x,right_y,right_z\n0,0,0,0.1,0,0,nan\n1,0,0,0.1,0,0,0.1\n")
+    assert main(["task", "--instruments", str(bad)]) == 2
+    assert "row 1 holds NaN or inf" in capsys.readouterr().err

@@ -12,9 +12,12 @@ Three cameras on the same instrument paths, all through the live pipeline
   model of an assistant, stated as such, not a person's recording;
 * ``still``: the scope set once on the start view (:func:`~telemanip.teleop.instrument_task.overview_tip`).
 
-And the autocamera with each of its changes to the published rule turned off (``ablation``).
+And the autocamera with each of its changes to the published rule turned off (the ablation). The
+autocamera runs on the shipped and :data:`GENERATED_SEEDS`'s paths; the others on the shipped ones.
 ``python -m telemanip.teleop.camera_comparison docs/autocamera.json`` runs it all (the shipped paths,
-:data:`GENERATED_SEEDS`) on the two cores, with progress lines; docs/autocamera.md holds its table.
+:data:`GENERATED_SEEDS`) on the two cores, with progress lines (about 30 min here);
+``python -m telemanip.teleop.camera_comparison --table docs/autocamera.json`` prints the tables of
+docs/autocamera.md.
 """
 
 import json
@@ -112,17 +115,21 @@ def _run(job: tuple[str, str, str, dict]) -> dict:
     return {"path": name, "camera": camera, **score.to_dict()}
 
 
-def compare(out: Path, workers: int = 2, ablation_paths: int = 8) -> list[dict]:
+def compare(out: Path, workers: int = 2, compared_paths: int = len(SHIPPED_SEEDS)) -> list[dict]:
     """Run the comparison and the ablation; write their rows as JSON to ``out``.
+
+    The autocamera runs on every path (the shipped and the generated ones); the assistant, the still
+    scope and the ablation on the first ``compared_paths`` (the shipped ones).
 
     Args:
         out: the JSON file.
         workers: processes (one trial each).
-        ablation_paths: how many of the paths (the shipped ones first) the ablation runs on.
+        compared_paths: how many of the paths (the shipped ones first) the other cameras run on.
     """
     texts = _paths()
-    jobs = [(name, text, camera, {}) for name, text in texts.items() for camera in ("auto", "manual", "still")]
-    for name, text in list(texts.items())[:ablation_paths]:
+    jobs = [(name, text, "auto", {}) for name, text in texts.items()]
+    for name, text in list(texts.items())[:compared_paths]:
+        jobs += [(name, text, camera, {}) for camera in ("manual", "still")]
         jobs += [(name, text, f"auto, {label}", changes) for label, changes in ABLATIONS.items()]
     rows, start = [], time.monotonic()
     with ProcessPoolExecutor(workers) as pool:
@@ -137,5 +144,60 @@ def compare(out: Path, workers: int = 2, ablation_paths: int = 8) -> list[dict]:
     return rows
 
 
+#: The table's columns: (key, heading, format).
+COLUMNS = (
+    ("tools_in_view_fraction", "tools in view [%]", lambda v: f"{100 * v:.1f}"),
+    ("worst_out_of_view_s", "longest out [s]", lambda v: f"{v:.2f}"),
+    ("midpoint_centred_fraction", "midpoint centred [%]", lambda v: f"{100 * v:.1f}"),
+    ("camera_moves", "camera moves", lambda v: f"{v:d}"),
+    ("camera_path_mm", "camera path [mm]", lambda v: f"{v:.0f}"),
+    ("horizon_tilt_deg_mean", "tilt mean [deg]", lambda v: f"{v:.1f}"),
+    ("horizon_tilt_deg_max", "tilt max [deg]", lambda v: f"{v:.1f}"),
+    ("max_rcm_error_mm", "max RCM [mm]", lambda v: f"{v:.3f}"),
+    ("min_instrument_clearance_mm", "tools' nearest tissue [mm]", lambda v: f"{v:.1f}"),
+    ("camera_refusals", "refusals", lambda v: f"{v:d}"),
+)
+
+
+def format_tables(rows: list[dict]) -> str:
+    """Markdown: the shipped paths, every camera; each camera's summary over all paths; the ablation."""
+    header = "| path | camera | " + " | ".join(h for _, h, _ in COLUMNS) + " |"
+    rule = "|" + "---|" * (len(COLUMNS) + 2)
+
+    def line(label: str, camera: str, row: dict) -> str:
+        return f"| {label} | {camera} | " + " | ".join(f(row[k]) for k, _, f in COLUMNS) + " |"
+
+    shipped = [r for r in rows if r["path"].startswith("bimanual_") and "," not in r["camera"]]
+    out = ["**The shipped paths**", "", header, rule] + [line(r["path"], r["camera"], r) for r in shipped]
+    out += ["", "**The autocamera on every path (3 shipped, 20 generated): median and worst**", "", header, rule]
+    for camera in ("auto",):
+        chosen = [r for r in rows if r["camera"] == camera]
+        if not chosen:
+            continue
+        median = {k: float(np.median([r[k] for r in chosen])) for k, _, _ in COLUMNS}
+        median["camera_moves"] = int(round(median["camera_moves"]))
+        median["camera_refusals"] = int(round(median["camera_refusals"]))
+        worst = min(chosen, key=lambda r: r["tools_in_view_fraction"])
+        out.append(line(f"median of {len(chosen)}", camera, median))
+        out.append(line(f"worst: {worst['path']}", camera, worst))
+    ablated = [r for r in rows if r["camera"].startswith("auto")]
+    paths = sorted({r["path"] for r in rows if "," in r["camera"]})
+    if paths:
+        out += ["", f"**The autocamera's changes, each turned off ({len(paths)} paths: median, worst)**", ""]
+        out += [header, rule]
+        for camera in ["auto"] + [f"auto, {label}" for label in ABLATIONS]:
+            chosen = [r for r in ablated if r["camera"] == camera and r["path"] in paths]
+            median = {k: float(np.median([r[k] for r in chosen])) for k, _, _ in COLUMNS}
+            median["camera_moves"] = int(round(median["camera_moves"]))
+            median["camera_refusals"] = int(round(median["camera_refusals"]))
+            worst = min(chosen, key=lambda r: r["tools_in_view_fraction"])
+            out.append(line("median", camera, median))
+            out.append(line(f"worst: {worst['path']}", camera, worst))
+    return "\n".join(out) + "\n"
+
+
 if __name__ == "__main__":
-    compare(Path(sys.argv[1]))
+    if sys.argv[1] == "--table":
+        print(format_tables(json.loads(Path(sys.argv[2]).read_text())["rows"]), end="")
+    else:
+        compare(Path(sys.argv[1]))

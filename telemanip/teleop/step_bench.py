@@ -6,6 +6,11 @@ scope's roll. The master moves in strokes (:func:`stroke_target`): 30 mm down to
 bowel and back, with a sideways swing, a new handle position every 20 ms (a browser's
 drag rate), and a roll of 0.3 rad every 5 s.
 
+With ``instruments`` (``bench --teleop --instruments``) the scene has the two instruments and the
+camera on *auto*: the master's strokes move both tools (:func:`tool_targets`: 20 mm across and back,
+10 mm deep, in step), the autocamera follows them with the scope through the same pipeline, and the
+roll goes on as before.
+
 Two measurements per law:
 
 * the step: each control step timed on its own (commands drained, the law, the servo
@@ -27,6 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from telemanip.sim.latency import LinkSettings
+from telemanip.teleop.instruments import Instruments
 from telemanip.teleop.patient import Patient, attach_patient, default_patient
 from telemanip.teleop.session import TeleopSession
 
@@ -58,11 +64,38 @@ def stroke_target(start: np.ndarray, t: float) -> np.ndarray:
     return start + np.array([0.0, STROKE_SWING_M * math.sin(phase), 0.5 * STROKE_DEPTH_M * (1.0 - math.cos(phase))])
 
 
-def make_session(law: str, patient: Patient) -> TeleopSession:
-    """A live session of ``law`` with the fixture, the bench link and the default (realistic) servo loop."""
+def tool_targets(starts: dict[str, np.ndarray], t: float) -> dict[str, np.ndarray]:
+    """Both tools' targets at ``t`` [s]: the strokes' swing, twice as wide, and half their depth [m, trocar frame]."""
+    phase = 2.0 * math.pi * t / STROKE_PERIOD_S
+    offset = np.array([0.0, 2.0 * STROKE_SWING_M * math.sin(phase), 0.25 * STROKE_DEPTH_M * (1.0 - math.cos(phase))])
+    return {name: start + offset for name, start in starts.items()}
+
+
+def make_session(law: str, patient: Patient, instruments: bool = False) -> TeleopSession:
+    """A live session of ``law`` with the fixture, the bench link and the default (realistic) servo loop,
+    and (``instruments``) the two instruments with the camera on auto."""
     session = TeleopSession(controller=law)
     attach_patient(session, patient, BENCH_LINK)
+    if instruments:
+        session.instruments = Instruments.of_patient(patient)
+        session.camera.set_mode("auto")
     return session
+
+
+def _master(session: TeleopSession) -> Callable[[float], None]:
+    """What the master does at time ``t`` [s]: strokes the scope, or (instruments on) the two tools."""
+    if session.instruments is None:
+        reference = session.teleop_reference
+        start = reference.target.copy()
+        return lambda t: reference.set_target(stroke_target(start, t))
+    arms = session.instruments.arms
+    starts = {name: arm.target.copy() for name, arm in arms.items()}
+
+    def move_tools(t: float) -> None:
+        for name, target in tool_targets(starts, t).items():
+            arms[name].set_target(target)
+
+    return move_tools
 
 
 def _percentile(sorted_values: list[float], quantile: float) -> float:
@@ -79,14 +112,14 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
         median of this thread's CPU time a step (the figure to compare on a loaded machine).
     """
     reference = session.teleop_reference
-    start = reference.target.copy()
+    master = _master(session)
     every = round(MASTER_PERIOD_S / session.dt)
     roll_every = round(ROLL_PERIOD_S / session.dt)
     clock, cpu = time.perf_counter, time.thread_time
     costs, cpu_costs = [], []
     for k in range(warmup + steps):
         if k % every == 0:
-            reference.set_target(stroke_target(start, k * session.dt))
+            master(k * session.dt)
         if k % roll_every == roll_every // 2:
             reference.add_roll(ROLL_STEP_RAD if (k // roll_every) % 2 == 0 else -ROLL_STEP_RAD)
         t0, c0 = clock(), cpu()
@@ -113,7 +146,7 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
         ({median, p99} [us] of each step's wall time in the loop).
     """
     reference = session.teleop_reference
-    start = reference.target.copy()
+    master = _master(session)
     session.start()
     steps = session.runner.record_steps()
     began = time.perf_counter()
@@ -123,7 +156,7 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
             elapsed = time.perf_counter() - began
             if elapsed >= seconds:
                 break
-            reference.set_target(stroke_target(start, elapsed))  # from another thread, as the app's master
+            master(elapsed)  # from another thread, as the app's master
             if k % round(ROLL_PERIOD_S / MASTER_PERIOD_S) == 0:
                 reference.add_roll(ROLL_STEP_RAD)
             k += 1
@@ -152,26 +185,43 @@ def run_teleop_bench(
     steps: int = 5000,
     seconds: float = 20.0,
     progress: Callable[[str], None] | None = None,
+    instruments: bool = False,
 ) -> dict:
     """Time the live step of each law, then run its real-time loop for ``seconds``.
 
+    Args:
+        laws: the laws.
+        steps: steps timed one by one.
+        seconds: wall time of the real-time loop [s] (0: none).
+        progress: called with a line per figure.
+        instruments: also each law with the instruments and the camera on auto (under ``with_instruments``,
+            timed right after the same law without them, so the ratio is of one moment).
+
     Returns:
-        ``{"teleop": {law: {"step_us": {...}, "realtime": {...}}}, "link": {...}}``.
+        ``{"teleop": {law: {"step_us": {...}, "realtime": {...}[, "with_instruments": {...}]}}, "link": {...}}``.
     """
     say = progress or (lambda line: None)
     patient = default_patient()
     result = {}
     for law in laws:
-        step_us = time_steps(make_session(law, patient), steps)
-        say(f"{law:12} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
-        realtime = run_realtime(make_session(law, patient), seconds) if seconds > 0 else None
-        if realtime is not None:
-            say(f"{law:12} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
-        result[law] = {"step_us": step_us, "realtime": realtime}
+        result[law] = _one_law(law, patient, steps, seconds, say, False)
+        if instruments:
+            result[law]["with_instruments"] = _one_law(law, patient, steps, seconds, say, True)
     return {
         "teleop": result,
         "link": {"latency_s": BENCH_LINK.latency, "jitter_s": BENCH_LINK.jitter, "loss": BENCH_LINK.loss},
+        "instruments": instruments,
     }
+
+
+def _one_law(law: str, patient: Patient, steps: int, seconds: float, say: Callable, instruments: bool) -> dict:
+    name = f"{law}{' +tools' if instruments else ''}"
+    step_us = time_steps(make_session(law, patient, instruments), steps)
+    say(f"{name:18} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
+    realtime = run_realtime(make_session(law, patient, instruments), seconds) if seconds > 0 else None
+    if realtime is not None:
+        say(f"{name:18} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
+    return {"step_us": step_us, "realtime": realtime}
 
 
 def format_teleop_bench(result: dict) -> str:
@@ -183,14 +233,22 @@ def format_teleop_bench(result: dict) -> str:
         f"{'[Hz]':>7}{'[s]':>6}",
     ]
     for law, row in result["teleop"].items():
-        step = row["step_us"]
-        line = f"{law:12}{step['median']:12.1f}{step['p99']:8.1f}{step['max']:9.1f}"
-        realtime = row["realtime"]
-        if realtime is not None:
-            lag = realtime["lag_ms"]
-            line += (
-                f"{100 * realtime['late_fraction']:8.2f}{lag['p50']:9.3f}{lag['p99']:8.3f}{lag['p99.9']:8.2f}"
-                f"{realtime['max_lag_ms']:9.1f}{realtime['control_rate_hz']:7.0f}{realtime['seconds']:6.1f}"
-            )
-        lines.append(line)
+        lines.append(_row(law, row))
+        if "with_instruments" in row:
+            lines.append(_row("  +tools", row["with_instruments"]))
+            ratio = row["with_instruments"]["step_us"]["median"] / row["step_us"]["median"]
+            lines.append(f"  with the instruments and the autocamera: step median x{ratio:.2f}")
     return "\n".join(lines)
+
+
+def _row(label: str, row: dict) -> str:
+    step = row["step_us"]
+    line = f"{label:12}{step['median']:12.1f}{step['p99']:8.1f}{step['max']:9.1f}"
+    realtime = row["realtime"]
+    if realtime is not None:
+        lag = realtime["lag_ms"]
+        line += (
+            f"{100 * realtime['late_fraction']:8.2f}{lag['p50']:9.3f}{lag['p99']:8.3f}{lag['p99.9']:8.2f}"
+            f"{realtime['max_lag_ms']:9.1f}{realtime['control_rate_hz']:7.0f}{realtime['seconds']:6.1f}"
+        )
+    return line

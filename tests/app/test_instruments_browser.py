@@ -127,12 +127,12 @@ def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_auto
     page.get_by_role("option", name="auto", exact=True).click()
     assert wait_until(lambda: app.session.latest.camera_mode == "auto"), [e.message for e in app.session.events][-6:]
     assert wait_until(lambda: _midpoint_off_centre(app) < 0.1, 20.0)  # the camera has settled on the tools
-    # the right tool's arrow (its y: across the patient), grabbed with the real mouse and pulled 90 px
+    # the right tool's arrow (its y: across the patient), grabbed with the real mouse and pulled 45 px (about 40 mm)
     time.sleep(2.0)  # the page has drawn the handle's arrows since it took control
     spot = page.evaluate(_NODE_ON_SCREEN, ["/instrument_balls/PSM1", 0.09])
     before, scope_before = _tips(app)["PSM1"], _scope_pose(app)
     direction = np.subtract(spot["arrow"], spot["ball"])
-    _drag_with_the_mouse(page, spot["arrow"], tuple(90.0 * direction / np.linalg.norm(direction)))
+    _drag_with_the_mouse(page, spot["arrow"], tuple(45.0 * direction / np.linalg.norm(direction)))
     assert wait_until(lambda: np.linalg.norm(_tips(app)["PSM1"] - before) > 0.01, 30.0), _tips(app)["PSM1"] - before
     moved_at = time.monotonic()
     time.sleep(1.0)  # the last of the drag's messages has arrived
