@@ -40,6 +40,11 @@ import numpy as np
 #: Largest step of one command [m] (under the engine's 20 mm servo_cp jump, docs/api.md).
 MAX_STEP = 0.019
 
+#: When the commanded tip has run this far from the measured one, the next command starts from the
+#: measured tip [m]: more than the surgeon's 2 Hz filter lags at the rule's 35 mm/s (about 6 mm), less
+#: than the 20 mm the engine accepts in one setpoint.
+RESYNC_M = 0.012
+
 #: The patient's cranial direction in the trocar frame (the horizon is level when the picture's up is it).
 CRANIAL = np.array([1.0, 0.0, 0.0])
 
@@ -227,8 +232,10 @@ class AutoCamera:
         # re-aim each update while a move is under way: the tools may still be moving
         goal = midpoint - self._distance * midpoint / np.linalg.norm(midpoint)
         self._goal = goal
-        if self._target is None:
-            self._target = np.asarray(tip, float).copy()  # from where the scope is: no jump
+        if self._target is None or float(np.linalg.norm(self._target - tip)) > RESYNC_M:
+            # from where the scope is: no jump. Also when the arm's limits or the fixture held the scope back
+            # from what was sent (seen in a session: commands 37 mm from the arm's target, refused)
+            self._target, self._velocity = np.asarray(tip, float).copy(), np.zeros(3)
         position = self._step_towards(goal, dt)
         done_centre = off_centre <= (s.recentre_to if s.hysteresis else s.dead_zone)
         if done_centre and np.array_equal(position, goal) and not self._velocity.any():

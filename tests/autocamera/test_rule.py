@@ -154,3 +154,15 @@ def test_the_levelling_rolls_at_most_its_rate():
         rolled = pose[:3, :3]  # the scope turned as commanded
     steps = np.abs(np.diff([60.0, *tilts]))
     assert np.allclose(steps, settings.max_roll_rate_deg * 0.01, atol=0.02)  # 0.3 deg an update, not 60 at once
+
+
+def test_commands_held_back_by_the_arm_restart_from_where_the_scope_is():
+    rule = AutoCamera(AutoCameraSettings(still_time=100.0))
+    midpoint = np.array([0.03, 0.02, 0.12])
+    left, right = midpoint - [0, 0.01, 0], midpoint + [0, 0.01, 0]
+    stuck = TIP.copy()  # the arm does not follow (a limit, the fixture): the scope stays here
+    for k in range(400):
+        command = rule.update(k / 100, stuck, frame(stuck), left, right)
+        assert command is not None
+        # never farther from the scope than the resync distance plus one step: the engine's 20 mm never reached
+        assert np.linalg.norm(command.position - stuck) < 0.012 + 0.035 * 0.01 + 1e-9
