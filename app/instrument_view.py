@@ -27,8 +27,8 @@ COLORS = {"PSM1": (40, 110, 230), "PSM2": (30, 170, 90)}
 LABELS = {"PSM1": "right tool (PSM1)", "PSM2": "left tool (PSM2)"}
 #: Where each ball's label hangs from it, world [m]: apart and below the scope handle's, so the three read.
 LABEL_OFFSETS = {"PSM1": (0.0, -0.05, -0.03), "PSM2": (0.0, 0.05, -0.03)}
-#: Shaft and jaw colours (steel, and a darker jaw).
-SHAFT_COLOR, JAW_COLOR = (170, 175, 185), (90, 95, 105)
+#: The shafts' colour (steel).
+SHAFT_COLOR = (170, 175, 185)
 #: The handles' balls: radius [m], and the arrows' scale.
 BALL_RADIUS, ARROWS_SCALE = 0.012, 0.12
 #: Smallest tip motion or jaw change sent to the pages [m, rad]: a quarter pixel of the scope's picture at 50 mm.
@@ -75,7 +75,8 @@ class InstrumentView:
             pair = []
             for side in ("a", "b"):
                 hinge = scene.add_frame(f"/instruments/{name}/jaw_{side}", show_axes=False)
-                scene.add_mesh_simple(f"/instruments/{name}/jaw_{side}/mesh", jaw.vertices, jaw.faces, color=JAW_COLOR)
+                # the jaws in the tool's colour: in the scope's picture the shafts alone look alike
+                scene.add_mesh_simple(f"/instruments/{name}/jaw_{side}/mesh", jaw.vertices, jaw.faces, color=color)
                 pair.append(hinge)
             self.frames[name], self.jaws[name] = frame, (pair[0], pair[1])
             handle = scene.add_transform_controls(
@@ -105,6 +106,7 @@ class InstrumentView:
                 handle = self.handles[name]
                 if name not in self.dragging and np.abs(np.subtract(handle.position, pose[:3, 3])).max() > DEADBAND:
                     handle.position = tuple(pose[:3, 3])  # a drag that ended beyond a limit: back on the tip
+                    self.balls[name].position = tuple(pose[:3, 3])
                 continue
             moved = True
             self._drawn[name] = (pose, jaw)

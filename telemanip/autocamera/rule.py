@@ -67,6 +67,7 @@ class AutoCameraSettings:
         max_speed: fastest the commanded tip moves [m/s].
         max_acceleration: its largest acceleration [m/s^2].
         max_roll_rate_deg: fastest the levelling rolls the picture [deg/s].
+        level_tolerance_deg: a picture tilted more than this is levelled even when nothing else moves [deg].
         level_horizon: command the roll that keeps the picture's up towards the head.
         hysteresis: recentre fully (True), or only back to the dead zone's edge (the published rule).
         edge_zoom: zoom out at once when a tip nears the edge (True), or only when the tools are still.
@@ -85,7 +86,8 @@ class AutoCameraSettings:
     zoom_tolerance: float = 0.005
     max_speed: float = 0.035
     max_acceleration: float = 0.15
-    max_roll_rate_deg: float = 30.0
+    max_roll_rate_deg: float = 15.0
+    level_tolerance_deg: float = 3.0
     level_horizon: bool = True
     hysteresis: bool = True
     edge_zoom: bool = True
@@ -115,7 +117,7 @@ class CameraCommand:
         position: the tip target, trocar frame [m].
         orientation: the tip frame's quaternion (x, y, z, w) whose roll levels the horizon, or None.
         goal: where this move ends [m].
-        reason: ``recentre``, ``zoom`` or ``edge``.
+        reason: ``recentre``, ``zoom``, ``edge`` or ``level`` (a roll where the scope is).
     """
 
     position: np.ndarray
@@ -219,6 +221,8 @@ class AutoCamera:
             reason = "zoom"
         elif off_centre > s.dead_zone or not s.min_distance - s.zoom_tolerance <= depth <= s.max_distance:
             reason = "recentre"  # off the centre, or the tools came too near or went too far
+        elif s.level_horizon and self._goal is None and abs(self._tilt(rotation)) > math.radians(s.level_tolerance_deg):
+            reason = "level"  # the view is where it should be, but tilted: roll it level where it is
         if reason is not None:
             if reason in ("edge", "zoom"):
                 self._distance = wanted
@@ -229,6 +233,15 @@ class AutoCamera:
             self._reason = reason
         if self._goal is None and reason is None:
             return None
+        if reason == "level" or (self._goal is None and self._reason == "level"):
+            self._reason = "level"
+            if self._target is None or float(np.linalg.norm(self._target - tip)) > RESYNC_M:
+                self._target, self._velocity = np.asarray(tip, float).copy(), np.zeros(3)
+            position = self._target.copy()
+            rotation_next = self._towards_level(rotation, position, dt)
+            if abs(self._tilt(rotation_next)) <= math.radians(0.5 * s.level_tolerance_deg):
+                self._reason = ""  # level: hold until the next trigger
+            return CameraCommand(position, quaternion_xyzw(rotation_next), position, "level")
         # re-aim each update while a move is under way: the tools may still be moving
         goal = midpoint - self._distance * midpoint / np.linalg.norm(midpoint)
         self._goal = goal
@@ -243,13 +256,19 @@ class AutoCamera:
         orientation = quaternion_xyzw(self._towards_level(rotation, position, dt)) if s.level_horizon else None
         return CameraCommand(position, orientation, goal, self._reason)
 
+    @staticmethod
+    def _tilt(rotation: np.ndarray, position: np.ndarray | None = None) -> float:
+        """The picture's signed tilt from level about the view [rad] (``rotation``'s x carried to the shaft
+        through ``position``; its own shaft if None)."""
+        level = level_rotation(rotation[:, 2] if position is None else position)
+        x = rotation[:, 0] - (rotation[:, 0] @ level[:, 2]) * level[:, 2]
+        return math.atan2(float(np.cross(level[:, 0], x) @ level[:, 2]), float(x @ level[:, 0]))
+
     def _towards_level(self, rotation: np.ndarray, position: np.ndarray, dt: float) -> np.ndarray:
         """The tip frame at ``position`` turned from the picture's tilt now towards level by at most
         :attr:`AutoCameraSettings.max_roll_rate` a second (a whole turn at once saturates the wrist)."""
         level = level_rotation(position)
-        # the present picture's right (x) carried across to the new shaft, and its angle from level's
-        x = rotation[:, 0] - (rotation[:, 0] @ level[:, 2]) * level[:, 2]
-        tilt = math.atan2(float(np.cross(level[:, 0], x) @ level[:, 2]), float(x @ level[:, 0]))
+        tilt = self._tilt(rotation, position)
         step = math.radians(self.settings.max_roll_rate_deg) * dt
         remaining = tilt - max(-step, min(step, tilt))
         c, s = math.cos(remaining), math.sin(remaining)

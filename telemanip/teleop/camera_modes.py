@@ -100,9 +100,16 @@ class CameraModes:
         """One update of the rule (the loop's thread; never raises into it)."""
         session = self.session
         t = session.simulation.plant.t
-        if self.mode != "auto" or self.external is not None or t < self._suspended_until:
+        if self.mode != "auto":
             return
-        if session.instruments is None:
+        if session.safety.fault is not None:
+            # autonomy ends with a fault: after Resume the surgeon decides (a session saw auto fault again at once)
+            self.set_mode("manual", f"a fault held the arm: {session.safety.fault}")
+            return
+        if self.external is not None or t < self._suspended_until or session.instruments is None:
+            return
+        if session.safety.drag_active:
+            self._suspended_until = t + SURGEON_OVERRIDE_S  # a slow page's drag: its input may be seconds apart
             return
         program = session.program
         if session.scenario != "teleoperation" or program.operating_state() != "ENABLED":

@@ -166,3 +166,30 @@ def test_commands_held_back_by_the_arm_restart_from_where_the_scope_is():
         assert command is not None
         # never farther from the scope than the resync distance plus one step: the engine's 20 mm never reached
         assert np.linalg.norm(command.position - stuck) < 0.012 + 0.035 * 0.01 + 1e-9
+
+
+def test_a_tilted_view_is_levelled_where_it_is_when_nothing_else_moves():
+    from telemanip.crtk.messages import rotation_of
+
+    settings = AutoCameraSettings()
+    rule = AutoCamera(settings)
+    c, s = math.cos(math.radians(40.0)), math.sin(math.radians(40.0))
+    rotation = frame(TIP) @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    midpoint = TIP + 0.05 * rotation[:, 2]  # centred, 50 mm ahead, tools still: nothing to move for
+    half = settings.spread_fraction * math.tan(math.radians(35.0)) * 0.05  # the spread the zoom wants at 50 mm
+    left, right = midpoint - half * rotation[:, 0], midpoint + half * rotation[:, 0]
+    tilts, positions = [], []
+    for k in range(600):
+        command = rule.update(k / 100, TIP, rotation, left, right)
+        if command is None:
+            break
+        assert command.reason == "level" and np.array_equal(command.position, TIP)  # a roll where it is
+        rotation = rotation_of(command.orientation)
+        pose = np.eye(4)
+        pose[:3, :3] = rotation
+        tilts.append(horizon_tilt_deg(pose))
+        positions.append(command.position)
+    assert tilts[-1] <= settings.level_tolerance_deg + 0.2
+    # rolled at most at its rate, about 40 deg at 15 deg/s: under 3 s
+    assert np.abs(np.diff(tilts)).max() <= settings.max_roll_rate_deg * 0.01 + 1e-6
+    assert len(tilts) < 300

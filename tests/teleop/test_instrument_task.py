@@ -73,7 +73,8 @@ def test_the_surgeons_input_suspends_the_autocamera_and_releasing_control_ends_i
     assert np.linalg.norm(moved - session.program.home_tip) > 0.005  # the camera followed the tools
     # the surgeon moves the scope: for the override time, only their handle moves it
     handle = session.handle_position.copy()
-    session.move_handle(handle)
+    session.move_handle(handle)  # one step of a drag, as a page sends it
+    session.end_drag()
     after_surgeon = session.teleop_reference.target.copy()
     assert np.linalg.norm(after_surgeon - moved) < 1e-9  # re-anchored where the camera went: no jump
     session.set_instrument_target("PSM1", session.instruments["PSM1"].tip + [0.02, 0.03, 0.0])
@@ -94,3 +95,20 @@ def test_auto_is_refused_for_angled_optics_and_unknown_modes(session):
         session.set_camera_mode("follow")
     with pytest.raises(ConfigurationError, match="no instrument 'PSM3'"):
         session.set_instrument_target("PSM3", [0.0, 0.0, 0.1])
+
+
+def test_a_held_drag_keeps_the_autocamera_suspended_and_a_fault_turns_it_off(session):
+    session.take_control("page client 1", "page")
+    session.set_camera_mode("auto")
+    session.advance(10)
+    session.move_handle(session.handle_position.copy())  # a drag begins; a slow page's next input is seconds away
+    for name in ("PSM1", "PSM2"):
+        session.set_instrument_target(name, session.instruments[name].tip + [-0.03, -0.02, 0.0])
+    held = session.teleop_reference.target.copy()
+    session.advance(int(2.5 * SURGEON_OVERRIDE_S / session.dt))  # longer than the override, the drag still held
+    assert np.array_equal(session.teleop_reference.target, held)
+    session.end_drag()
+    session.safety.trip("tracking_fault", "a test's fault")  # what a tracking fault does
+    session.advance(20)
+    assert session.camera.mode == "manual"
+    assert any("a fault held the arm" in event.message for event in session.safety.logged_events()[1])
