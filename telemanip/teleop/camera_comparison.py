@@ -112,7 +112,7 @@ def _run(job: tuple[str, str, str, dict]) -> dict:
         scope = PathTrajectory.from_text(assistant_camera_csv(path), f"assistant camera on {name}")
     settings = replace(AutoCameraSettings(), **changes) if changes else None
     score = score_instruments(path, "auto" if camera.startswith("auto") else "manual", scope, settings=settings)
-    return {"path": name, "camera": camera, **score.to_dict()}
+    return {"path": name, **score.to_dict(), "camera": camera}  # the job's label, not the score's mode
 
 
 def compare(out: Path, workers: int = 2, compared_paths: int = len(SHIPPED_SEEDS)) -> list[dict]:
