@@ -90,11 +90,16 @@ def test_instruments_and_autocamera_move_the_tools_while_the_camera_process_foll
         out = run_example("instruments_and_autocamera.py", "--endpoint", endpoint, "--seconds", "6", cwd=tmp_path)
     finally:
         if camera is not None:
-            camera.send_signal(signal.SIGINT)
-            camera_rest, _ = camera.communicate(timeout=30)
+            # the example's release of control ends the camera's grant (the surgeon's release always wins):
+            # the camera program says so and exits; Ctrl-C if it has not
+            try:
+                camera_rest, _ = camera.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                camera.send_signal(signal.SIGINT)
+                camera_rest, _ = camera.communicate(timeout=30)
         engine.send_signal(signal.SIGINT)
         engine.communicate(timeout=30)
-    assert camera.returncode == 0 and re.search(r"stopped \(after (\d+) commands\)", camera_rest)
-    assert int(re.search(r"after (\d+) commands", camera_rest).group(1)) > 10  # the camera moved the scope
+    assert camera.returncode == 0, camera_rest
+    assert int(re.search(r"\((\d+) commands sent\)", camera_rest).group(1)) > 10  # the camera moved the scope
     worst = float(re.search(r"largest distance of the midpoint from the centre: ([0-9.]+)", out).group(1))
     assert worst < 1.0  # both tools' midpoint stayed inside the field stop all along

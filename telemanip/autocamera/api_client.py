@@ -62,7 +62,7 @@ def follow_instruments(
                 )
         next_time += period
         time.sleep(max(0.0, next_time - time.monotonic()))
-    return f"stopped (after {commands} commands)"
+    return f"stopped ({commands} commands sent)"
 
 
 def run_camera(endpoint: str, token: str | None, should_stop: Callable[[], bool], say: Callable[[str], None]) -> int:

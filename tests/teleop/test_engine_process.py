@@ -117,6 +117,11 @@ BAD_COMMANDS = [
     ("add_roll", (10.0,), {}),
     ("set_camera_frame", (80.0,), {}),
     ("set_camera_frame", ("picture",), {}),
+    ("set_instrument_target", ("PSM3", [0.0, 0.0, 0.1]), {}),
+    ("set_instrument_target", ("PSM1", [float("nan"), 0.0, 0.1]), {}),
+    ("set_instrument_target", ("PSM1", [0.0, 0.0, 0.1], "left"), {}),
+    ("set_camera_mode", ("follow",), {}),
+    ("set_camera_mode", (3,), {}),
     ("spooled_session_record", ("x",), {}),
     ("session_record", ("x",), {}),  # no longer an engine command: refused by name
     ("session_log", ("x",), {}),  # no longer an engine command: refused by name
