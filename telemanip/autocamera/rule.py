@@ -179,8 +179,6 @@ class AutoCamera:
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None  # (t, left, right)
         self._still_since: float | None = None
         self._distance: float | None = None  # the viewing distance the rule keeps [m]
-        #: moves the rule has started (``recentre``, ``zoom``, ``edge``)
-        self.moves_started = 0
 
     def reset(self) -> None:
         """Forget the move in progress (the surgeon took the scope, or control changed)."""
@@ -228,19 +226,14 @@ class AutoCamera:
                 self._distance = wanted
             elif self._goal is None:
                 self._distance = float(np.clip(depth, s.min_distance, s.max_distance))
-            if self._goal is None:
-                self.moves_started += 1
             self._reason = reason
         if self._goal is None and reason is None:
             return None
-        if reason == "level" or (self._goal is None and self._reason == "level"):
-            self._reason = "level"
+        if reason == "level":
             if self._target is None or float(np.linalg.norm(self._target - tip)) > RESYNC_M:
                 self._target, self._velocity = np.asarray(tip, float).copy(), np.zeros(3)
             position = self._target.copy()
             rotation_next = self._towards_level(rotation, position, dt)
-            if abs(self._tilt(rotation_next)) <= math.radians(0.5 * s.level_tolerance_deg):
-                self._reason = ""  # level: hold until the next trigger
             return CameraCommand(position, quaternion_xyzw(rotation_next), position, "level")
         # re-aim each update while a move is under way: the tools may still be moving
         goal = midpoint - self._distance * midpoint / np.linalg.norm(midpoint)

@@ -185,7 +185,7 @@ class ApiServer:
         try:
             self._servo_commands()
             if self._instruments is not None:
-                self._instruments.read_commands(_payload)
+                self._instruments.read_commands()
             self._refuse_unknown_keys()  # each step: a servo stream's copies here would crowd out a rarer put
         except Exception as error:  # the API must never take the loop down
             self.refusals.refuse("api", "internal", f"{type(error).__name__}: {error}", self._stamp())
@@ -257,18 +257,30 @@ class ApiServer:
                 self.session.camera.surgeon_input()  # the holder's own scope command wins over the camera
         return fields, ""
 
+    def newest_setpoint(self, subscriber, command: str, label: str | None = None) -> tuple[dict | None, int]:
+        """The newest valid setpoint in a servo ring (each one checked, each refusal reported), and how many
+        were read (at most :data:`SERVO_RING`).
+
+        Args:
+            subscriber: the command key's ring subscriber.
+            command: the command's name (its payload's fields).
+            label: how refusals name it (``PSM1/servo_cp``; the command if None).
+        """
+        newest, count = None, 0
+        while count < SERVO_RING:
+            sample = subscriber.try_recv()
+            if sample is None:
+                break
+            count += 1
+            fields, _ = self._checked(command, _payload(sample), label=label)
+            if fields is not None:
+                newest = fields
+        return newest, count
+
     def _servo_commands(self) -> None:
         program = self.session.program
         for command, subscriber in self._servo.items():
-            newest, count = None, 0
-            while count < SERVO_RING:
-                sample = subscriber.try_recv()
-                if sample is None:
-                    break
-                count += 1
-                fields, _ = self._checked(command, _payload(sample))
-                if fields is not None:
-                    newest = fields
+            newest, count = self.newest_setpoint(subscriber, command)
             if count:
                 self._count_for_flood(command, count)
             if newest is None:

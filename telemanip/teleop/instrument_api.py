@@ -12,14 +12,11 @@ Part of the :class:`~telemanip.teleop.api_server.ApiServer`, in the loop's threa
   key (``clamped``), as the fixture's push is (``fixture``); a bad payload is refused.
 """
 
-import math
-
-import numpy as np
-
 from telemanip.crtk import keys
 from telemanip.crtk.messages import encode, rotation_of
 from telemanip.errors import TelemanipError
 from telemanip.model.rotations import quaternion_xyzw
+from telemanip.teleop.program_arm import roll_about_shaft
 
 
 class InstrumentApi:
@@ -28,7 +25,7 @@ class InstrumentApi:
     Args:
         server: the :class:`~telemanip.teleop.api_server.ApiServer` (its session, checks and refusals).
         z: its open Zenoh session.
-        ring: servo setpoints kept per key between two reads.
+        ring: servo setpoints kept per key between two reads (the server reads them all each step).
     """
 
     def __init__(self, server, z, ring: int) -> None:
@@ -50,21 +47,13 @@ class InstrumentApi:
             for arm in keys.PSMS
             for command in keys.INSTRUMENT_SERVO_COMMANDS
         }
-        self._ring = ring
         self._listened: frozenset = frozenset(self._publishers)
 
-    def read_commands(self, payload_of) -> None:
+    def read_commands(self) -> None:
         """Apply each key's newest valid setpoint (before a step)."""
         server = self.server
         for (arm, command), subscriber in self._servo.items():
-            newest = None
-            for _ in range(self._ring):
-                sample = subscriber.try_recv()
-                if sample is None:
-                    break
-                fields, _ = server._checked(command, payload_of(sample), label=f"{arm}/{command}")
-                if fields is not None:
-                    newest = fields
+            newest, _ = server.newest_setpoint(subscriber, command, label=f"{arm}/{command}")
             if newest is None:
                 continue
             instrument = self.instruments[arm]
@@ -72,7 +61,9 @@ class InstrumentApi:
                 if command == "servo_cp":
                     roll = None
                     if "orientation" in newest:
-                        roll = _roll(rotation_of(newest["orientation"]), instrument)
+                        # the instrument's roll is measured as the scope's: its x from the trocar's x across the shaft
+                        shaft = instrument.port.pose(instrument.target)[:3, 2]
+                        roll = roll_about_shaft(rotation_of(newest["orientation"]), shaft)[0]
                     acted = instrument.set_target(newest["position"], roll=roll)
                 else:
                     acted = instrument.set_target(instrument.target, jaw=newest["position"][0])
@@ -118,10 +109,3 @@ class InstrumentApi:
             return False
         self._errors[arm].put(encode(message))
         return True
-
-
-def _roll(rotation: np.ndarray, instrument) -> float:
-    """The roll about the instrument's shaft that ``rotation``'s x axis asks for [rad]."""
-    reference = instrument.port.pose(instrument.target, 0.0)[:3, :3]
-    x = rotation[:, 0]
-    return math.atan2(float(x @ reference[:, 1]), float(x @ reference[:, 0]))

@@ -105,8 +105,9 @@ def type_and_enter(field, text, client_id):
         callback(event(field.form, client_id))
 
 
-def drag(app, offset, client_id, steps=10):
-    handle = app.scene.handle
+def drag(app, offset, client_id, steps=10, handle=None):
+    """A gizmo drag as a page sends it: the scope's handle, or another (an instrument's)."""
+    handle = app.scene.handle if handle is None else handle
     start = np.array(handle.position, float)
     for phase, i in [("start", 0)] + [("update", i) for i in range(1, steps + 1)] + [("end", steps)]:
         handle._impl.position = start + np.asarray(offset) * i / steps

@@ -6,7 +6,7 @@ In-process (a :class:`PatientSession` the test steps), with the stand-in pages o
 import numpy as np
 import pytest
 import viser
-from test_app import HOLDER, WATCHER, connect_pages, fire, take
+from test_app import HOLDER, WATCHER, connect_pages, drag, fire, take
 
 from telemanip.teleop import PatientSession
 from telemanip_app.telemanip_app import TelemanipApp
@@ -26,13 +26,7 @@ def app():
 
 
 def drag_instrument(app, name, offset, client_id, steps=10):
-    handle = app.instruments.handles[name]
-    start = np.array(handle.position, float)
-    for phase, i in [("start", 0)] + [("update", i) for i in range(1, steps + 1)] + [("end", steps)]:
-        handle._impl.position = start + np.asarray(offset) * i / steps
-        for callback in list(handle._impl_aux.update_cb):
-            callback(viser.TransformControlsEvent(client=None, client_id=client_id, target=handle, phase=phase))
-        app.session.advance(10)
+    drag(app, offset, client_id, steps, handle=app.instruments.handles[name])
 
 
 def test_the_holder_drags_an_instrument_and_it_is_drawn_where_it_went(app):

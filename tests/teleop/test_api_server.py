@@ -217,6 +217,11 @@ def test_the_instruments_stream_and_the_holder_moves_them_within_their_ports(eng
         time.sleep(0.01)
     assert wait_until(lambda: np.allclose(psm1.measured_cp()[0], goal, atol=1e-9), 3.0)
     assert wait_until(lambda: psm1.message("measured_js")["position"] == [0.4], 2.0)
+    from telemanip.model.rotations import quaternion_xyzw
+
+    rolled = instrument.port.pose(goal, 0.7)[:3, :3]  # an orientation asks for the roll about the shaft
+    psm1.servo_cp(goal, quaternion_xyzw(rolled))
+    assert wait_until(lambda: instrument.roll == pytest.approx(0.7, abs=1e-9), 2.0), instrument.roll
     psm1.errors()
     psm1.servo_cp(instrument.port.pivot + 0.5 * instrument.port.axis)  # beyond the insertion limit
     assert wait_until(lambda: any(e["kind"] == "clamped" and "insertion" in e["reason"] for e in psm1.errors()), 2.0)
