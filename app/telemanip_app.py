@@ -52,6 +52,7 @@ from telemanip_app.fixed_box import fixed_box
 from telemanip_app.follow_measures import FollowMeasures
 from telemanip_app.handle_arrows import HandleArrows
 from telemanip_app.heap import configure_heap, release_free_heap
+from telemanip_app.instrument_drags import InstrumentDrags
 from telemanip_app.instrument_view import InstrumentView
 from telemanip_app.live_plots import LivePlots
 from telemanip_app.picture_resolution import set_picture_scale
@@ -238,7 +239,8 @@ class TelemanipApp:
         self.anatomy = AnatomyView(self.server, patient, session.trocar, session.nominal.tool.field_of_view_deg)
         self.task = TaskPanel(patient, session.nominal, session.trocar, self.anatomy)
         self._task_text = self.task.text
-        self.instruments = InstrumentView(self.server, session.trocar.pose, self._on_instrument_handle)
+        self.instrument_drags = InstrumentDrags(self)
+        self.instruments = InstrumentView(self.server, session.trocar.pose, self.instrument_drags.on_drag)
         self.follow = FollowMeasures(session.nominal, session.trocar)
         self._follow_text = self.follow.text
         #: the robot-to-display link (the master-to-robot one runs in the session)
@@ -754,30 +756,6 @@ class TelemanipApp:
             self.session.end_drag()
         else:
             self.session.move_handle(np.array(handle.position, float), dragging=True)
-
-    def _on_instrument_handle(self, name: str, event: viser.TransformControlsEvent) -> None:
-        """A drag of an instrument's handle: the holder's moves the tool (through its port's limits and the
-        fixture, in the engine); anyone else's is refused and snapped back."""
-        self._safely("move an instrument", lambda event: self._move_instrument(name, event))(event)
-
-    def _move_instrument(self, name: str, event: viser.TransformControlsEvent) -> None:
-        view = self.instruments
-        if not self.lock.is_holder(event.client_id) or self._restarting:
-            if event.phase in ("start", "end"):
-                self._allowed(event.client_id, "move an instrument")
-            view.dragging.discard(name)
-            view.snap_back(name)
-            return
-        if event.phase == "start":
-            view.dragging.add(name)
-            panel = self.panels.get(event.client_id)
-            if panel is not None:
-                panel.found_the_handle()
-        position = np.array(event.target.position, float)
-        view.balls[name].position = tuple(position)
-        self.session.set_instrument_target(name, self.session.trocar.to_trocar(position))
-        if event.phase == "end":
-            view.dragging.discard(name)
 
     # --- engine supervision -----------------------------------------------------------------
     def _check_engine(self) -> None:
