@@ -495,7 +495,8 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     [
         ("photo.csv", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)), "not UTF-8"),
         ("nan.csv", b"t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"),
-        ("huge.csv", b"t,x,y,z\n" + b"0.000,0.0000000,0.0000000,0.1000000\n" * 280_000, "MB"),
+        # 2.5 MB: over the 2 MB limit; a 10 MB file did not cross the page's websocket within 60 s in CI
+        ("huge.csv", b"t,x,y,z\n" + b"0.000,0.0000000,0.0000000,0.1000000\n" * 70_000, "2.5 MB"),
     ],
 )
 def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(browser, app, name, content, reason):
