@@ -335,15 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--teleop",
         action="store_true",
         help="time the live teleoperation step (afsmc_ctc, pd_ctc; fixture, 150 ms link, roll, master strokes) "
-        "and run the headless real-time loop",
+        "and run the headless real-time loop, with the instruments, the autocamera and the API streaming on and off",
     )
     bench.add_argument(
         "--seconds", type=float, default=20.0, help="with --teleop: seconds of the real-time loop per law (20)"
-    )
-    bench.add_argument(
-        "--instruments",
-        action="store_true",
-        help="with --teleop: also each law with the two instruments moving and the camera on auto",
     )
     bench.add_argument(
         "--api-seconds",
@@ -773,9 +768,7 @@ def _teleop_bench(args: argparse.Namespace, say) -> int:
         raise _UsageError("bench --teleop runs the live session's servo loop, the realistic one: drop --servo")
     if not (math.isfinite(args.api_seconds) and 0.0 <= args.api_seconds <= 600.0):
         raise _UsageError(f"--api-seconds {args.api_seconds!r} must lie in [0, 600]")
-    result = run_teleop_bench(
-        steps=max(args.steps, 1000), seconds=args.seconds, progress=say, instruments=args.instruments
-    )
+    result = run_teleop_bench(steps=max(args.steps, 1000), seconds=args.seconds, progress=say)
     print(format_teleop_bench(result))
     if args.api_seconds > 0:
         from telemanip.controllers import DEFAULT_CONTROLLER

@@ -44,7 +44,7 @@ def test_crtk_circle_drives_the_headless_engine_from_another_process(tmp_path):
     import re
     import signal
 
-    from telemanip.teleop.api_bench import free_endpoint
+    from telemanip.crtk.zenoh_config import free_endpoint
 
     endpoint = free_endpoint()
     engine = subprocess.Popen(
@@ -73,7 +73,7 @@ def test_instruments_and_autocamera_move_the_tools_while_the_camera_process_foll
     import re
     import signal
 
-    from telemanip.teleop.api_bench import free_endpoint
+    from telemanip.crtk.zenoh_config import free_endpoint
 
     endpoint = free_endpoint()
     command = [sys.executable, "-m", "telemanip.cli"]

@@ -134,15 +134,27 @@ def picture_coordinates(tip: np.ndarray, rotation: np.ndarray, points: np.ndarra
     local = (np.asarray(points, float) - tip) @ rotation
     depth = local[:, 2]
     scale = 1.0 / (math.tan(math.radians(0.5 * fov_deg)) * np.where(depth > 1e-9, depth, np.nan))
-    return np.column_stack([local[:, 0] * scale, -local[:, 1] * scale, depth])
+    return np.array([local[:, 0] * scale, -local[:, 1] * scale, depth]).T
+
+
+def _length(v: np.ndarray) -> float:
+    """Euclidean length of a vector (``np.linalg.norm``'s sqrt of the dot product, without its checks)."""
+    return math.sqrt(float(v @ v))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (``model.rotations.cross3``'s; the rule imports only the protocol)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def level_rotation(shaft: np.ndarray, cranial: np.ndarray = CRANIAL) -> np.ndarray:
     """The tip frame along ``shaft`` whose picture's up is the cranial direction across the view."""
-    z = shaft / np.linalg.norm(shaft)
+    z = shaft / _length(shaft)
     up = cranial - (cranial @ z) * z
-    y = -up / np.linalg.norm(up)
-    return np.column_stack([np.cross(y, z), y, z])
+    y = -up / _length(up)
+    return np.array([_cross(y, z), y, z]).T
 
 
 def quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
@@ -230,15 +242,15 @@ class AutoCamera:
         if self._goal is None and reason is None:
             return None
         if reason == "level":
-            if self._target is None or float(np.linalg.norm(self._target - tip)) > RESYNC_M:
+            if self._target is None or _length(self._target - tip) > RESYNC_M:
                 self._target, self._velocity = np.asarray(tip, float).copy(), np.zeros(3)
             position = self._target.copy()
             rotation_next = self._towards_level(rotation, position, dt)
             return CameraCommand(position, quaternion_xyzw(rotation_next), position, "level")
         # re-aim each update while a move is under way: the tools may still be moving
-        goal = midpoint - self._distance * midpoint / np.linalg.norm(midpoint)
+        goal = midpoint - self._distance * midpoint / _length(midpoint)
         self._goal = goal
-        if self._target is None or float(np.linalg.norm(self._target - tip)) > RESYNC_M:
+        if self._target is None or _length(self._target - tip) > RESYNC_M:
             # from where the scope is: no jump. Also when the arm's limits or the fixture held the scope back
             # from what was sent (seen in a session: commands 37 mm from the arm's target, refused)
             self._target, self._velocity = np.asarray(tip, float).copy(), np.zeros(3)
@@ -255,7 +267,7 @@ class AutoCamera:
         through ``position``; its own shaft if None)."""
         level = level_rotation(rotation[:, 2] if position is None else position)
         x = rotation[:, 0] - (rotation[:, 0] @ level[:, 2]) * level[:, 2]
-        return math.atan2(float(np.cross(level[:, 0], x) @ level[:, 2]), float(x @ level[:, 0]))
+        return math.atan2(float(_cross(level[:, 0], x) @ level[:, 2]), float(x @ level[:, 0]))
 
     def _towards_level(self, rotation: np.ndarray, position: np.ndarray, dt: float) -> np.ndarray:
         """The tip frame at ``position`` turned from the picture's tilt now towards level by at most
@@ -274,7 +286,7 @@ class AutoCamera:
         if last is None or t <= last[0]:
             return False
         dt = t - last[0]
-        speed = max(float(np.linalg.norm(left - last[1])), float(np.linalg.norm(right - last[2]))) / dt
+        speed = max(_length(left - last[1]), _length(right - last[2])) / dt
         if speed > s.still_speed:
             self._still_since = None
         elif self._still_since is None:
@@ -286,7 +298,7 @@ class AutoCamera:
         s = self.settings
         view = rotation[:, 2]
         spread = right - left
-        across = float(np.linalg.norm(spread - (spread @ view) * view))
+        across = _length(spread - (spread @ view) * view)
         half_height = math.tan(math.radians(0.5 * s.field_of_view_deg))
         wanted = 0.5 * across / (s.spread_fraction * half_height)
         return float(np.clip(wanted, s.min_distance, s.max_distance))
@@ -297,11 +309,11 @@ class AutoCamera:
         if not s.calm_path:
             # the goal itself, but never beyond the arm's servo jump: the arm's own speed cap then acts
             offset = goal - self._target
-            distance = float(np.linalg.norm(offset))
+            distance = _length(offset)
             self._target = goal.copy() if distance <= MAX_STEP else self._target + offset * (MAX_STEP / distance)
             return self._target.copy()
         offset = goal - self._target
-        distance = float(np.linalg.norm(offset))
+        distance = _length(offset)
         if distance < 1e-9:
             self._velocity = np.zeros(3)
             return self._target.copy()
@@ -312,13 +324,13 @@ class AutoCamera:
         stopping = a_dt * (math.sqrt(0.25 + 2.0 * distance / (a_dt * dt)) - 0.5)
         desired = direction * min(s.max_speed, stopping)
         change = desired - self._velocity
-        norm = float(np.linalg.norm(change))
+        norm = _length(change)
         limit = s.max_acceleration * dt
         if norm > limit:
             change *= limit / norm
         # arrive on this update when reaching the goal and stopping there stays within the acceleration
         arrive = offset / dt
-        if float(np.linalg.norm(arrive - self._velocity)) <= limit and float(np.linalg.norm(arrive)) <= limit:
+        if _length(arrive - self._velocity) <= limit and _length(arrive) <= limit:
             self._target, self._velocity = goal.copy(), np.zeros(3)
             return self._target.copy()
         self._velocity = self._velocity + change

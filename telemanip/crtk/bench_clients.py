@@ -7,7 +7,10 @@ a process of its own, read every ``measured_cp``. Prints one JSON object: the la
 command's send to its setpoint's arrival [ms], and what each client sent and received.
 
 Run as ``python -m telemanip.crtk.bench_clients --endpoint E --seconds S``; it imports nothing of
-the engine.
+the engine. With ``--listen`` it is instead the listener of ``telemanip bench --teleop``'s scene with
+everything on: one subscriber of every key under ``telemanip/``, so each stream the engine offers
+(the scope's and the instruments') has somebody to publish to; it prints ``ready`` once subscribed
+and, when its stdin closes (or after ``--seconds``), the samples it received by key.
 """
 
 import argparse
@@ -124,13 +127,36 @@ def read_measured_cp(endpoint: str, seconds: float) -> dict:
     return {"received": received[0]}
 
 
+def listen_to_everything(endpoint: str, seconds: float) -> dict:
+    """Subscribe to every key of the engine until stdin closes, ``seconds`` [s] at most; the samples by key."""
+    received: dict[str, int] = {}
+    lock = threading.Lock()
+
+    def on_sample(sample) -> None:
+        key = str(sample.key_expr)
+        with lock:
+            received[key] = received.get(key, 0) + 1
+
+    session = zenoh.open(client_config(endpoint))
+    subscriber = session.declare_subscriber(f"{keys.ROOT}/**", on_sample)
+    print("ready", flush=True)
+    done = threading.Thread(target=sys.stdin.read, daemon=True)  # the bench closes our stdin when it is done
+    done.start()
+    done.join(seconds)
+    subscriber.undeclare()
+    session.close()
+    with lock:
+        return {"received": dict(sorted(received.items()))}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description="the API bench's clients")
     parser.add_argument("--endpoint", required=True)
     parser.add_argument("--seconds", type=float, required=True)
     parser.add_argument("--reader", action="store_true", help="be one of the measured_cp readers")
+    parser.add_argument("--listen", action="store_true", help="listen to every key (bench --teleop's scene)")
     args = parser.parse_args()
-    figures = read_measured_cp if args.reader else run_clients
+    figures = read_measured_cp if args.reader else listen_to_everything if args.listen else run_clients
     print(json.dumps(figures(args.endpoint, args.seconds)), flush=True)
 
 

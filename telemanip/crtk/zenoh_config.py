@@ -5,6 +5,7 @@ discovered by it; a client connects to the endpoint it is given.
 """
 
 import json
+import socket
 
 import zenoh
 
@@ -29,6 +30,13 @@ def check_endpoint(endpoint: str) -> str:
     if not port.isdigit() or not 0 < int(port) < 65536:
         raise ValueError(f"API endpoint {endpoint!r}: port {port!r} must be a number in 1-65535")
     return endpoint
+
+
+def free_endpoint() -> str:
+    """A loopback TCP endpoint nobody listens on now (for a bench's or a test's engine)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{probe.getsockname()[1]}"
 
 
 def endpoint_host(endpoint: str) -> str:

@@ -40,6 +40,7 @@ import numpy as np
 from telemanip.errors import ConfigurationError
 from telemanip.model.anatomy import Anatomy
 from telemanip.model.distance_grid import WORKSPACE_HIGH, WORKSPACE_LOW
+from telemanip.model.rotations import cross3
 
 #: Shaft diameter [m] (a 5 mm instrument).
 SHAFT_DIAMETER = 0.005
@@ -142,13 +143,13 @@ class InstrumentPort:
         """
         tip = np.asarray(tip, float)
         z = tip - self.pivot
-        z = z / np.linalg.norm(z)
+        z = z / math.sqrt(float(z @ z))
         x0 = np.array([1.0, 0.0, 0.0]) - z[0] * z
-        x0 = x0 / np.linalg.norm(x0)
-        y0 = np.cross(z, x0)
+        x0 = x0 / math.sqrt(float(x0 @ x0))
+        y0 = cross3(z, x0)
         x = math.cos(roll) * x0 + math.sin(roll) * y0
         pose = np.eye(4)
-        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross(z, x), z, tip
+        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, cross3(z, x), z, tip
         return pose
 
 

@@ -1,4 +1,4 @@
-"""Rotation matrices as quaternions, through pinocchio, without its converter's leak.
+"""Rotation matrices as quaternions, through pinocchio, without its converter's leak; the 3-vector cross product.
 
 ``pin.Quaternion(R)`` (pinocchio 4.1.0, the PyPI wheel) keeps about 80 bytes for every call:
 measured, 200 000 calls grew the process by 15.3 MiB, and ``pin.SE3(R, p)`` followed by
@@ -21,3 +21,10 @@ def quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
 def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of a 3x3 rotation matrix (viser's order)."""
     return quaternion_xyzw(rotation)[[3, 0, 1, 2]]
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (``np.cross`` costs about 10x more at this size: it moves axes)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

@@ -42,6 +42,7 @@ from scipy.linalg.lapack import dgetrs as _getrs
 from telemanip.errors import ConfigurationError, UnreachableTargetError
 from telemanip.model.puma_ik import PumaInverseKinematics
 from telemanip.model.robot import Robot
+from telemanip.model.rotations import cross3
 from telemanip.model.signals import JointReference
 
 
@@ -550,7 +551,7 @@ class TrocarKinematics:
         z = R[:, 2]
         reference = self._trocar_rotation[:, 0] - (self._trocar_rotation[:, 0] @ z) * z
         reference /= np.linalg.norm(reference)
-        return math.atan2(float(np.cross(reference, R[:, 0]) @ z), float(reference @ R[:, 0]))
+        return math.atan2(float(cross3(reference, R[:, 0]) @ z), float(reference @ R[:, 0]))
 
     # ---- rate level -----------------------------------------------------------------
 
@@ -605,9 +606,9 @@ class TrocarKinematics:
         a0, alpha0 = drift.linear, drift.angular
         z = R[:, 2]
         w = self.trocar.origin - tip
-        z_dot = _cross(omega, z)
+        z_dot = cross3(omega, z)
         # h'' = -a x z - 2 v x z' + w x (alpha x z + omega x z'); the qdd-free part is the drift.
-        h_drift = -_cross(a0, z) - 2.0 * _cross(v, z_dot) + _cross(w, _cross(alpha0, z) + _cross(omega, z_dot))
+        h_drift = -cross3(a0, z) - 2.0 * cross3(v, z_dot) + cross3(w, cross3(alpha0, z) + cross3(omega, z_dot))
         rhs = np.concatenate([self.trocar.vector_to_world(tip_acceleration) - a0, -R[:, :2].T @ h_drift])
         qdd = A.T @ np.linalg.solve(A @ A.T, rhs)
         return qd, qdd
@@ -703,10 +704,3 @@ class TrocarKinematics:
             raise UnreachableTargetError(f"tip target {point} mm (trocar frame) is not reachable: {reasons}")
         qd, qdd = self.joint_reference(q, tip_velocity, tip_acceleration)
         return JointReference(q, qd, qdd, tip.copy())
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (np.cross costs ~10x more for this size)."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

@@ -14,7 +14,6 @@ to the arrival of the first ``setpoint_cp`` that used it (loopback).
 """
 
 import json
-import socket
 import statistics
 import subprocess
 import sys
@@ -23,17 +22,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from telemanip.crtk.zenoh_config import free_endpoint
 from telemanip.errors import TelemanipError
 from telemanip.teleop.api_server import ApiServer
 from telemanip.teleop.engine_process import EngineSettings, build_session, prepare_engine_process
 from telemanip.teleop.step_bench import _percentile
-
-
-def free_endpoint() -> str:
-    """A loopback TCP endpoint nobody listens on now."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{probe.getsockname()[1]}"
 
 
 def _loop_figures(session, before, steps: list[float], wall: float) -> dict:

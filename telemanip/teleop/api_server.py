@@ -37,7 +37,7 @@ from telemanip.crtk.zenoh_config import endpoint_host, server_config
 from telemanip.errors import TelemanipError
 from telemanip.teleop.access import AccessToken
 from telemanip.teleop.api_refusals import RefusalLog
-from telemanip.teleop.camera_modes import SURGEON_OVERRIDE_S
+from telemanip.teleop.camera_modes import CAMERA_EVERY, SURGEON_OVERRIDE_S
 from telemanip.teleop.instrument_api import InstrumentApi
 
 #: Servo setpoints kept per key between two reads (Zenoh's ring keeps the newest).
@@ -48,6 +48,8 @@ FLOOD_RATE_HZ = 2000.0
 QUERY_RING = 8
 #: Control steps between two reads of the query rings (10 ms at 1 kHz: a query's answer waits at most that).
 QUERY_EVERY = 10
+#: The instruments' streams every this many steps: the rate they move at (the session steps them at 100 Hz)
+INSTRUMENT_STREAM_EVERY = CAMERA_EVERY
 #: Control steps between two publications of the operating state and the events (50 Hz at 1 kHz).
 HOUSEKEEPING_EVERY = 20
 #: How long a new holder has to declare its liveliness token [s].
@@ -203,6 +205,9 @@ class ApiServer:
         try:
             if steps % self._stream_every == 0:
                 self._publish_streams(command_stamp)
+            if self._instruments is not None and steps % INSTRUMENT_STREAM_EVERY == 1:
+                # at the rate the instruments move, on a step the scope's streams leave free (odd)
+                self._instruments.publish(self.session.simulation.plant.t)
             elif command_stamp is not None and command_stamp != self._stamp_published:
                 self._publish_streams(command_stamp, only=("setpoint_cp",))
             if steps % QUERY_EVERY == 0:
@@ -382,7 +387,7 @@ class ApiServer:
             only: publish just these streams (if listened to).
         """
         listened = self._listened if only is None else self._listened.intersection(only)
-        if not listened and (only is not None or self._instruments is None):
+        if not listened:
             return
         simulation = self.session.simulation
         t = simulation.plant.t
@@ -408,8 +413,6 @@ class ApiServer:
             message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
             publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))
             self._stamp_published = command_stamp
-        if only is None and self._instruments is not None:
-            self._instruments.publish(t)
         self.published += 1
 
     def _housekeeping(self, now: float) -> None:

@@ -29,6 +29,7 @@ Thread safety: :meth:`set_target` may be called from any thread (it swaps one ar
 everything else belongs to the control loop's thread.
 """
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -38,10 +39,15 @@ from telemanip.model.trocar import TrocarKinematics
 from telemanip.sim.latency import DelayLine
 from telemanip.sim.reference import ReferenceSource
 from telemanip.teleop.fixture import VirtualFixture
+from telemanip.teleop.interpolation_cycle import INTERPOLATION_STEPS, Knot, QuinticJointInterpolation, at_rest
 from telemanip.teleop.tip_filter import UNFILTERED_CUTOFF_HZ, TipFilter
 
 #: Roll speed limit of the scope [rad/s] (about 60 deg/s).
 MAX_ROLL_SPEED = 1.0
+
+#: A bound on the distance grid's slope: its trilinear interpolant of distances (each a 1-Lipschitz field's
+#: sample) changes along each axis by at most the step, so by at most sqrt(3) times a move's length.
+GRID_LIPSCHITZ = math.sqrt(3.0)
 
 #: Tip acceleration limit while a program drives the target [m/s^2]. At the unfiltered cutoff
 #: (25 Hz) a 10 mm setpoint step would ask 250 m/s^2 of the first sample and saturate the joints'
@@ -58,6 +64,7 @@ class TeleopReference(ReferenceSource):
         q_start: joints to start from [rad]; the trocar's home if None.
         cutoff_hz: tremor-filter cutoff [Hz].
         max_speed: tip speed limit [m/s].
+        interpolation_steps: control steps per interpolation cycle (1: every sample solved exactly).
     """
 
     def __init__(
@@ -67,9 +74,11 @@ class TeleopReference(ReferenceSource):
         q_start: np.ndarray | None = None,
         cutoff_hz: float = 2.0,
         max_speed: float = 0.05,
+        interpolation_steps: int = INTERPOLATION_STEPS,
     ) -> None:
         self.kinematics = kinematics
         self.dt = dt
+        self.cycle = QuinticJointInterpolation(interpolation_steps, dt)
         q = kinematics.home() if q_start is None else np.asarray(q_start, float)
         tip = kinematics.tip_position(q)
         self.filter = TipFilter(tip, cutoff_hz, max_speed)
@@ -81,6 +90,10 @@ class TeleopReference(ReferenceSource):
         self._step = 0
         self._current = JointReference(q.copy(), np.zeros(6), np.zeros(6), tip.copy())
         self._next: JointReference | None = None
+        self._knot = at_rest(self._current)  # the newest knot: where the cycle in progress ends
+        # the cycle's samples still to come, the next last: references, or rows of the interpolation (made into
+        # references when their step comes, so that the knot's step does not pay for the cycle's)
+        self._between: list = []
         self.held = False
         self.limits_acted: tuple[str, ...] = ()
         self.link: DelayLine | None = None
@@ -88,6 +101,9 @@ class TeleopReference(ReferenceSource):
         self.fixture_acting = False
         self.fixture_hits = 0  # times the fixture started acting
         self._goal_cache = None  # (target, (fixture, enabled, margin), projection); targets are never mutated
+        # (that key, how far the command may move before the fixture could act on it [m]): what the last grid
+        # query showed, less what the command may have moved since
+        self._clearance: tuple = (None, 0.0)
         self.on_event: Callable[[str, str], None] | None = None
         self._roll_command = 0.0  # cumulative roll asked by the master [rad]
         self._roll_applied = 0.0  # cumulative roll applied to the reference [rad]
@@ -157,6 +173,8 @@ class TeleopReference(ReferenceSource):
         self._step = step
         self._current = JointReference(np.array(q, float), np.zeros(6), np.zeros(6), tip)
         self._next = None
+        self._knot, self._between = at_rest(self._current), []
+        self._clearance = (None, 0.0)
         self._roll_command = self._roll_applied
         self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
         if self.link is not None:
@@ -188,12 +206,37 @@ class TeleopReference(ReferenceSource):
         return self._current
 
     def _advance(self) -> JointReference:
+        """The sample of the step after the newest: interpolated, or (a cycle's first step) a new knot's cycle."""
         previous = self._next if self._next is not None else self._current
         if self.held:
             return previous
+        if self._between:
+            sample = self._between.pop()
+            return sample if type(sample) is JointReference else self.cycle.sample(sample)
+        step = self._step + 1  # the step of the sample being made
+        steps = self.cycle.steps
+        knot_step = -(-step // steps) * steps  # knots on the multiples of the cycle (the session's schedule)
+        span = knot_step - step + 1  # control steps from the newest sample to the knot
+        end = self._make_knot(previous, span)
+        start, self._knot = self._knot, end
+        if end.reference is previous:  # at rest on the target: the same sample up to the knot
+            samples = [previous] * span
+        else:
+            samples = [*self.cycle.between(start, end, span), end.reference]
+        self._between = samples[:0:-1]  # the rest, popped from the end in time order
+        first = samples[0]
+        return first if type(first) is JointReference else self.cycle.sample(first)
+
+    def _make_knot(self, previous: JointReference, span: int) -> Knot:
+        """The exact sample ``span`` control steps after ``previous`` (the newest sample, itself a knot).
+
+        The filters step ``span`` times towards the target that has arrived now; the fixture, the
+        trocar solve, the roll and the rates act on the last of those samples.
+        """
         target, roll_command = self._target, self._roll_command
+        dt = self.dt
         if self.link is not None:
-            t = (self._step + 1) * self.dt  # the time of the sample being made
+            t = (self._step + 1) * dt  # the time of this cycle's first sample: what has arrived by then
             self.link.send(t, (target, roll_command))
             target, roll_command = self.link.receive(t)
         fixture = self.fixture
@@ -201,17 +244,30 @@ class TeleopReference(ReferenceSource):
             key = (fixture, fixture.enabled, fixture.margin)
             cached = self._goal_cache
             if cached is not None and cached[0] is target and cached[1] == key:
-                goal = cached[2]  # the same target as last step: one grid query saved
+                goal = cached[2]  # the same target as last cycle: one grid query saved
             else:
                 goal = fixture.project(target)
                 self._goal_cache = (target, key, goal)
             target = goal.point
-        sample = self.filter.step(target, self.dt)
-        roll, rolling = self._roll_sample(roll_command)
-        if fixture is not None:
-            sample = self._fixture_on_command(fixture, sample, goal.acted)
+        # the filtered command as every step had it: each sample pushed out of the tissue, but the grid asked
+        # only when the sample may be within the margin (a query that could not act is skipped, see _clearance)
+        reach = dt * self.filter.max_speed  # the farthest the command moves in a control step [m]
+        for _ in range(span):
+            sample = self.filter.step(target, dt)
+            if fixture is not None:
+                clearance = self._clearance
+                if clearance[0] != key or clearance[1] < reach or goal.acted or self.fixture_acting:
+                    sample, distance = self._fixture_on_command(fixture, sample, goal.acted)
+                    room = (distance - fixture.margin) / GRID_LIPSCHITZ if math.isfinite(distance) else 0.0
+                    self._clearance = (key, room)
+                else:
+                    self._clearance = (key, clearance[1] - reach)
+        roll, rolling = None, False
+        for _ in range(span):
+            roll, rolled = self._roll_sample(roll_command, roll)
+            rolling = rolling or rolled
         if not rolling and not sample.velocity.any() and np.array_equal(sample.position, previous.tip):
-            return previous  # at rest on the target: nothing to solve
+            return at_rest(previous)  # at rest on the target: nothing to solve
         kinematics = self.kinematics
         solution = kinematics.solve_report(sample.position, previous.q)
         acted = solution.limits_acted
@@ -229,26 +285,29 @@ class TeleopReference(ReferenceSource):
                 self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
         if acted:
             self.filter.reset(solution.target)  # the filter waits at the limit instead of winding up
+            self._clearance = (None, 0.0)  # it jumped: ask the grid again
             qd, qdd = np.zeros(6), np.zeros(6)
+            tip_velocity = tip_acceleration = np.zeros(3)
         else:
             # one factorisation at the final joints: tip motion and roll rate together
             qd, qdd = kinematics.trocar_rates(q, sample.velocity, sample.acceleration, roll_rate, roll_acceleration)
+            tip_velocity, tip_acceleration = sample.velocity, sample.acceleration
         if refused is not None:
             acted = acted + ("roll_" + refused,)
         if self.fixture_acting:
             acted = acted + ("fixture",)
         self.limits_acted = acted
-        return JointReference(q, qd, qdd, solution.target.copy())
+        return Knot(JointReference(q, qd, qdd, solution.target.copy()), tip_velocity, tip_acceleration)
 
-    def _roll_sample(self, roll_command: float):
-        """The roll filter's next sample and whether the scope is to roll this step.
+    def _roll_sample(self, roll_command: float, last=None):
+        """The roll filter's next sample (``last`` if it rests) and whether the scope is to roll this step.
 
         At rest on the command (within 1e-9 rad and 1e-9 rad/s) the filter snaps onto it and
         stops: the loop pays for the roll only while one is in progress.
         """
         roll_filter = self.roll_filter
         if roll_command == self._roll_applied and not roll_filter.velocity[0]:
-            return None, False
+            return last, False
         roll = roll_filter.step(np.array([roll_command, 0.0, 0.0]), self.dt)
         if abs(roll.position[0] - roll_command) < 1e-9 and abs(roll.velocity[0]) < 1e-9:
             roll_filter.reset(np.array([roll_command, 0.0, 0.0]))
@@ -256,7 +315,11 @@ class TeleopReference(ReferenceSource):
         return roll, roll.position[0] != self._roll_applied or bool(roll.velocity[0])
 
     def _fixture_on_command(self, fixture: VirtualFixture, sample, goal_moved: bool):
-        """Push the filtered command out of the tissue; keep only velocity along or away from the surface."""
+        """Push the filtered command out of the tissue; keep only velocity along or away from the surface.
+
+        Returns:
+            The sample to use, and the grid distance of the one given to tissue [m].
+        """
         result = fixture.project(sample.position)
         acting = result.acted or goal_moved
         if acting != self.fixture_acting:
@@ -270,9 +333,9 @@ class TeleopReference(ReferenceSource):
                         f"virtual fixture holds the tip {1e3 * fixture.margin:g} mm from tissue (target {point} mm)",
                     )
         if not result.acted:
-            return sample
+            return sample, result.distance
         n = result.normal
         velocity = sample.velocity - min(0.0, float(sample.velocity @ n)) * n
         acceleration = sample.acceleration - float(sample.acceleration @ n) * n
         self.filter.position, self.filter.velocity = result.point.copy(), velocity.copy()
-        return type(sample)(result.point, velocity, acceleration)
+        return type(sample)(result.point, velocity, acceleration), result.distance

@@ -29,7 +29,7 @@ import numpy as np
 
 from telemanip.crtk.messages import rotation_of
 from telemanip.errors import ConfigurationError
-from telemanip.model.rotations import quaternion_xyzw
+from telemanip.model.rotations import cross3, quaternion_xyzw
 
 #: Largest distance of a ``servo_cp`` target from the current one [m].
 SERVO_JUMP_M = 0.02
@@ -59,7 +59,7 @@ def roll_about_shaft(rotation: np.ndarray, shaft: np.ndarray) -> tuple[float, fl
     reference = np.array([1.0, 0.0, 0.0]) - shaft[0] * shaft
     reference /= np.linalg.norm(reference)
     x = rotation[:, 0] - (rotation[:, 0] @ shaft) * shaft
-    roll = math.atan2(float(np.cross(reference, x) @ shaft), float(reference @ x))
+    roll = math.atan2(float(cross3(reference, x) @ shaft), float(reference @ x))
     tilt = math.acos(max(-1.0, min(1.0, float(rotation[:, 2] @ shaft))))
     return roll, tilt
 

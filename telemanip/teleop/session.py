@@ -308,7 +308,9 @@ class TeleopSession:
             source()  # a setpoint that arrived while the loop slept is in this step's reference
         instruments = self.instruments
         if instruments is not None:
-            # the hands' tools and the autocamera at the master's 100 Hz, on different steps
+            # the hands' tools and the autocamera at the master's 100 Hz, on different steps; the camera's is
+            # odd, so never the step that makes the live reference's next knot (an even one: its cycle's
+            # knots are the multiples of 4, each made the step its cycle begins, interpolation_cycle.py)
             phase = self.simulation.plant.steps % CAMERA_EVERY
             if phase == 0:
                 instruments.step(CAMERA_EVERY * self.dt)

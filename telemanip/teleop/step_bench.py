@@ -6,10 +6,12 @@ scope's roll. The master moves in strokes (:func:`stroke_target`): 30 mm down to
 bowel and back, with a sideways swing, a new handle position every 20 ms (a browser's
 drag rate), and a roll of 0.3 rad every 5 s.
 
-With ``instruments`` (``bench --teleop --instruments``) the scene has the two instruments and the
-camera on *auto*: the master's strokes move both tools (:func:`tool_targets`: 20 mm across and back,
-10 mm deep, in step), the autocamera follows them with the scope through the same pipeline, and the
-roll goes on as before.
+Each law runs twice: with everything *off* (the scene above) and with everything *on*: the
+two instruments and the camera on *auto* (the master's strokes move both tools,
+:func:`tool_targets`: 20 mm across and back, 10 mm deep, in step; the autocamera follows them with
+the scope through the same pipeline; the roll goes on as before) and the API streaming to a
+program (:func:`~telemanip.teleop.streaming_scene.api_streaming`: a listener in another process
+on every stream the engine offers). Each result says what ran (``configuration``).
 
 Two measurements per law:
 
@@ -35,6 +37,7 @@ from telemanip.sim.latency import LinkSettings
 from telemanip.teleop.instruments import Instruments
 from telemanip.teleop.patient import Patient, attach_patient, default_patient
 from telemanip.teleop.session import TeleopSession
+from telemanip.teleop.streaming_scene import api_streaming
 
 #: The laws ``bench --teleop`` times.
 TELEOP_LAWS = ("afsmc_ctc", "pd_ctc")
@@ -108,8 +111,10 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
     """Each of ``steps`` live steps timed on its own while the master strokes [us].
 
     Returns:
-        ``{"median", "p99", "max"}`` [us] of wall time, ``"steps"``, and ``"cpu_median"`` [us], the
-        median of this thread's CPU time a step (the figure to compare on a loaded machine).
+        ``{"median", "p99", "max"}`` [us] of wall time, ``"steps"``, ``"cpu_median"`` [us], the
+        median of this thread's CPU time a step (the figure to compare on a loaded machine), and
+        ``"tracking"``: the scope's tip error from its reference and RCM error over the timed steps
+        (``tip_error_um`` and ``rcm_error_um``, each ``{"max", "rms"}`` [um]).
     """
     reference = session.teleop_reference
     master = _master(session)
@@ -117,6 +122,8 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
     roll_every = round(ROLL_PERIOD_S / session.dt)
     clock, cpu = time.perf_counter, time.thread_time
     costs, cpu_costs = [], []
+    metrics = session.simulation.metrics
+    tip_errors, rcm_errors = [], []
     for k in range(warmup + steps):
         if k % every == 0:
             master(k * session.dt)
@@ -126,6 +133,9 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
         session.step()
         costs.append(clock() - t0)
         cpu_costs.append(cpu() - c0)
+        if k >= warmup:
+            tip_errors.append(metrics.last_tip_error)
+            rcm_errors.append(metrics.last_rcm_error)
     timed = sorted(1e6 * cost for cost in costs[warmup:])
     return {
         "median": statistics.median(timed),
@@ -134,7 +144,14 @@ def time_steps(session: TeleopSession, steps: int, warmup: int = 500) -> dict:
         "steps": steps,
         # this thread's CPU time per step: what the step costs when another job takes the core away
         "cpu_median": 1e6 * statistics.median(cpu_costs[warmup:]),
+        "tracking": {"tip_error_um": _max_rms_um(tip_errors), "rcm_error_um": _max_rms_um(rcm_errors)},
     }
+
+
+def _max_rms_um(errors_m: list[float]) -> dict:
+    """Max and RMS [um] of errors [m]."""
+    values = np.asarray(errors_m)
+    return {"max": 1e6 * float(values.max()), "rms": 1e6 * float(np.sqrt(np.mean(values * values)))}
 
 
 def run_realtime(session: TeleopSession, seconds: float) -> dict:
@@ -185,43 +202,68 @@ def run_teleop_bench(
     steps: int = 5000,
     seconds: float = 20.0,
     progress: Callable[[str], None] | None = None,
-    instruments: bool = False,
 ) -> dict:
-    """Time the live step of each law, then run its real-time loop for ``seconds``.
+    """Time the live step of each law, then run its real-time loop for ``seconds``, everything on and off.
 
     Args:
         laws: the laws.
         steps: steps timed one by one.
         seconds: wall time of the real-time loop [s] (0: none).
         progress: called with a line per figure.
-        instruments: also each law with the instruments and the camera on auto (under ``with_instruments``,
-            timed right after the same law without them, so the ratio is of one moment).
 
     Returns:
-        ``{"teleop": {law: {"step_us": {...}, "realtime": {...}[, "with_instruments": {...}]}}, "link": {...}}``.
+        ``{"teleop": {law: {"step_us", "realtime", "configuration", "off": {...the same, everything off}}},
+        "link": {...}}``: each law with the instruments, the autocamera and the API streaming on, and
+        (``off``) without them, timed right after, so the ratio is of one moment.
     """
     say = progress or (lambda line: None)
     patient = default_patient()
     result = {}
     for law in laws:
-        result[law] = _one_law(law, patient, steps, seconds, say, False)
-        if instruments:
-            result[law]["with_instruments"] = _one_law(law, patient, steps, seconds, say, True)
+        result[law] = _one_law(law, patient, steps, seconds, say, True)
+        result[law]["off"] = _one_law(law, patient, steps, seconds, say, False)
     return {
         "teleop": result,
         "link": {"latency_s": BENCH_LINK.latency, "jitter_s": BENCH_LINK.jitter, "loss": BENCH_LINK.loss},
-        "instruments": instruments,
     }
 
 
-def _one_law(law: str, patient: Patient, steps: int, seconds: float, say: Callable, instruments: bool) -> dict:
-    name = f"{law}{' +tools' if instruments else ''}"
-    step_us = time_steps(make_session(law, patient, instruments), steps)
-    say(f"{name:18} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
-    realtime = run_realtime(make_session(law, patient, instruments), seconds) if seconds > 0 else None
-    if realtime is not None:
-        say(f"{name:18} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
-    return {"step_us": step_us, "realtime": realtime}
+def configuration(session: TeleopSession, api: bool) -> dict:
+    """What a bench scene ran: the stages on, the link, the interpolation cycle, the API's streams."""
+    reference = session.teleop_reference
+    link = reference.link
+    return {
+        "fixture": reference.fixture is not None and reference.fixture.enabled,
+        "link": None if link is None else {"latency_s": link.settings.latency, "jitter_s": link.settings.jitter},
+        "roll": True,
+        "interpolation_steps": reference.cycle.steps,
+        "instruments": session.instruments is not None,
+        "camera": session.camera.mode,
+        "api_streaming": api,
+    }
+
+
+def _one_law(law: str, patient: Patient, steps: int, seconds: float, say: Callable, everything: bool) -> dict:
+    name = f"{law}{' everything on' if everything else ''}"
+    session = make_session(law, patient, everything)
+    if everything:
+        with api_streaming(session, 120.0 + 2.0 * seconds, step_while_waiting=True) as streamed:
+            step_us = time_steps(session, steps)
+        step_us["publications"] = streamed.get("published")
+    else:
+        step_us = time_steps(session, steps)
+    say(f"{name:24} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
+    realtime = None
+    if seconds > 0:
+        looped = make_session(law, patient, everything)
+        if everything:
+            with api_streaming(looped, 120.0 + 2.0 * seconds, step_while_waiting=True) as streamed:
+                realtime = run_realtime(looped, seconds)
+            realtime["received_by_listener"] = sum(streamed.get("received", {}).values())
+        else:
+            realtime = run_realtime(looped, seconds)
+        say(f"{name:24} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
+    return {"step_us": step_us, "realtime": realtime, "configuration": configuration(session, everything)}
 
 
 def format_teleop_bench(result: dict) -> str:
@@ -233,11 +275,11 @@ def format_teleop_bench(result: dict) -> str:
         f"{'[Hz]':>7}{'[s]':>6}",
     ]
     for law, row in result["teleop"].items():
-        lines.append(_row(law, row))
-        if "with_instruments" in row:
-            lines.append(_row("  +tools", row["with_instruments"]))
-            ratio = row["with_instruments"]["step_us"]["median"] / row["step_us"]["median"]
-            lines.append(f"  with the instruments and the autocamera: step median x{ratio:.2f}")
+        lines.append(_row(law if "off" not in row else f"{law} on", row))
+        if "off" in row:
+            lines.append(_row("  off", row["off"]))
+            ratio = row["step_us"]["median"] / row["off"]["step_us"]["median"]
+            lines.append(f"  everything on / off: step median x{ratio:.2f}")
     return "\n".join(lines)
 
 

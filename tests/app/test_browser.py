@@ -729,7 +729,7 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
 @pytest.fixture()
 def api_app(app):
     """An app whose engine serves the API on a free loopback port (the module's engine paused meanwhile)."""
-    from telemanip.teleop.api_bench import free_endpoint
+    from telemanip.crtk.zenoh_config import free_endpoint
     from telemanip.teleop.engine_process import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 

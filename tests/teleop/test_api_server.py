@@ -16,9 +16,8 @@ from waiting import keeps_stepping, wait_until
 
 from telemanip.crtk import Arm, CrtkError, keys
 from telemanip.crtk.messages import encode
-from telemanip.crtk.zenoh_config import client_config
+from telemanip.crtk.zenoh_config import client_config, free_endpoint
 from telemanip.teleop.access import AccessToken
-from telemanip.teleop.api_bench import free_endpoint
 from telemanip.teleop.api_server import ApiServer
 from telemanip.teleop.patient_session import PatientSession
 

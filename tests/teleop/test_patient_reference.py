@@ -22,11 +22,12 @@ def run(reference, steps, events=None):
     return out
 
 
-@pytest.mark.parametrize("latency_ms", [0, 37, 150])
-def test_latency_delays_a_master_step_by_exactly_that_in_the_reference(kinematics, latency_ms):
-    """A step of the master target at step 20 shows in the arm's reference exactly L ms later."""
-    plain = TeleopReference(kinematics, DT)
-    delayed = TeleopReference(kinematics, DT)
+@pytest.mark.parametrize(("cycle", "latency_ms"), [(1, 0), (1, 37), (1, 150), (4, 0), (4, 36), (4, 148)])
+def test_latency_delays_a_master_step_by_exactly_that_in_the_reference(kinematics, cycle, latency_ms):
+    """A step of the master target at step 20 shows in the arm's reference exactly L ms later (with an
+    interpolation cycle, L a whole number of cycles: the knots fall on the same steps of the motion)."""
+    plain = TeleopReference(kinematics, DT, interpolation_steps=cycle)
+    delayed = TeleopReference(kinematics, DT, interpolation_steps=cycle)
     delayed.link = DelayLine(LinkSettings(latency=latency_ms * 1e-3), initial=(delayed.target, 0.0))
     goal = plain.target + np.array([0.004, -0.003, 0.002])
     step = {20: lambda r: r.set_target(goal)}
@@ -75,8 +76,9 @@ def test_roll_refused_at_a_joint_limit_names_it(kinematics):
     assert np.all(q <= kinematics.robot.joint_upper) and np.all(q >= kinematics.robot.joint_lower)
 
 
-def test_live_roll_turns_the_scope_and_keeps_the_tip(kinematics):
-    reference = TeleopReference(kinematics, DT)
+@pytest.mark.parametrize("cycle", [1, 4])
+def test_live_roll_turns_the_scope_and_keeps_the_tip(kinematics, cycle):
+    reference = TeleopReference(kinematics, DT, interpolation_steps=cycle)
     start = reference.at(0)
     roll0 = kinematics.roll_angle(start.q)
     samples = run(reference, 3000, {10: lambda r: r.add_roll(0.5)})
@@ -86,22 +88,29 @@ def test_live_roll_turns_the_scope_and_keeps_the_tip(kinematics):
     for sample in samples[::50]:
         tip, rcm = kinematics.tip_and_rcm(sample.q)
         assert np.abs(tip - start.tip).max() < 1e-9 and rcm < 1e-9
-    # the velocity reference is the rate of the position reference: the filter steps its position
-    # by dt times its new velocity (semi-implicit Euler), so the backward difference matches it
+    # the velocity reference is the rate of the position reference. Solved every step, the filter steps its
+    # position by dt times its new velocity (semi-implicit Euler), so the backward difference matches it; the
+    # interpolation cycle's quintic matches the mean of the two steps' velocities (trapezoid rule, to
+    # dt^2 / 12 |d3q/dt3|, bounded by twice the largest rate of qdd over the window: the speed clip makes it large)
     for k in range(200, 800, 100):
         fd = (samples[k].q - samples[k - 1].q) / DT
-        assert np.abs(fd - samples[k].qd).max() < 1e-5 * np.abs(samples[k].qd).max()
+        if cycle == 1:
+            assert np.abs(fd - samples[k].qd).max() < 1e-5 * np.abs(samples[k].qd).max()
+        else:
+            jerk = np.abs(np.diff([s.qdd for s in samples[k - 5 : k + 5]], axis=0)).max() / DT
+            assert np.abs(fd - 0.5 * (samples[k].qd + samples[k - 1].qd)).max() <= DT**2 / 6 * jerk + 1e-12
 
 
-def test_live_fixture_keeps_the_reference_tip_off_the_tissue(kinematics):
+@pytest.mark.parametrize("cycle", [1, 4])
+def test_live_fixture_keeps_the_reference_tip_off_the_tissue(kinematics, cycle):
     anatomy = build_anatomy(0)
-    reference = TeleopReference(kinematics, DT)
+    reference = TeleopReference(kinematics, DT, interpolation_steps=cycle)
     reference.fixture = VirtualFixture(default_grid())
     events = []
     reference.on_event = lambda kind, message: events.append(kind)
     # the handle sends the tip 60 mm straight down, into the bowel
     samples = run(reference, 4000, {5: lambda r: r.set_target(r.target + np.array([0.0, 0.0, 0.06]))})
-    tips = np.array([s.tip for s in samples[::20]])
+    tips = np.array([s.tip for s in samples[::3]])  # knots and the samples between them
     _, distance, _ = trimesh.proximity.closest_point(anatomy.combined_mesh(), tips)
     assert not anatomy.in_tissue(tips).any()
     assert distance.min() >= 0.005 - GRID_ERROR
@@ -123,3 +132,29 @@ def test_a_live_roll_the_wrist_cannot_make_is_named_and_does_not_wind_up(kinemat
     assert reference.roll == 0.0 and kinematics.roll_angle(later[-1].q) == pytest.approx(
         kinematics.roll_angle(start.q), abs=1e-9
     )
+
+
+def test_the_fixture_queries_the_grid_skips_change_nothing(kinematics, monkeypatch):
+    """The grid is asked only where the command may be within the margin (GRID_LIPSCHITZ's bound): the
+    reference is bit for bit the one of a fixture asked at every step, down into the bowel and along it."""
+    import telemanip.teleop.live_reference as live_reference
+
+    def samples(lipschitz):
+        monkeypatch.setattr(live_reference, "GRID_LIPSCHITZ", lipschitz)
+        reference = TeleopReference(kinematics, DT)
+        reference.fixture = VirtualFixture(default_grid())
+        asked = []
+        project = reference.fixture.project
+        reference.fixture.project = lambda p: asked.append(1) or project(p)
+        down = {5: lambda r: r.set_target(r.target + np.array([0.0, 0.0, 0.06]))}
+        along = {
+            1500 + 40 * i: (lambda r, i=i: r.set_target(r.target + np.array([0.002, 0.001, 0.0]))) for i in range(20)
+        }
+        return run(reference, 3000, {**down, **along}), len(asked), reference.fixture_hits
+
+    skipping, asked_skipping, hits = samples(live_reference.GRID_LIPSCHITZ)
+    every, asked_every, hits_every = samples(float("inf"))  # room 0: the grid asked at every control step
+    for a, b in zip(skipping, every, strict=True):
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.qd, b.qd) and np.array_equal(a.tip, b.tip)
+    assert hits == hits_every >= 1
+    assert asked_every >= 3000 and asked_skipping < asked_every - 300  # queries were skipped in the free space

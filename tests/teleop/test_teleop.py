@@ -107,8 +107,8 @@ def test_live_reference_follows_a_target_through_the_trocar(kinematics):
 
 
 def test_live_reference_velocity_is_consistent_with_its_positions(kinematics):
-    """qd of each sample matches the finite difference of q (the IK and the Jacobian agree)."""
-    reference = TeleopReference(kinematics, 1e-3, cutoff_hz=1.0)
+    """qd of each sample matches the finite difference of q (the IK and the Jacobian agree), every step solved."""
+    reference = TeleopReference(kinematics, 1e-3, cutoff_hz=1.0, interpolation_steps=1)
     reference.set_target(reference.target + np.array([0.0, 0.01, 0.0]))
     samples = [reference.at(k) for k in range(1, 400)]
     for a, b in zip(samples[100:110], samples[101:111], strict=True):
@@ -116,6 +116,24 @@ def test_live_reference_velocity_is_consistent_with_its_positions(kinematics):
         # at the step's midpoint instead of its end: equal to b.qd up to dt |qd|^2 |dJ+/dq|, ~1e-4 of |qd|
         scale = np.abs(b.qd).max()
         np.testing.assert_allclose((b.q - a.q) / 1e-3, b.qd, atol=5e-4 * scale)
+
+
+def test_the_interpolated_reference_integrates_its_velocity_and_acceleration(kinematics):
+    """Between the knots of a 4-step cycle, q and qd are the integrals of qd and qdd (trapezoid rule)."""
+    dt = 1e-3
+    reference = TeleopReference(kinematics, dt, cutoff_hz=1.0, interpolation_steps=4)
+    reference.set_target(reference.target + np.array([0.0, 0.01, 0.0]))
+    samples = [reference.at(k) for k in range(1, 400)]
+    qdd = np.array([s.qdd for s in samples])
+    for k in range(100, 140):
+        a, b = samples[k], samples[k + 1]
+        # the trapezoid rule errs by dt^2 / 12 max|d3f/dt3|; that of q is qdd's rate, of qd qdd's second rate:
+        # each bounded by twice the largest difference quotient over the window (piecewise polynomials)
+        jerk = np.abs(np.diff(qdd[k - 2 : k + 4], axis=0)).max() / dt
+        snap = np.abs(np.diff(qdd[k - 2 : k + 4], n=2, axis=0)).max() / dt**2
+        np.testing.assert_allclose((b.q - a.q) / dt, 0.5 * (a.qd + b.qd), rtol=0, atol=dt**2 / 6 * jerk + 1e-12)
+        np.testing.assert_allclose((b.qd - a.qd) / dt, 0.5 * (a.qdd + b.qdd), rtol=0, atol=dt**2 / 6 * snap + 1e-9)
+    assert np.abs(samples[120].qd).max() > 1e-2  # it moved [rad/s]
 
 
 def test_unreachable_target_is_clamped_and_hold_freezes(kinematics):
