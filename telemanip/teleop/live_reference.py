@@ -1,10 +1,12 @@
 """The joint reference of live teleoperation: master target -> tremor filter -> trocar IK.
 
-Each control step the filtered tip command is solved through the trocar from the
-previous joint reference (so the roll stays continuous). A target the arm cannot
-reach is replaced by the nearest feasible one (:meth:`TrocarKinematics.solve_report`);
-the tip velocity and acceleration are then zeroed for that sample, so the reference
-never asks to keep pushing past a limit.
+On an interpolation cycle (:mod:`telemanip.teleop.interpolation_cycle`, 4 control steps by
+default): each cycle's last sample, its *knot*, is the filtered tip command solved through the
+trocar from the previous knot (so the roll stays continuous), the filter stepped every control
+period up to it; the steps between follow a quintic joint interpolation. A target the arm cannot
+reach is replaced by the nearest feasible one (:meth:`TrocarKinematics.solve_report`); the tip
+velocity and acceleration are then zeroed for that knot, so the reference never asks to keep
+pushing past a limit. ``interpolation_steps=1`` solves every step.
 
 ``hold`` freezes the reference at given joints with zero velocity: the arm holds.
 ``resume`` restarts the filter at the held tip, at rest, so nothing jumps.
