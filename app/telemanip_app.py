@@ -47,7 +47,7 @@ from telemanip.teleop import (
 from telemanip_app.anatomy_view import AnatomyView
 from telemanip_app.console_panel import ConsolePanel
 from telemanip_app.control_lock import ControlLock
-from telemanip_app.event_log import coalesce
+from telemanip_app.event_log import EVENT_BOX_LINES, coalesce
 from telemanip_app.fixed_box import fixed_box
 from telemanip_app.follow_measures import FollowMeasures
 from telemanip_app.handle_arrows import HandleArrows
@@ -920,7 +920,7 @@ class TelemanipApp:
             self.events_html.content = fixed_box(
                 "<b>Events</b> (newest first)<br>"
                 + ("<br>".join(html.escape(line) for line in lines) if lines else "none"),
-                lines=6,
+                lines=EVENT_BOX_LINES,
                 monospace=True,
                 wrap=True,
                 scroll=True,

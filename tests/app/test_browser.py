@@ -252,7 +252,10 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
     # the page's own font had loaded
     page.wait_for_function("document.fonts.status === 'loaded'")
     # and laid out: two measures 0.5 s apart agree (seen twice more on 2026-12-21, 2 of 4 fast first
-    # loads: a first measure 30 px low; the page's settled layout is what a person reads)
+    # loads: a first measure 30 px low; the page's settled layout is what a person reads). The cause, found
+    # on 2026-12-21: a first load whose panel once overflowed kept its scrollbar, which narrowed the text so
+    # that it wrapped a line more and kept overflowing (807 px, stable); the events box is a line shorter now,
+    # so the panel fits with the scrollbar too (12 of 12 first loads at 762 px)
     first = _settled(page)
     assert first["events_bottom"] <= 800, first  # the whole events box, on the first load, hint and all
     _take(page, app)
