@@ -173,6 +173,13 @@ class ApiServer:
             self._zenoh = None
 
     @property
+    def all_streams_listened(self) -> bool:
+        """Every stream the engine offers, the scope's and the instruments', has a subscriber (as of the
+        last housekeeping, 50 times a second of control steps)."""
+        scope = self._listened == frozenset(keys.STREAMS)
+        return scope and (self._instruments is None or self._instruments.all_listened)
+
+    @property
     def note(self) -> str:
         """One line for the terminal: where the API listens."""
         return f"API (Zenoh, CRTK keys {keys.ROOT}/{keys.ECM}/...) on {self.endpoint}"

@@ -97,6 +97,11 @@ class InstrumentApi:
                 }
             publisher.put(encode(message))
 
+    @property
+    def all_listened(self) -> bool:
+        """Every instrument stream has a subscriber (as of the last housekeeping)."""
+        return self._listened == frozenset(self._publishers)
+
     def update_listened(self) -> None:
         """Which streams have a subscriber (checked at the housekeeping rate)."""
         publishers = self._publishers.items()

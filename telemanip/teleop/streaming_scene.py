@@ -14,20 +14,12 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from telemanip.crtk import keys
 from telemanip.crtk.zenoh_config import free_endpoint
 from telemanip.errors import TelemanipError
 from telemanip.teleop.api_server import ApiServer
 
 #: How long the listener may take to be heard on every stream [s] (a Zenoh subscription takes ms).
 LISTENER_TIMEOUT_S = 20.0
-
-
-def _all_listened(server: ApiServer) -> bool:
-    instruments = server._instruments
-    return server._listened == frozenset(keys.STREAMS) and (
-        instruments is None or instruments._listened == frozenset(instruments._publishers)
-    )
 
 
 @contextmanager
@@ -57,7 +49,7 @@ def api_streaming(session, seconds: float, step_while_waiting: bool = True) -> I
         if listener.stdout.readline().strip() != "ready":
             raise TelemanipError(f"the bench's API listener did not start ({' '.join(command)})")
         began = time.perf_counter()
-        while not _all_listened(server):
+        while not server.all_streams_listened:
             if time.perf_counter() - began > LISTENER_TIMEOUT_S:
                 raise TelemanipError(f"the bench's API listener was not heard on each stream in {LISTENER_TIMEOUT_S} s")
             if step_while_waiting:
