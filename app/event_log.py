@@ -10,7 +10,7 @@ EVENT_LINES = 6
 
 #: Lines the events box is tall (it scrolls to the rest). Five, not six: with six, a first load could settle
 #: 7 px past a 1280 x 800 window, its panel's scrollbar narrowing the text so that it wrapped to keep
-#: itself (seen in 3 of 12 first loads); with five the panel fits with the scrollbar too, so it goes.
+#: itself (seen in 3 of 18 first loads); with five the panel fits with the scrollbar too, so it goes.
 EVENT_BOX_LINES = 5
 
 
