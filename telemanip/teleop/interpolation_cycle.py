@@ -101,11 +101,6 @@ class QuinticJointInterpolation:
         # a cycle may be shorter than ``steps`` (the first after a restart, to land on the schedule)
         self._weights = {m: hermite_weights(m, dt) for m in range(2, self.steps + 1)}
 
-    @property
-    def period(self) -> float:
-        """The cycle's period [s]."""
-        return self.steps * self.dt
-
     def between(self, start: Knot, end: Knot, steps: int) -> np.ndarray:
         """The ``steps - 1`` samples strictly between ``start`` and ``end``, ``steps`` control steps apart.
 

@@ -30,6 +30,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -243,25 +244,27 @@ def configuration(session: TeleopSession, api: bool) -> dict:
     }
 
 
+def _streaming(session: TeleopSession, on: bool, seconds: float):
+    """The API streaming to a listener for the block (``on``), or nothing; yields the figures' dict."""
+    # the listener outlives the measurement: the timed steps take seconds, the loop ``seconds``
+    return api_streaming(session, 120.0 + 2.0 * seconds) if on else nullcontext({})
+
+
 def _one_law(law: str, patient: Patient, steps: int, seconds: float, say: Callable, everything: bool) -> dict:
     name = f"{law}{' everything on' if everything else ''}"
     session = make_session(law, patient, everything)
-    if everything:
-        with api_streaming(session, 120.0 + 2.0 * seconds, step_while_waiting=True) as streamed:
-            step_us = time_steps(session, steps)
-        step_us["publications"] = streamed.get("published")
-    else:
+    with _streaming(session, everything, seconds) as streamed:
         step_us = time_steps(session, steps)
+    if everything:
+        step_us["publications"] = streamed.get("published")
     say(f"{name:24} step {step_us['median']:6.1f} us median, p99 {step_us['p99']:6.1f}, max {step_us['max']:7.1f}")
     realtime = None
     if seconds > 0:
         looped = make_session(law, patient, everything)
-        if everything:
-            with api_streaming(looped, 120.0 + 2.0 * seconds, step_while_waiting=True) as streamed:
-                realtime = run_realtime(looped, seconds)
-            realtime["received_by_listener"] = sum(streamed.get("received", {}).values())
-        else:
+        with _streaming(looped, everything, seconds) as streamed:
             realtime = run_realtime(looped, seconds)
+        if everything:
+            realtime["received_by_listener"] = sum(streamed.get("received", {}).values())
         say(f"{name:24} real time {100 * realtime['late_fraction']:.2f} % late over {realtime['seconds']:.1f} s")
     return {"step_us": step_us, "realtime": realtime, "configuration": configuration(session, everything)}
 

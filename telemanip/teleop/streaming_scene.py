@@ -23,15 +23,13 @@ LISTENER_TIMEOUT_S = 20.0
 
 
 @contextmanager
-def api_streaming(session, seconds: float, step_while_waiting: bool = True) -> Iterator[dict]:
+def api_streaming(session, seconds: float) -> Iterator[dict]:
     """The API serving ``session`` with a listener on every stream, for ``seconds`` [s] at most.
 
     Args:
-        session: the :class:`~telemanip.teleop.session.TeleopSession`.
+        session: the :class:`~telemanip.teleop.session.TeleopSession`, not running yet: it is stepped
+            headless until the listener is heard on every stream.
         seconds: how long the listener stays subscribed [s] (longer than the measurement).
-        step_while_waiting: step the session headless while waiting to be heard (the API notices its
-            subscribers in the loop's housekeeping, 50 times a second of control steps); False when the
-            session runs on its real-time loop.
 
     Yields:
         A dict that holds, after the block, the listener's samples by key (``"received"``) and the
@@ -52,10 +50,7 @@ def api_streaming(session, seconds: float, step_while_waiting: bool = True) -> I
         while not server.all_streams_listened:
             if time.perf_counter() - began > LISTENER_TIMEOUT_S:
                 raise TelemanipError(f"the bench's API listener was not heard on each stream in {LISTENER_TIMEOUT_S} s")
-            if step_while_waiting:
-                session.step()
-            else:
-                time.sleep(0.01)
+            session.step()  # headless: the API notices its subscribers in the loop's housekeeping (50 Hz of steps)
         published = server.published
         yield figures
         figures["published"] = server.published - published
