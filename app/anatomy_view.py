@@ -26,8 +26,8 @@ import threading
 import numpy as np
 import viser
 
+from telemanip.engine import Patient
 from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
-from telemanip.teleop import Patient
 from telemanip_app.target_labels import TargetLabels
 
 #: Target sphere colours: pending, current, done (RGB 0-255).

@@ -1,6 +1,6 @@
 """One surgeon at a time: which page may move the arm, as the engine decides.
 
-The engine is the one authority on control (``telemanip.teleop.control_authority``): a page's
+The engine is the one authority on control (``telemanip.engine.control_authority``): a page's
 *Take control* asks it on the page's behalf (``page client 3``), and a program may hold control
 over the API instead (``API client ...``), when no page can take it. This lock keeps which of
 this viewer's pages holds control and the lease the engine gave it.

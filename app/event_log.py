@@ -1,9 +1,11 @@
 """The event log as the page shows it: newest first, repeats coalesced, a fixed number of lines."""
 
+import html
 import re
 from collections.abc import Sequence
 
-from telemanip.teleop import SafetyEvent
+from telemanip.engine import SafetyEvent
+from telemanip_app.fixed_box import fixed_box
 
 #: Entries the page keeps.
 EVENT_LINES = 6
@@ -30,6 +32,18 @@ def coalesce(events: Sequence[SafetyEvent], lines: int = EVENT_LINES) -> list[st
             break
         runs.append((event, 1))
     return [event.format() + (f"  (x{count})" if count > 1 else "") for event, count in runs]
+
+
+def events_box(events: Sequence[SafetyEvent]) -> str:
+    """The events box: each event whole (a refusal's reason must be readable), long ones wrapped, old ones scrolled."""
+    lines = coalesce(events)
+    return fixed_box(
+        "<b>Events</b> (newest first)<br>" + ("<br>".join(html.escape(line) for line in lines) if lines else "none"),
+        lines=EVENT_BOX_LINES,
+        monospace=True,
+        wrap=True,
+        scroll=True,
+    )
 
 
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")

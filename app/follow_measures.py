@@ -9,7 +9,7 @@ the camera's mode changes, so a stretch on *manual* and one on *auto* can be com
 import numpy as np
 
 from telemanip.model import EndoscopeCamera, Robot, Trocar
-from telemanip.teleop import CameraFollowMetrics
+from telemanip.tasks import CameraFollowMetrics
 
 #: How long a stretch must run before its figures are shown [s].
 SHOW_AFTER_S = 1.0

@@ -25,14 +25,14 @@ class InstrumentDrags:
 
     def on_drag(self, name: str, event: viser.TransformControlsEvent) -> None:
         """A drag of instrument ``name``'s handle (never raises into viser)."""
-        self.app._safely("move an instrument", lambda event: self._move(name, event))(event)
+        self.app.safely("move an instrument", lambda event: self._move(name, event))(event)
 
     def _move(self, name: str, event: viser.TransformControlsEvent) -> None:
         app = self.app
         view = app.instruments
-        if not app.lock.is_holder(event.client_id) or app._restarting:
+        if not app.lock.is_holder(event.client_id) or app.restarting:
             if event.phase in ("start", "end"):
-                app._allowed(event.client_id, "move an instrument")
+                app.allowed(event.client_id, "move an instrument")
             view.dragging.discard(name)
             view.snap_back(name)
             return

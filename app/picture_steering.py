@@ -4,8 +4,8 @@ Every gesture goes to the engine as the master handle's would, so the master-to-
 the clutch, the virtual fixture, the tremor filter and speed limit, the trocar solve and the
 limits all act on it, and the orange ball in the room moves with it:
 
-* **click**: the ray under the pointer meets tissue (:func:`telemanip.teleop.scope_aim.pick_tissue`);
-  :func:`~telemanip.teleop.scope_aim.aim_at` gives the tip position that centres that point at
+* **click**: the ray under the pointer meets tissue (:func:`telemanip.engine.scope_aim.pick_tissue`);
+  :func:`~telemanip.engine.scope_aim.aim_at` gives the tip position that centres that point at
   40-60 mm where the limits and the fixture allow. The handle is moved by exactly the
   displacement that brings the master's target there (the world-frame mapping, re-anchored
   first), and the filter's 50 mm/s carries the tip over: nothing jumps. A point the scope
@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from telemanip.engine import MasterLimits, aim_at, pick_tissue
 from telemanip.model import EndoscopeCamera
-from telemanip.teleop import MasterLimits, aim_at, pick_tissue
 from telemanip_app.trainer_mode import click_refusal
 
 #: The viewing distance a drag's pointer travel is measured at [m] (the middle of the task's range).
@@ -95,7 +95,7 @@ class PictureSteering:
 
     # --- shared helpers -------------------------------------------------------------------
     def _optics(self, client_id: int) -> float:
-        return self.app._endoscope_view.get(client_id) or 0.0
+        return self.app.scope_views.optics.get(client_id) or 0.0
 
     def _aspect(self, client) -> float:
         aspect = getattr(client.camera, "aspect", None)  # the page's canvas; known once it reported its camera
@@ -104,13 +104,13 @@ class PictureSteering:
     def _steerable(self, client_id: int, what: str) -> bool:
         """Holder, teleoperation, no clutch: else the page is told why and nothing moves."""
         app = self.app
-        if not app._allowed(client_id, what):
+        if not app.allowed(client_id, what):
             return False
         if app.values["clutch"]:
-            app._tell(client_id, "Clutch on", "the tip holds while the clutch is on: release it to steer")
+            app.tell(client_id, "Clutch on", "the tip holds while the clutch is on: release it to steer")
             return False
         if app.values["scenario"] != "teleoperation":
-            app._tell(client_id, "Not in teleoperation", "a scenario drives the arm: choose teleoperation (Run tab)")
+            app.tell(client_id, "Not in teleoperation", "a scenario drives the arm: choose teleoperation (Run tab)")
             return False
         return True
 
@@ -128,7 +128,7 @@ class PictureSteering:
             return
         refusal = click_refusal(app.values)
         if refusal is not None:
-            app._tell(event.client_id, "Trainer mode", refusal)
+            app.tell(event.client_id, "Trainer mode", refusal)
             return
         session = app.session
         trocar = session.trocar
@@ -138,7 +138,7 @@ class PictureSteering:
         patient = app.anatomy.patient
         point = pick_tissue(patient.grid, origin, direction, patient.anatomy)
         if point is None:
-            app._tell(event.client_id, "Nothing to centre", "no tissue under the pointer within 250 mm")
+            app.tell(event.client_id, "Nothing to centre", "no tissue under the pointer within 250 mm")
             return
         state = session.latest
         tip_pose = np.linalg.inv(trocar.pose) @ session.nominal.frame_pose(state.snapshot.q, "tip")
@@ -154,8 +154,8 @@ class PictureSteering:
             float(app.values["margin"]) / 1e3,
         )
         if aim.tip is None:
-            app._log("info", "refused", f"client {event.client_id} asked for a point out of reach: {aim.refusal}")
-            app._tell(event.client_id, "Cannot centre that point", aim.refusal)
+            app.log("info", "refused", f"client {event.client_id} asked for a point out of reach: {aim.refusal}")
+            app.tell(event.client_id, "Cannot centre that point", aim.refusal)
             return
         # the handle moves by what brings the master's target to the aim, in the world-frame
         # mapping (re-anchored here, so the displacement is exact); then the picture's frame again
@@ -167,7 +167,7 @@ class PictureSteering:
         if camera_frame:
             session.set_camera_frame(self._optics(event.client_id))
         app.task.note_assisted_move()  # the task's score says a click did this
-        app._log(
+        app.log(
             "info",
             "aim",
             f"client {event.client_id} centred a point of the {_tissue_at(patient, point, direction)} at "
@@ -193,8 +193,8 @@ class PictureSteering:
                 self._start_instrument_drag(event, aspect)
                 return
             if app.values["camera_frame"] is False and mode != "roll":
-                app._apply("camera_frame", True)  # a drag in the picture is in the picture's axes
-                app._show_everywhere("camera_frame", True)
+                app.apply("camera_frame", True)  # a drag in the picture is in the picture's axes
+                app.show_everywhere("camera_frame", True)
             app.session.set_camera_frame(self._optics(client_id))  # the picture's axes now, frozen
             panel = app.panels.get(client_id)
             if panel is not None:
@@ -208,7 +208,7 @@ class PictureSteering:
                     "aspect": aspect,
                     "height": picture_height(app.session.nominal.tool.field_of_view_deg),
                 }
-            app._probe_armed = True
+            app.drag_latency.armed = True
             return
         with self._lock:
             drag = self._drags.get(client_id)
@@ -229,7 +229,7 @@ class PictureSteering:
             # in the picture's frame the handle's own axes are the world's: its numbers are the picture's
             handle = drag["handle"] + moved
             self.app.scene.handle.position = handle
-            self.app._arm_probe()
+            self.app.drag_latency.moved()
             session.move_handle(handle, dragging=event.phase != "end")
         if event.phase == "end":
             if drag["mode"] != "instrument":
@@ -257,7 +257,7 @@ class PictureSteering:
             if distance <= INSTRUMENT_REACH and (best is None or distance < best[0]):
                 best = (distance, name, pose[:3, 3].copy(), local[2])
         if best is None:
-            app._tell(event.client_id, "No instrument there", "alt-drag starts on an instrument's tip in the picture")
+            app.tell(event.client_id, "No instrument there", "alt-drag starts on an instrument's tip in the picture")
             return
         _, name, start, depth = best
         with self._lock:

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from telemanip.engine import Patient
 from telemanip.model import EndoscopeCamera, Robot, Trocar
-from telemanip.teleop import CameraNavigationTask, Patient
+from telemanip.tasks import CameraNavigationTask
 from telemanip_app.anatomy_view import AnatomyView
 
 #: Published states between two computations of the jerk while the task runs (about 2 a second).

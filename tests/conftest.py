@@ -25,7 +25,8 @@ def robot():
 
 @pytest.fixture(scope="session")
 def kinematics(robot):
-    from telemanip.model.trocar import TrocarKinematics, default_trocar
+    from telemanip.model.trocar import default_trocar
+    from telemanip.model.trocar_kinematics import TrocarKinematics
 
     return TrocarKinematics(robot, default_trocar())
 

@@ -187,7 +187,7 @@ def test_compare_prints_both_profiles_and_writes_json_csv_and_figures(tmp_path, 
 def test_a_divergence_is_one_line_with_plain_numbers_and_no_file(tmp_path, capsys, monkeypatch):
     import numpy as np
 
-    import telemanip.cli as cli
+    import telemanip.cli.run as cli
 
     real_build = cli.build_simulation
 

@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 
 import telemanip.cli as cli
+import telemanip.cli.run as run_cli
+import telemanip.cli.task as task_cli
 from telemanip.cli import main
 from telemanip.controllers import CONTROLLERS
 from telemanip.sim.latency import LinkSettings
@@ -27,13 +29,13 @@ from telemanip.sim.trajectory import CircleTrajectory
 def _capture_simulation(monkeypatch) -> list:
     """Make ``telemanip run`` hand back the simulation it builds (in the returned list)."""
     built = []
-    real = cli.build_simulation
+    real = run_cli.build_simulation
 
     def build(config):
         built.append(real(config))
         return built[-1]
 
-    monkeypatch.setattr(cli, "build_simulation", build)
+    monkeypatch.setattr(run_cli, "build_simulation", build)
     return built
 
 
@@ -69,7 +71,7 @@ def test_ctrl_c_during_a_run_exits_130_in_one_line_and_writes_nothing(monkeypatc
     def interrupted(config):
         raise KeyboardInterrupt  # what Ctrl-C raises in the main thread, here while building
 
-    monkeypatch.setattr(cli, "build_simulation", interrupted)
+    monkeypatch.setattr(run_cli, "build_simulation", interrupted)
     out = tmp_path / "run.json"
     assert main(["run", "--duration", "0.1", "--json", str(out)]) == 130
     assert capsys.readouterr().err == "telemanip: interrupted\n"
@@ -82,7 +84,7 @@ class _FakeApp:
     instances: list["_FakeApp"] = []
 
     def __init__(self, host: str, port: int, api_endpoint: str | None = None, controller: str = "") -> None:
-        from telemanip.teleop import AccessToken
+        from telemanip.server.access import AccessToken
 
         self.host, self.port, self.api_endpoint, self.controller = host, port, api_endpoint, controller
         self.access = AccessToken(host)
@@ -214,7 +216,7 @@ def test_compare_frontier_no_figures_writes_the_frontier_and_the_targets_block(m
 
 
 def test_task_flags_reach_the_scoring_and_the_json(monkeypatch, tmp_path, capsys):
-    import telemanip.teleop.patient as patient
+    import telemanip.tasks.path_score as patient
 
     calls = []
     real = patient.score_path
@@ -286,10 +288,11 @@ def test_one_default_law_for_every_command_the_app_and_the_library(capsys):
     import inspect
 
     from telemanip.controllers import DEFAULT_CONTROLLER
+    from telemanip.engine.session import TeleopSession
+    from telemanip.server.engine_process import EngineSettings
+    from telemanip.server.remote_session import RemoteSession
     from telemanip.studies.experiment import ExperimentConfig
-    from telemanip.teleop.engine_process import EngineSettings, RemoteSession
-    from telemanip.teleop.patient import score_path
-    from telemanip.teleop.session import TeleopSession
+    from telemanip.tasks.path_score import score_path
 
     assert DEFAULT_CONTROLLER == "afsmc_ctc"  # the paper's adaptive fuzzy sliding law, the app's
     parser = cli.build_parser()
@@ -342,12 +345,13 @@ def test_task_without_a_path_runs_the_shipped_camera_task_and_completes_it(tmp_p
     out = tmp_path / "score.json"
     assert main(["task", "--json", str(out), "--quiet"]) == 0
     score = json.loads(out.read_text())
-    assert score["configuration"]["path"] == cli.DEFAULT_TASK_PATH
+    assert score["configuration"]["path"] == task_cli.DEFAULT_TASK_PATH
     # each target centred 50 mm away and held 1.5 s, longer than the task's 1 s hold (task_path.py)
     assert score["finished"] and score["completed"] == score["targets"] == 5
     # aimed inside the master's limits and clear of the fixture's margin, at a speed under the limit
     assert score["fixture_hits"] == 0 and score["limit_hits"] == 0
-    assert main(["task", "--path", f"{cli.DEFAULT_TASK_PATH}.csv", "--controller", "nope"]) == 2  # named either way
+    named = f"{task_cli.DEFAULT_TASK_PATH}.csv"
+    assert main(["task", "--path", named, "--controller", "nope"]) == 2  # named either way
     assert "'nope'" in capsys.readouterr().err
 
 
@@ -383,7 +387,7 @@ def test_long_commands_say_the_share_done_and_the_simulated_time_on_stderr_unles
 def test_replay_of_an_app_sessions_log_says_what_it_replayed_against_which_tolerance(monkeypatch, tmp_path, capsys):
     """The app's Download session log: replayed from its joint reference, the tolerance stated, progress shown."""
     import telemanip.loop.progress as progress
-    from telemanip.teleop.patient_session import PatientSession
+    from telemanip.engine.patient_session import PatientSession
 
     session = PatientSession()
     handle = session.handle_position.copy()
@@ -438,7 +442,7 @@ def test_headless_serve_says_when_its_endpoint_is_taken(capsys):
 
 
 def test_task_with_instruments_reaches_the_scoring_and_writes_every_measure(monkeypatch, tmp_path, capsys):
-    import telemanip.teleop.instrument_task as instrument_task
+    import telemanip.tasks.instrument_task as instrument_task
 
     calls = []
     real = instrument_task.score_instruments

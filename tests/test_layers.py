@@ -1,10 +1,12 @@
 """The package's layers: no module imports a layer above its own, and there are no import cycles.
 
-Layers, lowest first: (errors | crtk) < autocamera < model < sim < controllers < loop < (teleop | studies)
-< cli < app. teleop and studies share a rank and must not import each other; crtk (the API's protocol
-and client), the autocamera and the masters import nothing of the engine (the autocamera's rule sits
-low so that the engine can run it in its own loop too). The viser app imports only
-names a subpackage exports in its ``__all__``.
+Layers, lowest first: (errors | crtk) < autocamera < model < sim < controllers < loop < engine
+< (server | tasks) < studies < cli < app (docs/architecture.md draws them). server and tasks share a
+rank and must not import each other: the API's server and the tasks both use the engine, neither the
+other. crtk (the API's protocol and client), the autocamera and the masters import nothing of the
+engine (the autocamera's rule sits low so that the engine can run it in its own loop too; the
+masters rank with the engine, and import only crtk). The viser app imports only names a subpackage
+exports in its ``__all__``.
 """
 
 import ast
@@ -25,11 +27,13 @@ RANKS = {
     "sim": 3,
     "controllers": 4,
     "loop": 5,
-    "teleop": 6,
-    "studies": 6,
+    "engine": 6,  # the live session and its pipeline, the patient, the session log
     "masters": 6,  # programs on the API (the rule below: they import only telemanip.crtk)
-    "cli": 7,
-    "app": 8,
+    "server": 7,  # the engine served: the API's server, the engine's process, headless
+    "tasks": 7,  # the tasks and their scores, run on the engine
+    "studies": 8,  # comparisons, sweeps, benchmarks: over everything below
+    "cli": 9,
+    "app": 10,
 }
 
 
@@ -87,7 +91,7 @@ def imports_of(path: Path) -> list[tuple[str, list[str], int, bool]]:
 
 
 def upward_imports(module: str, imports: list[tuple[str, list[str], int, bool]]) -> list[str]:
-    """Every import of a module that runs up a layer or across teleop/studies, as 'line importer -> imported'."""
+    """Every import of a module that runs up a layer or across one rank, as 'line importer -> imported'."""
     importer = group_of(module)
     if importer is None:
         return []
@@ -130,7 +134,11 @@ def test_no_import_runs_up_a_layer():
     [
         ("telemanip.model.fake", "from telemanip.loop import Simulation", ["model -> loop"]),
         ("telemanip.sim.fake", "from telemanip.controllers import base", ["sim -> controllers"]),
-        ("telemanip.teleop.fake", "def f():\n    from telemanip.studies import compare", ["teleop -> studies"]),
+        ("telemanip.engine.fake", "def f():\n    from telemanip.studies import compare", ["engine -> studies"]),
+        ("telemanip.engine.fake", "from telemanip.server.api_server import ApiServer", ["engine -> server"]),
+        ("telemanip.server.fake", "from telemanip.tasks import score_path", ["server -> tasks"]),
+        ("telemanip.tasks.fake", "from telemanip.server import RemoteSession", ["tasks -> server"]),
+        ("telemanip.studies.fake", "from telemanip.tasks import score_path\nfrom ..server import ApiServer", []),
         ("telemanip.cli", "import telemanip_app.main", ["cli -> app"]),
         ("telemanip.sim.fake", "from ..model import robot\nfrom . import plant", []),
         ("telemanip.model.fake", "from ..sim import plant", ["model -> sim"]),
@@ -181,7 +189,7 @@ def test_no_import_cycles():
 def test_app_imports_only_public_names(path):
     private = []
     for target, names, line, _ in imports_of(path):
-        if not target.startswith("telemanip"):
+        if not target.startswith("telemanip."):  # the library's subpackages; the app's own modules are its own
             continue
         if target.count(".") != 1:
             private.append(f"line {line}: {target} is a module inside a subpackage")
@@ -244,7 +252,7 @@ def test_api_clients_import_nothing_of_the_engine():
 @pytest.mark.parametrize(
     ("module", "source", "caught"),
     [
-        ("telemanip.crtk.fake", "from telemanip.teleop import session", True),
+        ("telemanip.crtk.fake", "from telemanip.engine import session", True),
         ("telemanip.masters.fake", "import telemanip.model.robot", True),
         ("telemanip.masters.fake", "from telemanip.crtk import Arm", False),
         ("telemanip.crtk.fake", "from telemanip.crtk.keys import ECM", False),

@@ -33,7 +33,10 @@ def listed_packages() -> set[str]:
 
 def test_every_package_folder_is_in_the_distribution():
     folders = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "telemanip").rglob("__init__.py")}
-    folders |= {"telemanip_app"}
+    folders |= {
+        ".".join(("telemanip_app", *p.parent.relative_to(ROOT / "app").parts))
+        for p in (ROOT / "app").rglob("__init__.py")
+    }
     folders |= {
         ".".join(("telemanip", "assets", *p.relative_to(ROOT / "assets").parts))
         for p in [ROOT / "assets", *(ROOT / "assets").rglob("*")]

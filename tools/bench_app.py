@@ -103,7 +103,7 @@ def main() -> None:
     steps = last.steps - first.steps
     late = last.late_steps - first.late_steps
     histogram = np.array(last.lag_histogram) - np.array(first.lag_histogram)
-    latencies = 1e3 * np.array(app.drag_latencies)
+    latencies = 1e3 * np.array(app.drag_latency.latencies)
     frame_ms = np.diff(renders)
     view = f"the endoscope view at {scale:.2f} of its pixels" if args.scope else "the room view"
     print(f"benchmark: {elapsed:.0f} s of random drags, {strokes} strokes, one chromium page 1280 x 800, {view}")

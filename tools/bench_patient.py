@@ -5,7 +5,7 @@
 * fixture cost per query: a target in the free space, and one the fixture moves;
 * the 1 kHz teleoperation step (afsmc_ctc, live reference, master strokes) without and with
   the fixture, the master link (150 ms, 20 ms jitter, 1 % loss) and a scope roll
-  (:mod:`telemanip.teleop.step_bench`, as ``telemanip bench --teleop``);
+  (:mod:`telemanip.studies.step_bench`, as ``telemanip bench --teleop``);
 * MCAP session log size per minute of simulated time at the default 100 Hz;
 * the real-time 1 kHz loop (the engine's situation, no viewer) for 20 s with the fixture,
   the link and a roll on: late steps.
@@ -20,14 +20,14 @@ import time
 
 import numpy as np
 
+from telemanip.engine.fixture import VirtualFixture
+from telemanip.engine.patient import default_patient
+from telemanip.engine.session import TeleopSession
 from telemanip.loop.session_log import SessionRecorder
 from telemanip.model.anatomy import build_anatomy
 from telemanip.model.distance_grid import DistanceGrid, default_grid
 from telemanip.studies.experiment import ExperimentConfig, build_simulation
-from telemanip.teleop.fixture import VirtualFixture
-from telemanip.teleop.patient import default_patient
-from telemanip.teleop.session import TeleopSession
-from telemanip.teleop.step_bench import make_session, run_realtime, time_steps
+from telemanip.studies.step_bench import make_session, run_realtime, time_steps
 
 
 def median_time(function, repeats: int) -> float:

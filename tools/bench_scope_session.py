@@ -79,7 +79,7 @@ def share(before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
 
 def time_the_download_stages(app) -> dict[str, float]:
     """Wrap the app's session-log call and its send, to time each: returns where the times will be [s, perf_counter]."""
-    import telemanip_app.telemanip_app as app_module
+    import telemanip_app.tabs.run_tab as app_module  # where the Run tab sends the log from
 
     stages: dict[str, float] = {}
     session_log, send = app.session.session_log, app_module.send_session_log
@@ -215,7 +215,7 @@ def main() -> None:
                     label = "Picture resolution"
                     page.get_by_role("textbox", name=label).or_(page.get_by_label(label)).first.click(force=True)
                     page.get_by_role("option", name=args.resolution, exact=True).click(force=True)
-            while len([v for v in app._endoscope_view.values() if v is not None]) < args.pages:
+            while len([v for v in app.scope_views.optics.values() if v is not None]) < args.pages:
                 time.sleep(0.1)
             time.sleep(5.0)  # the pages settle into the picture
             box = holder.locator("canvas").first.bounding_box()

@@ -52,7 +52,7 @@ def move_master(session, t: float) -> None:
 
 def stepped_session(seconds: float):
     """A :class:`PatientSession` stepped headless for ``seconds`` of session, the master moving."""
-    from telemanip.teleop.patient_session import PatientSession
+    from telemanip.engine.patient_session import PatientSession
 
     session = PatientSession()
     steps = int(round(seconds / session.dt))
@@ -74,10 +74,10 @@ def fill_rows(sample: np.ndarray, rows: int, seed: int = 0) -> np.ndarray:
 
 def _prefilled_engine(connection, settings) -> None:
     """The engine process, its recorder holding the rows of :data:`ROWS_VARIABLE`'s file before the loop starts."""
-    from telemanip.teleop import engine_process
+    from telemanip.server import engine_process
 
     rows = np.load(os.environ[ROWS_VARIABLE])
-    build = engine_process._build_session
+    build = engine_process.build_session
 
     def build_prefilled(engine_settings):
         session = build(engine_settings)
@@ -85,8 +85,8 @@ def _prefilled_engine(connection, settings) -> None:
             session.recorder.spool.append(row)
         return session
 
-    engine_process._build_session = build_prefilled
-    engine_process._engine_main(connection, settings)
+    engine_process.build_session = build_prefilled  # what start_engine calls
+    engine_process.engine_main(connection, settings)
 
 
 def median_text(values: list[float], digits: int = 2) -> str:
@@ -98,8 +98,8 @@ def median_text(values: list[float], digits: int = 2) -> str:
 
 def time_in_process(session, runs: int) -> dict[str, list[float]]:
     """The stages of a download on ``session``'s recorder, in this process, ``runs`` times each [s]."""
+    from telemanip.engine import session_logging
     from telemanip.loop.session_log import session_mcap_bytes
-    from telemanip.teleop import session_logging
 
     stages: dict[str, list[float]] = {}
     recorder, kinematics = session.recorder, session.kinematics
@@ -224,7 +224,7 @@ def time_send(data: bytes, timeout: float = 120.0) -> float:
 
 def loop_window(session, seconds: float | None, action=None) -> dict[str, float]:
     """The loop's late steps over a window: ``seconds`` of waiting, or as long as ``action`` runs."""
-    from telemanip.teleop.realtime import LAG_BINS_MS
+    from telemanip.engine.realtime import LAG_BINS_MS
 
     before = session.latest.stats
     start = time.perf_counter()
@@ -263,20 +263,20 @@ def print_window(label: str, window: dict[str, float]) -> None:
 
 def time_loop(rows: np.ndarray, downloads: int) -> list[tuple[dict, dict, dict]]:
     """(quiet window, download window, download stages) of ``downloads`` downloads from a real-time engine."""
-    from telemanip.teleop import engine_process
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server import remote_session
+    from telemanip.server.remote_session import RemoteSession
 
     results = []
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "rows.npy"
         np.save(path, rows)
         os.environ[ROWS_VARIABLE] = str(path)
-        engine_main, engine_process._engine_main = engine_process._engine_main, _prefilled_engine
+        engine_main, remote_session.engine_main = remote_session.engine_main, _prefilled_engine
         session = RemoteSession()
         try:
             session.start(timeout=120.0)
         finally:
-            engine_process._engine_main = engine_main
+            remote_session.engine_main = engine_main
         stop = threading.Event()
 
         def drag() -> None:
@@ -321,7 +321,7 @@ def main() -> None:
     import telemanip
 
     print(f"code: {Path(telemanip.__file__).parent}; load average {os.getloadavg()[0]:.1f} at the start")
-    from telemanip.teleop.patient_session import PatientSession
+    from telemanip.engine.patient_session import PatientSession
 
     start = time.perf_counter()
     if args.real:

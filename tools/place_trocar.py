@@ -12,7 +12,8 @@ import itertools
 import numpy as np
 
 from telemanip.model.robot import puma560
-from telemanip.model.trocar import Trocar, TrocarKinematics, TrocarLimits
+from telemanip.model.trocar import Trocar, TrocarLimits
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 
 def kinematics_at(robot, position: np.ndarray, tilt: float) -> TrocarKinematics:

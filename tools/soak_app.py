@@ -45,7 +45,7 @@ def rss_mib(pid: int) -> float:
 
 def p99_lag_ms(histogram: np.ndarray) -> str:
     """The upper edge of the start-lag bin that holds the 99th percentile."""
-    from telemanip.teleop.realtime import LAG_BINS_MS
+    from telemanip.engine.realtime import LAG_BINS_MS
 
     total = histogram.sum()
     if total == 0:
@@ -193,8 +193,8 @@ def main() -> None:
                     # as a page's law switch runs (the app's callbacks catch what it raises): a failure
                     # is counted and printed at the end, not the end of the soak
                     try:
-                        app._apply("law", LAWS[law])
-                        app._show_everywhere("law", LAWS[law])
+                        app.apply("law", LAWS[law])
+                        app.show_everywhere("law", LAWS[law])
                     except Exception as error:  # noqa: BLE001
                         failed_switches.append(f"{elapsed / 60:.1f} min: {type(error).__name__}: {error}")
                 next_law += 20.0

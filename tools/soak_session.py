@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from telemanip.teleop.session import TeleopSession
+from telemanip.engine.session import TeleopSession
 
 
 def resident_bytes() -> int:

@@ -28,7 +28,7 @@ from telemanip.loop.session_messages import (
     row_messages,
 )
 from telemanip.loop.session_record import SessionRecord
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 
 class GrowingSessionLog:

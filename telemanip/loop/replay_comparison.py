@@ -2,7 +2,7 @@
 
 Both replays use it: a headless run's (:mod:`telemanip.studies.replay`), which is deterministic
 and so must equal its log to the last bit, and an app session's
-(:mod:`telemanip.teleop.session_replay`), which drives the session's logged joint reference
+(:mod:`telemanip.engine.session_replay`), which drives the session's logged joint reference
 and meets the logged one at every logged instant. Two arms that track one desired tip differ by
 at most the sum of their distances from it; so the app replay's tolerance at each instant is the
 logged plus the replayed tip error there, and its desired tip must equal the logged one.
@@ -15,7 +15,7 @@ import numpy as np
 
 from telemanip.errors import ConfigurationError
 from telemanip.loop.session_log import SessionLog, SessionRecord
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 #: Largest difference between the replayed and the logged desired tip at a logged instant that
 #: still counts as the same reference [mm]: JSON carries a float's 17 digits, so the logged

@@ -36,7 +36,7 @@ from telemanip.loop.row_spool import RowSpool
 from telemanip.loop.session_messages import attachment_records, channels, metadata_records, session_messages
 from telemanip.loop.session_record import SessionRecord, SpooledRecord
 from telemanip.model.signals import JointReference, Measurement
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 __all__ = ["SessionLog", "SessionRecord", "SessionRecorder", "SpooledRecord", "read_session_log", "write_session_mcap"]
 

@@ -32,7 +32,7 @@ from telemanip.loop.mcap_bulk import Messages
 from telemanip.loop.session_poses import quaternions_xyzw, session_poses
 from telemanip.loop.session_record import SessionRecord
 from telemanip.model.rotations import quaternion_xyzw
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 #: Foxglove Log levels by our event severities.
 LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "fault": 4, "error": 4, "fatal": 5}

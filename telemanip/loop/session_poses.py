@@ -4,7 +4,7 @@ A session log turns every logged joint vector into the link transforms of ``/tf`
 and RCM error of ``/tip``. The kinematics is pinocchio's, one joint vector at a time
 (``forwardKinematics`` and the tip frame's placement: the project never writes again what
 pinocchio computes); what numpy does here over every row at once is only the trocar
-geometry that :meth:`~telemanip.model.trocar.TrocarKinematics.tip_and_rcm` does for one pose,
+geometry that :meth:`~telemanip.model.trocar_kinematics.TrocarKinematics.tip_and_rcm` does for one pose,
 and the rotations' quaternions (the standard conversion, checked against pinocchio's
 ``SE3ToXYZQUAT`` in ``tests/loop/test_session_poses.py``).
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 
 def quaternions_xyzw(rotations: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ from telemanip.errors import ConfigurationError, PlantDivergenceError
 from telemanip.loop.progress import SimulatedTimeProgress
 from telemanip.model.dynamics import Dynamics
 from telemanip.model.signals import JointReference, Measurement
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.metrics import MetricsAccumulator, RunMetrics
 from telemanip.sim.plant import Plant
 from telemanip.sim.reference import ReferenceSource, ReferenceTable

@@ -26,14 +26,8 @@ from telemanip.model.instruments import (
 from telemanip.model.robot import ASSET_DIR, URDF_PATH, Payload, Robot, puma560
 from telemanip.model.rotations import quaternion_wxyz, quaternion_xyzw
 from telemanip.model.signals import JointReference, Measurement
-from telemanip.model.trocar import (
-    HOME_SEED,
-    Trocar,
-    TrocarKinematics,
-    TrocarLimits,
-    TrocarSolution,
-    default_trocar,
-)
+from telemanip.model.trocar import Trocar, TrocarLimits, default_trocar
+from telemanip.model.trocar_kinematics import HOME_SEED, TrocarKinematics, TrocarSolution
 from telemanip.model.visual_model import RobotVisuals, VisualPart
 
 __all__ = [
@@ -58,6 +52,8 @@ __all__ = [
     "Measurement",
     "Payload",
     "Robot",
+    "TaskTarget",
+    "place_targets",
     "RobotVisuals",
     "Trocar",
     "TrocarKinematics",

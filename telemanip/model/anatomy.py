@@ -20,7 +20,7 @@ exact in closed form. A bowel loop is a closed tube around a smooth closed centr
 its mesh has no caps to leak through and its inside test is the distance to that line.
 The colours are tissue colours with a seeded mottling per vertex.
 
-These closed surfaces are what the forbidden-region fixture (:mod:`telemanip.teleop.fixture`)
+These closed surfaces are what the forbidden-region fixture (:mod:`telemanip.engine.fixture`)
 keeps the tip away from; :mod:`telemanip.model.distance_grid` turns them into a
 signed-distance grid.
 """

@@ -8,7 +8,7 @@ import numpy as np
 from telemanip.errors import ConfigurationError
 from telemanip.model.signals import JointReference
 from telemanip.model.tip_kinematics import TipKinematics
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 
 
 @dataclass(frozen=True)

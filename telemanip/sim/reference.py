@@ -11,7 +11,7 @@ import numpy as np
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
 from telemanip.model.signals import JointReference
-from telemanip.model.trocar import TrocarKinematics
+from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.trajectory import TipTrajectory
 
 

@@ -10,7 +10,8 @@ from telemanip.controllers.pairing import check_pair
 from telemanip.errors import ConfigurationError
 from telemanip.loop.simulation import Simulation, make_servo
 from telemanip.model.robot import puma560
-from telemanip.model.trocar import TrocarKinematics, default_trocar
+from telemanip.model.trocar import default_trocar
+from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.disturbance import DEFAULT_AMPLITUDE, KINDS, Disturbance, parse_amplitude
 from telemanip.sim.latency import DelayedTrajectory, LinkSettings
 from telemanip.sim.plant import INTEGRATORS, Plant, PlantConfig, SensorModel

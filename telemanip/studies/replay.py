@@ -7,7 +7,7 @@ run is deterministic, so its replay from the configuration or the attachment equ
 last bit; the comparison says whether it does (:mod:`telemanip.loop.replay_comparison`).
 
 An app session's log (*Download session log*, configuration scenario ``teleoperation``) is
-not a headless run: :mod:`telemanip.teleop.session_replay` replays it (``telemanip replay``
+not a headless run: :mod:`telemanip.engine.session_replay` replays it (``telemanip replay``
 picks the right one).
 """
 
@@ -29,7 +29,7 @@ from telemanip.studies.experiment import ExperimentConfig, build_simulation
 #: Name of the attachment that carries the master path of a headless run.
 MASTER_PATH_ATTACHMENT = "master_path.csv"
 
-#: The configuration's scenario in an app session's log (:mod:`telemanip.teleop.session_logging`).
+#: The configuration's scenario in an app session's log (:mod:`telemanip.engine.session_logging`).
 APP_SCENARIO = "teleoperation"
 
 
@@ -85,7 +85,7 @@ def replay_run(
     if log.configuration.get("scenario") == APP_SCENARIO:
         raise ConfigurationError(
             "this is an app session's log (scenario teleoperation): telemanip replay replays it "
-            "(telemanip.teleop.session_replay.replay_session), not a headless run's replay"
+            "(telemanip.engine.session_replay.replay_session), not a headless run's replay"
         )
     if len(log.times("/joint_states")) == 0:
         raise ConfigurationError("the session log has no /joint_states to compare with")

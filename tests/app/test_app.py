@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 import viser
 
+from telemanip.engine.patient_session import PatientSession
+from telemanip.engine.safety import SafetyEvent
 from telemanip.errors import ConfigurationError
-from telemanip.teleop.patient_session import PatientSession
-from telemanip.teleop.safety import SafetyEvent
 from telemanip_app.event_log import coalesce
 from telemanip_app.number_field import format_number, format_values, parse_values
 from telemanip_app.scene import SHAFT_AMBER, SHAFT_GREEN, SHAFT_RED, shaft_color
+from telemanip_app.status_panel import status_html
 from telemanip_app.telemanip_app import TelemanipApp
 
 HOLDER, WATCHER = 11, 22
@@ -307,7 +308,7 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         camera_mode="auto",
     )
     app.values["clutch"] = True
-    inner = re.search(r"'>(.*)</div>$", app._status_html(state)).group(1)
+    inner = re.search(r"'>(.*)</div>$", status_html(state, app.values, None)).group(1)
     lines = [html.unescape(re.sub("<[^>]+>", "", line)) for line in inner.split("<br>")]
     assert len(lines) == 5
     for line in lines:
@@ -468,7 +469,7 @@ def test_endoscope_camera_looks_along_the_shaft(app):
 
 
 def test_beyond_loopback_take_control_needs_the_token(app):
-    from telemanip.teleop.access import AccessToken, is_loopback
+    from telemanip.server.access import AccessToken, is_loopback
 
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.4")
@@ -592,7 +593,7 @@ def click_at(app, client_id, world_point):
     click = SimpleNamespace(
         client=page, client_id=client_id, ray_origin=tuple(camera[:3, 3]), ray_direction=tuple(direction), modifier=None
     )
-    app._safely("steer the scope", app.steering.on_click)(click)
+    app.safely("steer the scope", app.steering.on_click)(click)
 
 
 def target_in_picture(app, target):
@@ -634,7 +635,7 @@ def test_a_click_on_a_point_out_of_reach_is_refused_with_the_limit_and_nothing_m
     # somewhere in the picture's edge shows tissue far enough off the trocar axis that centring it
     # would lean the shaft past the 25 deg limit: find it along the edge (x right, y down, 70 deg x 16:9)
     camera = app.anatomy.camera_pose(session.nominal.frame_pose(session.latest.snapshot.q, "tip"), 0.0)
-    from telemanip.teleop import pick_tissue
+    from telemanip.engine.scope_aim import pick_tissue
 
     origin = session.trocar.to_trocar(camera[:3, 3])
     edge = [(x, y) for x in (-1.2, 1.2) for y in np.linspace(-0.68, 0.68, 9)] + [
@@ -659,7 +660,7 @@ def test_a_click_on_a_point_out_of_reach_is_refused_with_the_limit_and_nothing_m
 
 def drag_picture(app, client_id, points, modifier=None):
     """A drag on the scope picture through screen ``points`` (0-1, x right, y down)."""
-    overlay = app._overlays[client_id][0]
+    overlay = app.scope_views.overlays[client_id][0]
     phases = ["start"] + ["update"] * (len(points) - 2) + ["end"]
     for phase, point in zip(phases, points, strict=True):
         drag_event = SimpleNamespace(
@@ -670,7 +671,7 @@ def drag_picture(app, client_id, points, modifier=None):
             end_screen_pos=point,
             modifier=modifier,
         )
-        app._safely("steer the scope", app.steering.on_drag)(drag_event)
+        app.safely("steer the scope", app.steering.on_drag)(drag_event)
         app.session.advance(10)
 
 

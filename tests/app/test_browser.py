@@ -48,7 +48,7 @@ def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.02):
 
 @pytest.fixture(scope="module")
 def app():
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server.remote_session import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 
     application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
@@ -64,7 +64,7 @@ def fresh_app(app):
     The module's engine is paused meanwhile: two engines take 1.3 of the machine's 2 cores
     (measured), which left the software-rendered page a frame every few seconds.
     """
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server.remote_session import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 
     app.session.pause()
@@ -612,7 +612,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     assert tissue(pixels, True) > 0.5 and tissue(pixels) > 2 * tissue(room), (
         tissue(pixels, True),
         app.values["camera_frame"],
-        app._endoscope_view,
+        app.scope_views.optics,
         [(round(e.sim_time, 2), e.kind, e.message) for e in app.session.events][-12:],
     )
     # the current target is drawn where the scope's camera model projects it: the page's picture is
@@ -733,7 +733,7 @@ def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps
 def api_app(app):
     """An app whose engine serves the API on a free loopback port (the module's engine paused meanwhile)."""
     from telemanip.crtk.zenoh_config import free_endpoint
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server.remote_session import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 
     app.session.pause()

@@ -8,7 +8,7 @@ import pytest
 import viser
 from test_app import HOLDER, WATCHER, connect_pages, drag, fire, take
 
-from telemanip.teleop import PatientSession
+from telemanip.engine.patient_session import PatientSession
 from telemanip_app.telemanip_app import TelemanipApp
 
 

@@ -53,7 +53,7 @@ def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.05):
 
 @pytest.fixture(scope="module")
 def app():
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server.remote_session import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 
     application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served

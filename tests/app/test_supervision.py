@@ -8,7 +8,7 @@ import numpy as np
 from test_app import HOLDER, connect_pages, fire, take, type_and_enter
 from waiting import wait_until
 
-from telemanip.teleop.engine_process import RemoteSession
+from telemanip.server.remote_session import RemoteSession
 from telemanip_app.telemanip_app import TelemanipApp
 
 

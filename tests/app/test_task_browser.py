@@ -53,7 +53,7 @@ def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.05):
 
 @pytest.fixture(scope="module")
 def app():
-    from telemanip.teleop.engine_process import RemoteSession
+    from telemanip.server.remote_session import RemoteSession
     from telemanip_app.telemanip_app import TelemanipApp
 
     application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
@@ -209,7 +209,7 @@ def _scope_view(page, app):
     """Take control, tick Endoscope view, and wait until the page has the scope's overlay."""
     _click(page, "tab", "View")
     _click(page, "checkbox", "Endoscope view")
-    assert wait_until(lambda: app.values["camera_frame"] and app._overlays)
+    assert wait_until(lambda: app.values["camera_frame"] and app.scope_views.overlays)
 
 
 def _camera_pose(app):

@@ -15,7 +15,7 @@ from telemanip.autocamera.rule import (
 )
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.rotations import quaternion_xyzw as pinocchio_quaternion
-from telemanip.teleop.trainer_metrics import horizon_tilt_deg
+from telemanip.tasks.trainer_metrics import horizon_tilt_deg
 
 TIP = np.array([0.0, 0.0, 0.07])
 

@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from telemanip.errors import ConfigurationError, UnreachableTargetError
-from telemanip.model.trocar import Trocar, TrocarKinematics, TrocarLimits, default_trocar
+from telemanip.model.trocar import Trocar, TrocarLimits, default_trocar
+from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.trajectory import CircleTrajectory
 
 
@@ -464,7 +465,8 @@ def test_the_apis_pose_and_twist_of_the_tip_agree_with_the_frame_pose_and_finite
     """tip_pose_xyzquat and tip_frame (the API's streams) against Robot.frame_pose and a central difference."""
     from telemanip.crtk.messages import rotation_of
     from telemanip.model.robot import puma560
-    from telemanip.model.trocar import TrocarKinematics, default_trocar
+    from telemanip.model.trocar import default_trocar
+    from telemanip.model.trocar_kinematics import TrocarKinematics
 
     robot, trocar = puma560(), default_trocar()
     kinematics = TrocarKinematics(robot, trocar)

@@ -3,9 +3,9 @@
 import pytest
 
 from telemanip.cli import main
+from telemanip.engine.patient_session import PatientSession
 from telemanip.errors import ConfigurationError
 from telemanip.studies.replay import replay, replay_run
-from telemanip.teleop.patient_session import PatientSession
 
 
 def test_a_circle_runs_log_replays_exactly_from_its_configuration(tmp_path):

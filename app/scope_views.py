@@ -1,0 +1,141 @@
+"""The pages that look through the endoscope: each one's scope camera, lamp, field stop, steering and inset.
+
+The endoscope view is a page's own (View tab, :mod:`telemanip_app.tabs.view_tab`): a watcher may
+look out of the scope too. Entering it keeps the room camera the page had (given back on leaving),
+puts the page's camera at the scope's tip with its optics, lights the scene with the scope's lamp,
+draws the round field stop and the room's picture-in-picture, and turns the picture into the
+steering surface (:class:`~telemanip_app.picture_steering.PictureSteering`: click to aim, drag to
+pan, zoom and roll). For the control holder the handle follows: camera-frame mapping with the view
+on, the room's axes with it off, and the task is scored with the holder's optics.
+"""
+
+import threading
+from collections.abc import Callable
+
+import numpy as np
+import viser
+
+from telemanip_app.picture_resolution import set_picture_scale
+from telemanip_app.scope_overlay import ScopeOverlay
+from telemanip_app.tabs.view_tab import optics_of
+
+#: What the picture does, said on the page's note line when it starts looking through the scope.
+SCOPE_HINT = (
+    "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
+    "the centre to roll, alt-drag a tool's tip to move it."
+)
+#: The same in trainer mode, where a click does not aim (telemanip_app.trainer_mode).
+SCOPE_HINT_TRAINER = (
+    "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
+    "ctrl-drag around the centre to roll, alt-drag a tool's tip to move it."
+)
+
+
+class ScopeViews:
+    """Which pages look through the scope, with which optics, and what each one's view holds.
+
+    Args:
+        app: the app (its session, scene, anatomy, task, steering, panels and the values in use).
+    """
+
+    def __init__(self, app) -> None:
+        self.app = app
+        #: per page: its optics [deg] while it looks through the scope, None while it looks at the room
+        self.optics: dict[int, float | None] = {}
+        #: per page in the scope view: its lighting, field stop and steering backdrop, and its click callback
+        self.overlays: dict[int, tuple[ScopeOverlay, Callable]] = {}
+        self.lock = threading.Lock()  # a page leaving the scope vs the display loop moving its camera
+
+    def in_scope(self, client_id: int) -> bool:
+        """The page looks through the scope."""
+        return self.optics.get(client_id) is not None
+
+    def on_view(self, panel, event: viser.GuiEvent) -> None:
+        """Endoscope view on/off, its optics or its resolution changed in ``panel``'s page."""
+        app = self.app
+        on = bool(panel.endoscope.value)
+        angle = optics_of(panel)
+        with self.lock:
+            was_on = self.in_scope(panel.client_id)
+            self.optics[panel.client_id] = angle if on else None
+            if on and not was_on:  # keeps the room camera now, before the display loop moves it
+                tip_pose = app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
+                app.anatomy.look_through_scope(panel.client, tip_pose, angle)
+                self._enter(panel.client, tip_pose, angle)
+            if not on and was_on:
+                self._leave(panel.client)
+                app.anatomy.leave_scope(panel.client)
+            if on and was_on:  # the resolution (or the optics) changed
+                set_picture_scale(panel.client, panel.resolution.value)
+        if app.lock.is_holder(panel.client_id) and not app.restarting:
+            if app.task.optics_deg != angle:
+                app.task.set_optics(angle)
+            if on != was_on and on != app.values["camera_frame"]:
+                app.apply("camera_frame", on)
+                app.show_everywhere("camera_frame", on)
+            elif on and app.values["camera_frame"]:
+                app.session.set_camera_frame(angle)  # the optics changed
+
+    def _enter(self, client: viser.ClientHandle, tip_pose: np.ndarray, optics: float) -> None:
+        """The page's scope view: lamp light, field stop, steering backdrop and clicks."""
+        app = self.app
+        overlay = ScopeOverlay(
+            client,
+            app.anatomy.field_of_view_deg,
+            app.safely_async("steer the scope", app.steering.on_drag),
+            app.session.trocar,
+        )
+        overlay.follow(app.anatomy.camera_pose(tip_pose, optics), app.task.progress())
+        overlay.miniature.update(
+            app.link_origins(app.session.latest.snapshot.q),
+            tip_pose[:3, 3],
+            np.array(app.scene.handle.position, float),
+            app.instruments.shafts_world(),
+        )
+        on_click = app.safely("steer the scope", app.steering.on_click)
+        client.scene.on_click()(on_click)
+        self.overlays[client.client_id] = (overlay, on_click)
+        panel = app.panels[client.client_id]
+        set_picture_scale(client, panel.resolution.value)
+        app.arrows.update(client, False)  # the handle's arrows would float inside the picture
+        # in place of the room's hint (the orange ball is not this view's)
+        panel.say(SCOPE_HINT_TRAINER if app.values["trainer"] else SCOPE_HINT)
+
+    def _leave(self, client: viser.ClientHandle) -> None:
+        entry = self.overlays.pop(client.client_id, None)
+        self.app.steering.forget(client.client_id)
+        if entry is not None:
+            overlay, on_click = entry
+            client.scene.remove_click_callback(on_click)
+            overlay.remove()
+            set_picture_scale(client, None)  # the room at the page's own resolution again
+        self.app.arrows.update(client, self.app.may_drag(client.client_id))
+
+    def forget(self, client_id: int) -> None:
+        """A page closed (its client-scoped nodes went with it). Call with :attr:`lock` held."""
+        self.optics.pop(client_id, None)
+        self.overlays.pop(client_id, None)
+
+    def key(self) -> tuple:
+        """What the views' cameras depend on beside the tip: every page's optics."""
+        return tuple(sorted(self.optics.items()))
+
+    def follow(self, tip_pose: np.ndarray, q: np.ndarray, progress) -> None:
+        """Every page in the scope view to the scope's new pose, its marks and inset with it."""
+        app = self.app
+        with self.lock:
+            origins = None
+            clients = app.server.get_clients()
+            for client_id, optics in self.optics.items():
+                client = clients.get(client_id)
+                if optics is None or client is None:
+                    continue
+                app.anatomy.look_through_scope(client, tip_pose, optics)
+                entry = self.overlays.get(client_id)
+                if entry is not None:
+                    entry[0].follow(app.anatomy.camera_pose(tip_pose, optics), progress)
+                    if origins is None:
+                        origins = app.link_origins(q)
+                    entry[0].miniature.update(
+                        origins, tip_pose[:3, 3], np.array(app.scene.handle.position), app.instruments.shafts_world()
+                    )
