@@ -19,13 +19,25 @@ Frames and the pipeline (docs/api.md):
   that way, with a warning saying by how much it disagreed;
 * a ``servo_cp`` more than :data:`SERVO_JUMP_M` from the current target is refused (CRTK: a servo
   setpoint is not interpolated, so jumps may be refused); ``move_cp`` is the command for a far goal:
-  a minimum-jerk path at most :data:`MOVE_SPEED` fast, ``is_busy`` until the tip has arrived.
+  a minimum-jerk path at most :data:`MOVE_SPEED` fast, ``is_busy`` until the tip has arrived;
+* a program's poses are registered to the arm at its first ``servo_cp`` after it takes control
+  (:meth:`ProgramArm.register`): the encoders see each joint within a count, so the pose a program
+  reads (``measured_cp``, which also flips by a count as the resting arm's few-um wander crosses a
+  count's edge) and the setpoint the arm holds differ by up to one count of every joint at the tip
+  (:meth:`ProgramArm.encoder_reach`, 0.28 mm at the default pose). A first setpoint that close to
+  where the arm holds is where it holds: measured on the watchdog's scene (a holder streaming, killed,
+  a newcomer taking over), a newcomer streaming the measured pose it read had moved the tip 30-115 um,
+  with swings to 0.5 mm while friction let go, where streaming the setpoint moved it no more than the
+  arm wanders at rest (2-9 um). Registered, streaming what one reads holds the arm still, every
+  later setpoint moves it by exactly its difference from the first, and ``setpoint_cp`` reports the
+  setpoint in the program's frame. A first setpoint farther away is taken as it is.
 """
 
 import math
 import threading
 
 import numpy as np
+import pinocchio as pin
 
 from telemanip.crtk.messages import rotation_of
 from telemanip.errors import ConfigurationError
@@ -103,8 +115,14 @@ class ProgramArm:
         self.command_stamp: float | None = None
         #: the last orientation warning, for the API to publish (coalesced there)
         self.orientation_note: str | None = None
+        #: what the holding program's positions are shifted by, into the setpoint's frame [m, trocar frame]
+        self.frame_offset = np.zeros(3)
+        #: what its roll about the shaft is turned by, into the setpoint's [rad]
+        self.roll_offset = 0.0
+        self._registering = False  # a program took control and has sent no servo setpoint yet
         home_q = session.kinematics.home()
         self.home_tip, self.home_rotation, _, _ = session.kinematics.tip_frame(home_q, data=self._data)
+        self._tip_frame = session.nominal.model.getFrameId("tip")
         self._cos_max_angle = math.cos(math.radians(session.mapping.limits.max_angle_deg))
 
     # --- state ---------------------------------------------------------------------------------
@@ -136,7 +154,9 @@ class ProgramArm:
         """Stream a tip target [m, trocar frame], optionally an orientation (x, y, z, w) for the roll."""
         self._require_enabled("servo_cp")
         session = self.session
-        target, acted = self._within_limits(position)
+        if self._registering:
+            self.register(position, orientation)
+        target, acted = self._within_limits(self._setpoint_frame(position))
         current = session.teleop_reference._target  # swapped whole, never changed in place: no copy needed
         jump = math.dist(target, current)
         if jump > SERVO_JUMP_M:
@@ -177,6 +197,10 @@ class ProgramArm:
     def move_cp(self, position, orientation=None) -> float:
         """Go to a tip goal [m, trocar frame] on a minimum-jerk path; returns the simulated time it starts [s]."""
         self._require_enabled("move_cp")
+        self._registering = False  # a goal, not a stream from here: taken as it is
+        return self._move_to(self._setpoint_frame(position), orientation)
+
+    def _move_to(self, position: np.ndarray, orientation=None, roll_offset: float | None = None) -> float:
         session = self.session
         goal, acted = session.mapping.limits.apply(np.asarray(position, float))
         with self._lock:
@@ -184,14 +208,15 @@ class ProgramArm:
             self._move = MinimumJerkMove(session.teleop_reference.target, goal, t)
             self._move_goal = goal
             if orientation is not None:
-                self._aim_roll(goal, rotation_of(orientation))
+                self._aim_roll(goal, rotation_of(orientation), roll_offset)
             if acted:
                 session.mapping.limits_acted = acted
         return t
 
     def home(self) -> float:
         """Move to the home tip with the home roll; returns the simulated time the move starts [s]."""
-        return self.move_cp(self.home_tip, _xyzw(self.home_rotation))
+        self._require_enabled("move_cp")
+        return self._move_to(self.home_tip, _xyzw(self.home_rotation), roll_offset=0.0)  # the arm's own home
 
     def hold(self) -> None:
         """Stop where the arm's reference is now: no move, no pending target, no roll to go."""
@@ -265,6 +290,66 @@ class ProgramArm:
         self.hold()
         self.command_stamp = None
         self.session.teleop_reference.set_program_driven(program_holds)
+        self.frame_offset, self.roll_offset = np.zeros(3), 0.0
+        self._registering = program_holds
+
+    def register(self, position, orientation=None) -> None:
+        """Register the holding program's frame to the arm at its first setpoint, if that lies within reach of
+        the encoders' resolution of where the arm holds (see the module's docstring); else none.
+
+        Args:
+            position: the program's first tip setpoint [m, trocar frame].
+            orientation: its orientation (x, y, z, w), or None: the roll is registered only with one.
+        """
+        self._registering = False
+        session = self.session
+        kinematics = session.kinematics
+        measured_q = session.simulation.last_measurement.q
+        reach, turn = self.encoder_reach(measured_q)
+        offset = session.teleop_reference.target - np.asarray(position, float)
+        if not float(np.linalg.norm(offset)) <= reach:
+            return
+        self.frame_offset = offset
+        if orientation is not None:
+            shaft = session.teleop_reference.target / np.linalg.norm(session.teleop_reference.target)
+            roll = math.remainder(
+                kinematics.roll_angle(session.teleop_reference.current.q, data=self._data)
+                - roll_about_shaft(rotation_of(orientation), shaft)[0],
+                2.0 * math.pi,
+            )
+            if abs(roll) <= turn:
+                self.roll_offset = roll
+
+    def encoder_reach(self, q: np.ndarray) -> tuple[float, float]:
+        """How far one encoder count of every joint moves the tip at ``q``: (distance [m], turn [rad]).
+
+        The sums over the joints of the tip Jacobian's columns (linear and angular) times a count: the
+        measured pose and the setpoint lie within that of each other when the arm holds still.
+        """
+        robot = self.session.nominal
+        J = pin.computeFrameJacobian(robot.model, self._data, q, self._tip_frame, pin.LOCAL_WORLD_ALIGNED)
+        count = robot.drive.encoder_resolution
+        return float(np.linalg.norm(J[:3], axis=0) @ count), float(np.linalg.norm(J[3:], axis=0) @ count)
+
+    def in_program_frame(self, pose_xyzquat: np.ndarray) -> np.ndarray:
+        """A setpoint pose (x, y, z [m], qx, qy, qz, qw; trocar frame) as the program commands it.
+
+        The position less :attr:`frame_offset`, the orientation turned back by :attr:`roll_offset` about the
+        shaft (the tip frame's z axis): what ``setpoint_cp`` reports.
+        """
+        if self.roll_offset == 0.0 and not self.frame_offset.any():
+            return pose_xyzquat
+        x, y, z, w = pose_xyzquat[3:]
+        s, c = math.sin(-0.5 * self.roll_offset), math.cos(-0.5 * self.roll_offset)
+        # q * (0, 0, s, c): a turn about the body's own z axis
+        turned = (x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s)
+        return np.concatenate((pose_xyzquat[:3] - self.frame_offset, turned))
+
+    def _setpoint_frame(self, position) -> np.ndarray:
+        """A program's position [m] in the setpoint's frame (checked finite by the API's gate)."""
+        x, y, z = (float(c) for c in position)
+        dx, dy, dz = self.frame_offset
+        return np.array([x + dx, y + dy, z + dz])
 
     # --- helpers -------------------------------------------------------------------------------
     def _within_limits(self, position) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -282,13 +367,15 @@ class ProgramArm:
             session.mapping.limits_acted = acted
             session.teleop_reference.set_target(target)  # checked finite there (the API's gate checked it first)
 
-    def _aim_roll(self, target: np.ndarray, rotation: np.ndarray) -> None:
-        """Aim the roll at the one ``rotation`` asks about the shaft through ``target``."""
+    def _aim_roll(self, target: np.ndarray, rotation: np.ndarray, roll_offset: float | None = None) -> None:
+        """Aim the roll at the one ``rotation`` asks about the shaft through ``target`` (a program's, turned by
+        ``roll_offset``: :attr:`roll_offset` if None)."""
         shaft = target / np.linalg.norm(target)
         wanted, tilt = roll_about_shaft(rotation, shaft)
         reference = self.session.teleop_reference
         now = self.session.kinematics.roll_angle(reference.current.q, data=self._data)
-        reference.turn_roll_by(math.remainder(wanted - now, 2.0 * math.pi))
+        offset = self.roll_offset if roll_offset is None else roll_offset
+        reference.turn_roll_by(math.remainder(wanted + offset - now, 2.0 * math.pi))
         if math.degrees(tilt) > ORIENTATION_TOLERANCE_DEG:
             self.orientation_note = (
                 f"orientation's z axis is {math.degrees(tilt):.1f} deg off the shaft through the trocar: "

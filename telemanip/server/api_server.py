@@ -415,8 +415,8 @@ class ApiServer:
         if "measured_cv" in listened:
             _, _, linear, angular = kinematics.tip_frame(q, qd, data=data)
             publishers["measured_cv"].put(encode(twist_message(t, linear, angular)))
-        if "setpoint_cp" in listened:
-            pose = kinematics.tip_pose_xyzquat(reference.q, data).tolist()
+        if "setpoint_cp" in listened:  # in the frame the holder commands in (ProgramArm.anchor_to_measured)
+            pose = self.session.program.in_program_frame(kinematics.tip_pose_xyzquat(reference.q, data)).tolist()
             message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
             publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))
             self._stamp_published = command_stamp

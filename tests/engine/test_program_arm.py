@@ -18,6 +18,11 @@ def session():
     return session
 
 
+def in_program_frame(session, target):
+    """A target of the engine's [m] in the holding program's frame (registered at its first setpoint)."""
+    return target - session.program.frame_offset
+
+
 def measured_pose(session):
     q = session.simulation.plant.measure().q
     tip, rotation, _, _ = session.kinematics.tip_frame(q)
@@ -51,16 +56,16 @@ def test_a_servo_cp_of_the_measured_pose_holds_the_tip_still(session):
 
 
 def test_servo_cp_goes_through_the_master_limits_and_refuses_jumps(session):
-    start = session.teleop_reference.target
+    start = in_program_frame(session, session.teleop_reference.target)
     session.program.servo_cp(start + [0.0, 0.0, 0.015])
-    assert session.teleop_reference.target[2] == pytest.approx(start[2] + 0.015)
+    assert in_program_frame(session, session.teleop_reference.target)[2] == pytest.approx(start[2] + 0.015)
     deep = session.mapping.limits.max_depth
     session.teleop_reference.set_target(np.array([0.0, 0.0, deep - 0.005]))
-    session.program.servo_cp([0.0, 0.0, deep + 0.005])
+    session.program.servo_cp(in_program_frame(session, np.array([0.0, 0.0, deep + 0.005])))
     assert session.teleop_reference.target[2] == pytest.approx(deep)
     assert "max_depth" in session.mapping.limits_acted
     with pytest.raises(ConfigurationError, match=r"25\.0 mm from the current target"):
-        session.program.servo_cp(session.teleop_reference.target - [0.0, 0.0, 0.025])
+        session.program.servo_cp(in_program_frame(session, session.teleop_reference.target) - [0.0, 0.0, 0.025])
     session.program.hold()
 
 
@@ -125,7 +130,7 @@ def test_a_minimum_jerk_move_starts_and_ends_at_rest():
 def test_move_cp_is_busy_until_the_tip_arrives(session):
     session.program.hold()
     session.advance(100)
-    goal = session.teleop_reference.target + [0.01, -0.01, 0.005]
+    goal = in_program_frame(session, session.teleop_reference.target) + [0.01, -0.01, 0.005]
     session.program.move_cp(goal)
     assert session.program.is_busy
     steps = 0
@@ -133,7 +138,7 @@ def test_move_cp_is_busy_until_the_tip_arrives(session):
         session.step()
         steps += 1
     assert not session.program.is_busy and steps < 5000
-    assert np.linalg.norm(session.teleop_reference.current.tip - goal) < 1e-5
+    assert np.linalg.norm(in_program_frame(session, session.teleop_reference.current.tip) - goal) < 1e-5
     assert steps * session.dt >= MinimumJerkMove(np.zeros(3), goal - goal + [0.01, -0.01, 0.005], 0.0).duration
 
 
@@ -157,3 +162,48 @@ def test_state_commands_follow_crtk(session):
             break
     assert not program.is_busy
     assert np.linalg.norm(session.teleop_reference.current.tip - program.home_tip) < 1e-5
+
+
+def test_a_program_is_registered_to_the_arm_at_its_first_setpoint_and_streaming_what_it_reads_moves_nothing():
+    session = PatientSession()
+    session.advance(500)
+    grant = session.take_control("API client newcomer", "api")
+    session.advance(20)
+    held = session.teleop_reference.target.copy()
+    tip, rotation = measured_pose(session)
+    reach, turn = session.program.encoder_reach(session.simulation.last_measurement.q)
+    # a count of every joint at the tip, by finite differences of the tip's position: the bound is the sum of them
+    q = session.simulation.last_measurement.q
+    counts = session.nominal.drive.encoder_resolution
+    steps = [
+        np.linalg.norm(
+            session.kinematics.tip_frame(q + np.eye(len(q))[j] * counts[j])[0] - session.kinematics.tip_frame(q)[0]
+        )
+        for j in range(len(q))
+    ]
+    assert reach == pytest.approx(sum(steps), rel=1e-3)
+    assert 0.0 < np.linalg.norm(tip - held) <= reach  # the encoders' view of the held arm: within reach, not on it
+    for _ in range(200):
+        session.program.servo_cp(tip, quaternion_xyzw(rotation))
+        session.advance(2)
+    np.testing.assert_array_equal(session.teleop_reference.target, held)  # streaming what it reads moves nothing
+    reference_q = session.simulation.reference.at(session.simulation.plant.steps).q
+    reported = session.program.in_program_frame(session.kinematics.tip_pose_xyzquat(reference_q, session.program._data))
+    np.testing.assert_allclose(reported[:3], tip, atol=1e-9)  # setpoint_cp: the setpoint as the program set it
+    from telemanip.crtk.messages import rotation_of
+
+    reported_roll, _ = roll_about_shaft(rotation_of(reported[3:]), tip / np.linalg.norm(tip))
+    measured_roll, _ = roll_about_shaft(rotation, tip / np.linalg.norm(tip))
+    assert reported_roll == pytest.approx(measured_roll, abs=1e-6)  # and its roll is the one the program read
+    session.program.servo_cp(tip + [0.0, 0.001, 0.0], quaternion_xyzw(rotation))
+    np.testing.assert_allclose(
+        session.teleop_reference.target - held, [0.0, 0.001, 0.0], atol=1e-15
+    )  # moves by its difference
+    assert abs(session.program.roll_offset) <= turn
+    session.release_control(grant.lease)
+    assert not session.program.frame_offset.any() and session.program.roll_offset == 0.0  # the surgeon's own frame
+    far = session.take_control("API client far", "api")
+    start = session.teleop_reference.target.copy()
+    session.program.servo_cp(start + [0.0, 0.0, 2 * reach])  # a first setpoint beyond reach is taken as it is
+    np.testing.assert_allclose(session.teleop_reference.target, start + [0.0, 0.0, 2 * reach], atol=1e-15)
+    session.release_control(far.lease)
