@@ -1,6 +1,6 @@
 """The inside of the patient in the viser scene: anatomy, the scope's own light, task targets, the endoscope camera.
 
-* The tissues of :class:`telemanip.teleop.Patient` are added once, in the trocar's frame,
+* The tissues of :class:`telemanip.engine.Patient` are added once, in the trocar's frame,
   with their per-vertex tissue colours (``add_mesh_trimesh`` keeps them). The cavity wall
   faces inwards, so from the room the organs show through the translucent patient and
   from the scope the wall closes the view.

@@ -1,7 +1,7 @@
 """The Task tab's live camera measures: how well the scope shows the instruments, as ``telemanip task`` scores it.
 
 Computed in the viewer from the published states (about 30 a second) with the same
-:class:`telemanip.teleop.CameraFollowMetrics` that ``telemanip task --instruments`` uses headless,
+:class:`telemanip.tasks.CameraFollowMetrics` that ``telemanip task --instruments`` uses headless,
 on the robot as it is (the true tip, not the display link's delayed copy). They start again when
 the camera's mode changes, so a stretch on *manual* and one on *auto* can be compared.
 """

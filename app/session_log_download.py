@@ -1,7 +1,7 @@
 """*Download session log*: the session's MCAP log, sent to the browser that asked.
 
 The log is produced in memory (no server paths): the session's ``session_log()`` returns
-the MCAP bytes (in a :class:`telemanip.teleop.RemoteSession` the viewer builds them from the
+the MCAP bytes (in a :class:`telemanip.server.RemoteSession` the viewer builds them from the
 engine's spool, which it reads itself), and ``client.send_file_download`` sends them. Only the
 control holder's button works (:class:`telemanip_app.telemanip_app.TelemanipApp` checks).
 

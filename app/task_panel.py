@@ -1,7 +1,7 @@
 """The camera-navigation task of the app: started by the control holder, scored on the published states.
 
 The task is scored in the viewer's process on the published states (about 30 a second),
-with the same :class:`telemanip.teleop.CameraNavigationTask` that ``telemanip task`` uses
+with the same :class:`telemanip.tasks.CameraNavigationTask` that ``telemanip task`` uses
 headless at 100 Hz. The fixture and limit hits come from the state's acting limits.
 
 One task runs for the whole app (there is one arm); each page's *Task* tab shows

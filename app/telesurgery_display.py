@@ -3,7 +3,7 @@
 A :class:`telemanip.sim.DelayLine` at a video frame rate (60 packets a second) between
 the session's published state and what the display loop draws. It runs on the wall
 clock, as the picture does; the master-to-robot direction runs inside the session, on
-the simulation clock (:func:`telemanip.teleop.attach_patient`).
+the simulation clock (:func:`telemanip.engine.attach_patient`).
 
 Hook-up (for the lead): in the display loop, ``state = display.delayed(session.latest)``
 before drawing; ``set_link`` when the user changes the latency in the panel.

@@ -100,3 +100,81 @@ def send_drag(page, name, start, offset, steps=10):
     """Drag the transform control ``name`` from ``start`` by ``offset`` [m] in ``steps`` updates 20 ms apart,
     sending the messages the viser client sends for a drag of the gizmo (paced inside the page)."""
     page.evaluate(DRAG_SCRIPT, [name, [float(v) for v in start], [float(v) for v in offset], steps])
+
+
+#: How long a state the server has already set may take to show on the page [ms]: software WebGL on a
+#: loaded 2-core machine draws about a frame a second (0.9 frames/s measured in CI), and each frame holds
+#: the page's main thread for the whole of its software render (its readback for the software compositor:
+#: 0.3-0.6 s a frame measured here on 2026-12-25 in a chromium trace), so the page handles the server's
+#: messages between frames; the slowest such wait seen in a contended suite run took 20 s. A wait for it
+#: fails the test when it runs out.
+SHOWS_WITHIN_MS = 60_000
+
+#: How long a new page may take to show the panel [ms]: 4-9 s measured on a quiet machine; a
+#: software-rendered page on a shared, loaded 2-core machine has taken minutes.
+PAGE_UP_WITHIN_MS = 180_000
+
+
+def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.02):
+    """:func:`waiting.wait_until` bounded by default as a page is: most waits here are for what a click causes."""
+    import waiting
+
+    return waiting.wait_until(condition, timeout, period)
+
+
+class Pages:
+    """The pages a browser test opens, each at 1280 x 800 unless told, closed after the test.
+
+    Args:
+        browser: the shared chromium.
+        app: the app the pages open.
+    """
+
+    def __init__(self, browser, app) -> None:
+        self.browser, self.app = browser, app
+        self.opened: list = []
+
+    def open(self, viewport=(1280, 800), app=None):
+        """A new page of ``app`` (the module's by default), once its panel shows who holds control.
+
+        The page counts its renders (:data:`RENDER_COUNTER`) and keeps its websocket's worker
+        (:data:`CAPTURE_SOCKETS`) for tests that send what a page would.
+        """
+        page = self.browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
+        page.set_default_timeout(2 * SHOWS_WITHIN_MS)  # each click waits for a frame of a software-rendered page
+        self.opened.append(page)
+        page.add_init_script(CAPTURE_SOCKETS)
+        page.add_init_script(RENDER_COUNTER)
+        page.goto((app or self.app).url)
+        page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
+            timeout=PAGE_UP_WITHIN_MS
+        )
+        return page
+
+    def close_all(self) -> None:
+        """Close every page this test opened (a test that failed mid-way may leave one holding control)."""
+        while self.opened:
+            page = self.opened.pop()
+            if not page.is_closed():
+                page.close()
+
+
+def click(page, role, name):
+    """A real mouse click on the control. A software-rendered page draws about a frame a second, so
+    Playwright's wait for two equal animation frames ("stable") is skipped."""
+    control = page.get_by_role(role, name=name).first
+    control.wait_for(state="visible", timeout=SHOWS_WITHIN_MS)  # a tab just clicked may not be drawn yet
+    control.click(force=True, timeout=SHOWS_WITHIN_MS)
+
+
+def take(page, app):
+    """*Take control* on ``page``; returns once the app and the page both say it holds control."""
+    click(page, "button", "Take control")
+    assert wait_until(lambda: app.lock.holder is not None)
+    page.get_by_text("You hold control").wait_for(timeout=SHOWS_WITHIN_MS)
+
+
+def release(page, app):
+    """*Release control* on ``page``; returns once control is free."""
+    click(page, "button", "Release control")
+    assert wait_until(lambda: app.lock.holder is None)

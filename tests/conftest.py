@@ -34,3 +34,21 @@ def kinematics(robot):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "browser: drives the real page in chromium; these run one after another on one worker"
+    )
+    config.addinivalue_line(
+        "markers",
+        "long: a soak or a whole browser session: outside the README's command; .ci/run runs them after it "
+        "(python -m pytest -m long)",
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    # the browser tests share one app and one browser (tests/app/conftest.py): one worker runs them all
+    for item in items:
+        if item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.xdist_group("browser"))

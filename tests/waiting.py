@@ -1,16 +1,51 @@
-"""Polling for a condition that another process or thread brings about, and a step rate measured the same way."""
+"""Polling for a condition that another process or thread brings about, and a step rate measured the same way.
 
+Every wait's bound is a margin over what the wait was measured to take: with ``TELEMANIP_WAIT_LOG=FILE``
+set, each :func:`wait_until` appends a line to FILE (where it was called, how long it waited, its bound
+[s]); ``python tests/waiting.py FILE`` prints the slowest wait of each call site beside its bound.
+The bounds the tests use are named here and in ``tests/browser_support.py``, with those measurements.
+"""
+
+import json
+import os
+import sys
 import time
+import traceback
+
+#: What a loopback API message or an engine's answer to a query waits for, at most [s]: measured in
+#: contended suite runs (two workers, a browser test beside) on 2026-12-25: the slowest such wait 0.45 s
+#: (`python tests/waiting.py`), a few ms on a quiet machine (Zenoh's one-way latency is 0.2 ms, queries
+#: are answered every 10 ms); 2 s is 4x the slowest seen.
+API_ANSWER_S = 2.0
+
+#: What a real-time engine in another process takes to do what a test asked (a law switch, a few hundred
+#: steps, a restart's first state) [s]: the slowest seen in contended runs 6 s, under 1 s quietly; 15 s.
+ENGINE_ANSWER_S = 15.0
 
 
-def wait_until(condition, timeout=15.0, period=0.02):
+def wait_until(condition, timeout=ENGINE_ANSWER_S, period=0.02):
     """True as soon as ``condition()`` holds, False after ``timeout`` [s]."""
-    deadline = time.monotonic() + timeout
+    started = time.monotonic()
+    deadline = started + timeout
+    held = False
     while time.monotonic() < deadline:
         if condition():
-            return True
+            held = True
+            break
         time.sleep(period)
-    return False
+    _note(time.monotonic() - started, timeout, held)
+    return held
+
+
+def _note(waited: float, timeout: float, held: bool) -> None:
+    log = os.environ.get("TELEMANIP_WAIT_LOG")
+    if not log:
+        return
+    frames = [f for f in traceback.extract_stack()[:-2] if os.path.basename(f.filename) not in ("waiting.py",)]
+    caller = next((f for f in reversed(frames) if os.path.basename(f.filename).startswith("test_")), frames[-1])
+    site = f"{os.path.relpath(caller.filename)}:{caller.lineno}"
+    with open(log, "a") as stream:
+        stream.write(json.dumps({"site": site, "waited_s": waited, "timeout_s": timeout, "held": held}) + "\n")
 
 
 def keeps_stepping(steps, count=1000, timeout=30.0):
@@ -41,3 +76,25 @@ def best_step_rate(steps, threshold, windows=3, seconds=1.5):
         if best > threshold:
             break
     return best
+
+
+def report(path: str) -> None:
+    """The slowest wait of each call site in a wait log, beside its bound, slowest share first."""
+    sites: dict[str, dict] = {}
+    with open(path) as stream:
+        for line in stream:
+            row = json.loads(line)
+            site = sites.setdefault(row["site"], {"waited_s": 0.0, "timeout_s": row["timeout_s"], "n": 0, "missed": 0})
+            site["waited_s"] = max(site["waited_s"], row["waited_s"])
+            site["n"] += 1
+            site["missed"] += not row["held"]
+    for name, site in sorted(sites.items(), key=lambda kv: -kv[1]["waited_s"] / kv[1]["timeout_s"]):
+        share = site["waited_s"] / site["timeout_s"]
+        print(
+            f"{site['waited_s']:8.2f} s of {site['timeout_s']:7.1f} s ({100 * share:5.1f} %), {site['n']:4d} waits, "
+            f"{site['missed']} missed  {name}"
+        )
+
+
+if __name__ == "__main__":
+    report(sys.argv[1])

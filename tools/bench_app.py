@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from browser_support import CAPTURE_SOCKETS, DRAG_SCRIPT, RENDER_COUNTER, RENDER_SCALE, launch_chromium  # noqa: E402
 
+from telemanip.studies.host_floor import HostFloor, floor_line  # noqa: E402
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS  # noqa: E402
 
 
@@ -72,6 +73,7 @@ def main() -> None:
                 scale = page.evaluate(RENDER_SCALE)
             time.sleep(1.0)
             renders0 = page.evaluate("() => window.__renders.length")
+            floor = HostFloor().start()  # the host alone, over the same window (telemanip.studies.host_floor)
             first = app.session.latest.stats
             frames0, t0 = app.frames_drawn, time.perf_counter()
             strokes = 0
@@ -96,6 +98,7 @@ def main() -> None:
                 time.sleep(rng.uniform(0.3, 1.0))  # hand still between strokes
             elapsed = time.perf_counter() - t0
             last = app.session.latest.stats
+            floor.stop()
             renders = np.array(page.evaluate("() => window.__renders"))[renders0:]
             browser.close()
     finally:
@@ -109,6 +112,7 @@ def main() -> None:
     print(f"benchmark: {elapsed:.0f} s of random drags, {strokes} strokes, one chromium page 1280 x 800, {view}")
     print(f"control loop   {steps} steps, {late} late ({100 * late / steps:.3f} %), max lag {last.max_lag_ms:.1f} ms")
     print(f"               rate {last.control_rate_hz:.1f} Hz, real-time factor {last.real_time_factor:.3f}")
+    print(f"               {floor_line(floor.result)}")
     bins = ("<0.1", "<0.25", "<0.5", "<1", "<2", "<5", "<10", ">=10")
     print("               start lag [ms]: " + ", ".join(f"{b}: {n}" for b, n in zip(bins, histogram, strict=True)))
     print(

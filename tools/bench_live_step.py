@@ -52,9 +52,14 @@ def listen(endpoint: str) -> None:
 
 def measure(everything: bool, steps: int) -> dict:
     """One measurement on the importable tree: the step's figures and the scope's tracking [us], [um]."""
-    from telemanip.engine.patient import default_patient
-    from telemanip.server.api_server import ApiServer
-    from telemanip.studies.step_bench import make_session, time_steps
+    try:
+        from telemanip.engine.patient import default_patient
+        from telemanip.server.api_server import ApiServer
+        from telemanip.studies.step_bench import make_session, time_steps
+    except ImportError:  # a tree from before the house issue, where all of it was telemanip.teleop
+        from telemanip.teleop.api_server import ApiServer
+        from telemanip.teleop.patient import default_patient
+        from telemanip.teleop.step_bench import make_session, time_steps
 
     session = make_session("afsmc_ctc", default_patient(), everything)
     tip_errors, rcm_errors = [], []

@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from browser_support import RENDER_COUNTER, launch_chromium  # noqa: E402
 
+from telemanip.studies.host_floor import HostFloor, floor_line  # noqa: E402
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS  # noqa: E402
 
 
@@ -230,6 +231,7 @@ def main() -> None:
                 f"{'steal %':>8}{'idle %':>7}  cores engine/viewer/chromium  renders/s per page",
                 flush=True,
             )
+            floor = HostFloor().start()  # the host alone, over the same window (telemanip.studies.host_floor)
             first = Window(app)
             last, last_renders = first, [renders(p) for p in pages]
             strokes = 0
@@ -255,6 +257,7 @@ def main() -> None:
                     last, last_renders = now, counts
                     next_row += 60.0
             session = first.row(last)
+            floor.stop()
             download = None
             if not args.no_download:
                 click(holder, "tab", "Run")
@@ -286,6 +289,7 @@ def main() -> None:
         f"{session['idle_pct']:.1f} %; cores used: "
         + ", ".join(f"{name} {cores:.2f}" for name, cores in session["cores"].items())
     )
+    print(floor_line(floor.result))
     lag = stats.lag_percentiles_ms
     # a build before the loop timed its steps has no step figures: NaN (the tool also measures older builds)
     step = getattr(stats, "step_percentiles_ms", (float("nan"),) * 3)

@@ -3,7 +3,7 @@
     python tools/soak_session.py [--seconds 120]
 
 Runs a :class:`TeleopSession` (afsmc_ctc, realistic loop) in this process, the master moving
-as a wandering hand at 50 Hz (the soak of tests/teleop/test_session.py, which checks that it
+as a wandering hand at 50 Hz (the soak of tests/engine/test_session.py, which checks that it
 never faults), and prints the resident memory after 20 s, after 60 s and at the end, and the
 growth over the last part [MB]. What growth there is comes in the first seconds (caches,
 allocator pools); a per-step leak shows as steady growth: 100 bytes a step is 6 MB a minute.

@@ -22,8 +22,8 @@ Two measurements per law:
   for ``seconds`` of wall time, the master driven from another thread as the app's is:
   late fraction, start-lag percentiles, max lag and control rate.
 
-This lives in :mod:`telemanip.teleop` (not :mod:`telemanip.studies`): it drives a
-:class:`~telemanip.engine.session.TeleopSession`, and studies may not import teleop.
+It drives a :class:`~telemanip.engine.session.TeleopSession` with the API streaming
+(:mod:`telemanip.studies.streaming_scene`): the studies sit above the engine and its server.
 """
 
 import math
@@ -38,6 +38,7 @@ from telemanip.engine.instruments import Instruments
 from telemanip.engine.patient import Patient, attach_patient, default_patient
 from telemanip.engine.session import TeleopSession
 from telemanip.sim.latency import LinkSettings
+from telemanip.studies.host_floor import HostFloor
 from telemanip.studies.streaming_scene import api_streaming
 
 #: The laws ``bench --teleop`` times.
@@ -160,11 +161,19 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
 
     Returns:
         ``seconds`` [s], ``late_fraction``, ``max_lag_ms`` [ms], ``control_rate_hz`` (steps over
-        wall time) [Hz], ``lag_ms`` ({p50, p99, p99.9} [ms]), ``steps``, ``resyncs`` and ``step_us``
-        ({median, p99} [us] of each step's wall time in the loop).
+        wall time) [Hz], ``lag_ms`` ({p50, p99, p99.9} [ms]), ``steps``, ``resyncs``, ``step_us``
+        ({median, p99} [us] of each step's wall time in the loop) and ``host_floor``: the same figures
+        of a bare 1 kHz loop in its own process over the same window (:class:`HostFloor`).
     """
     reference = session.teleop_reference
     master = _master(session)
+    floor = HostFloor(session.dt)
+    with floor:
+        figures = _run_loop(session, seconds, master, reference)
+    return {**figures, "host_floor": floor.result}
+
+
+def _run_loop(session: TeleopSession, seconds: float, master, reference) -> dict:
     session.start()
     steps = session.runner.record_steps()
     began = time.perf_counter()
@@ -272,10 +281,12 @@ def _one_law(law: str, patient: Patient, steps: int, seconds: float, say: Callab
 def format_teleop_bench(result: dict) -> str:
     """The table ``telemanip bench --teleop`` prints."""
     lines = [
+        "late, lag, rate: the real-time loop; floor: a bare 1 kHz loop (SCHED_FIFO, the same wake-up latency "
+        "request) in its own process over the same window, what the host alone costs",
         f"{'law':12}{'step median':>12}{'p99':>8}{'max':>9}{'late':>8}{'lag p50':>9}{'p99':>8}{'p99.9':>8}"
-        f"{'max lag':>9}{'rate':>7}{'wall':>6}",
+        f"{'max lag':>9}{'rate':>7}{'wall':>6}{'floor':>8}{'its p99':>8}",
         f"{'':12}{'[us]':>12}{'[us]':>8}{'[us]':>9}{'[%]':>8}{'[ms]':>9}{'[ms]':>8}{'[ms]':>8}{'[ms]':>9}"
-        f"{'[Hz]':>7}{'[s]':>6}",
+        f"{'[Hz]':>7}{'[s]':>6}{'[%]':>8}{'[ms]':>8}",
     ]
     for law, row in result["teleop"].items():
         lines.append(_row(law if "off" not in row else f"{law} on", row))
@@ -296,4 +307,7 @@ def _row(label: str, row: dict) -> str:
             f"{100 * realtime['late_fraction']:8.2f}{lag['p50']:9.3f}{lag['p99']:8.3f}{lag['p99.9']:8.2f}"
             f"{realtime['max_lag_ms']:9.1f}{realtime['control_rate_hz']:7.0f}{realtime['seconds']:6.1f}"
         )
+        floor = realtime.get("host_floor")
+        if floor is not None:  # the host alone: a bare 1 kHz loop in its own process, the same window
+            line += f"{100 * floor['late_fraction']:8.2f}{floor['lag_ms']['p99']:8.3f}"
     return line

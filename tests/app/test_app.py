@@ -785,6 +785,6 @@ def test_the_scope_views_hint_says_a_click_does_not_aim_in_trainer_mode(app):
     fire(panel.endoscope, True, HOLDER)
     assert "click a point to centre it" in panel.message.content
     fire(panel.endoscope, False, HOLDER)
-    app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/test_task_browser.py)
+    app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/browser/test_task_browser.py)
     fire(panel.endoscope, True, HOLDER)
     assert "a click does not aim" in panel.message.content and "click a point" not in panel.message.content

@@ -169,6 +169,7 @@ def test_runner_pauses_on_a_step_error_and_reports_it():
     assert runner.paused and isinstance(errors[0], ValueError)
 
 
+@pytest.mark.long
 def test_soak_two_minutes_of_random_master_motion(session):
     """120 s of simulated random master motion: no fault, no NaN, the trocar kept.
 

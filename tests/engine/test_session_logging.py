@@ -36,7 +36,7 @@ def test_live_session_log_has_master_input_events_and_law_switches():
     assert log.column("/tip", "tip_desired")[-1][2] < target[2] - 0.005
 
     # a live log replays from its logged joint reference, with the law switch redone
-    # (how close it comes: tests/teleop/test_session_replay.py)
+    # (how close it comes: tests/engine/test_session_replay.py)
     run = replay_session(log)
     assert run.source == "joint reference" and len(run.t) == 200
     assert run.redone == ("t = 1.500 s: law afsmc_ctc, made within the 10 ms before this logged sample",)

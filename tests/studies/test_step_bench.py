@@ -22,6 +22,8 @@ def test_teleop_bench_writes_step_and_loop_figures_for_both_laws_everything_on_a
             assert loop["seconds"] >= 0.4 and 0.0 <= loop["late_fraction"] <= 1.0
             assert loop["control_rate_hz"] > 0.0 and loop["max_lag_ms"] >= 0.0
             assert loop["lag_ms"]["p50"] <= loop["lag_ms"]["p99"] <= loop["lag_ms"]["p99.9"] <= loop["max_lag_ms"]
+            floor = loop["host_floor"]  # the bare loop beside it, over the same window
+            assert floor["seconds"] >= 0.4 and floor["steps"] > 0 and 0.0 <= floor["late_fraction"] <= 1.0
             tracking = step["tracking"]
             for error in (tracking["tip_error_um"], tracking["rcm_error_um"]):
                 assert 0.0 < error["rms"] <= error["max"] < 5e3  # the arm follows its reference [um]
@@ -33,7 +35,7 @@ def test_teleop_bench_writes_step_and_loop_figures_for_both_laws_everything_on_a
         assert on["step_us"]["publications"] >= 400 and on["realtime"]["received_by_listener"] > 0
     assert figures["link"] == {"latency_s": 0.150, "jitter_s": 0.020, "loss": 0.01}
     printed = capsys.readouterr().out
-    assert "step median" in printed and "lag p50" in printed and "p99.9" in printed
+    assert "step median" in printed and "lag p50" in printed and "p99.9" in printed and "floor" in printed
 
 
 def test_teleop_bench_refuses_another_servo_loop_and_bad_seconds(capsys):

@@ -6,35 +6,23 @@ real mouse's (``page.mouse``, ``locator.click``).
 """
 
 import io
-import os
 import re
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import waiting
 
-try:
-    import playwright.sync_api as playwright_api
-except ImportError:  # a failure in CI, a skip on a machine without the test extra
-    if os.environ.get("CI", "").lower() == "true":
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
+pytestmark = pytest.mark.browser
 
-from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium  # noqa: E402
+from browser_support import ARTIFACTS, SHOWS_WITHIN_MS, click, take, wait_until  # noqa: E402
 
 from telemanip_app.room_miniature import card_covers  # noqa: E402
 from telemanip_app.scene import HANDLE_RADIUS  # noqa: E402
 from telemanip_app.scope_targets import ARROW_LENGTH, POINTER_RADIUS, picture_points, pointer_angle  # noqa: E402
 from telemanip_app.trainer_mode import LABEL as TRAINER_LABEL  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
-
-#: How long a state the server has already set may take to show on the page [ms]: software WebGL
-#: on a loaded 2-core machine draws about one frame a second (tests/app/test_browser.py), and the
-#: page handles the server's messages between frames. A wait for it fails the test when it runs out.
-SHOWS_WITHIN_MS = 60_000
+REPO = Path(__file__).resolve().parents[3]
 
 #: A label's box on the page [CSS px]: viser draws a screen-space label with a 12 px em
 #: (SCREEN_EM_CSS_PX in its LabelRenderer.tsx) and pads the text by a fifth of a line; measured on
@@ -44,75 +32,6 @@ CHAR_PX, PAD_PX, LABEL_HEIGHT_PX = 7.0, 4.0, 18.0
 
 #: Clear space a person needs between two labels to read them apart [px] (a fifth of the em).
 LABEL_GAP_PX = 2.5
-
-
-def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.05):
-    """:func:`waiting.wait_until`, bounded by default as a page is."""
-    return waiting.wait_until(condition, timeout, period)
-
-
-@pytest.fixture(scope="module")
-def app():
-    from telemanip.server.remote_session import RemoteSession
-    from telemanip_app.telemanip_app import TelemanipApp
-
-    application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
-    application.start()
-    yield application
-    application.stop()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as playwright:
-        chromium = launch_chromium(playwright)
-        yield chromium
-        chromium.close()
-
-
-_OPEN_PAGES = []
-
-
-@pytest.fixture(autouse=True)
-def _fresh_task(app):
-    """Each test starts with control free, the arm at home, trainer mode off and no task; its pages closed after."""
-    yield
-    while _OPEN_PAGES:
-        page = _OPEN_PAGES.pop()
-        if not page.is_closed():
-            page.close()
-    assert wait_until(lambda: app.lock.holder is None)
-    app.session.reset()
-    app.scene.handle.position = app.session.home_handle_position()
-    app.values["trainer"] = False
-    app.task.task = None
-
-
-def _open(browser, app, viewport=(1280, 800)):
-    page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
-    page.set_default_timeout(120_000)  # each click waits for a frame of a software-rendered page
-    _OPEN_PAGES.append(page)
-    page.add_init_script(CAPTURE_SOCKETS)
-    page.goto(app.url)
-    # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
-    page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
-        timeout=180_000
-    )
-    return page
-
-
-def _click(page, role, name):
-    """A real mouse click on the control (Playwright's wait for two equal animation frames is skipped: a
-    software-rendered page draws about one a second)."""
-    control = page.get_by_role(role, name=name).first
-    control.wait_for(state="visible", timeout=SHOWS_WITHIN_MS)
-    control.click(force=True, timeout=SHOWS_WITHIN_MS)
-
-
-def _take(page, app):
-    _click(page, "button", "Take control")
-    assert wait_until(lambda: app.lock.holder is not None)
-    page.get_by_text("You hold control").wait_for(timeout=SHOWS_WITHIN_MS)
 
 
 def _start_task(page):
@@ -165,9 +84,9 @@ def _canvas_pixels(page):
     return pixels, box
 
 
-def test_at_load_the_target_numbers_stand_apart_and_clear_of_the_master_handle(browser, app):
+def test_at_load_the_target_numbers_stand_apart_and_clear_of_the_master_handle(pages, app):
     """At the page's default camera, no target's number overlaps another's, the orange ball or its label."""
-    page = _open(browser, app)
+    page = pages.open()
     camera = _client(app, 1).camera
     assert wait_until(lambda: camera.fov is not None)
     canvas = page.locator("canvas").first.bounding_box()
@@ -192,14 +111,14 @@ def test_at_load_the_target_numbers_stand_apart_and_clear_of_the_master_handle(b
     assert all(0 <= b[0] and b[2] <= canvas["width"] and 0 <= b[1] and b[3] <= canvas["height"] for b in boxes)
 
 
-def test_a_page_that_opens_after_the_start_shows_the_same_task_button_as_the_holder(browser, app):
-    holder = _open(browser, app)
-    _take(holder, app)
-    _click(holder, "tab", "Task")
+def test_a_page_that_opens_after_the_start_shows_the_same_task_button_as_the_holder(pages, app):
+    holder = pages.open()
+    take(holder, app)
+    click(holder, "tab", "Task")
     _start_task(holder)
     holder.get_by_role("button", name="Restart task").wait_for(timeout=SHOWS_WITHIN_MS)
-    watcher = _open(browser, app)  # connects while the task runs
-    _click(watcher, "tab", "Task")
+    watcher = pages.open()  # connects while the task runs
+    click(watcher, "tab", "Task")
     watcher.get_by_text("Target 1", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     watcher.get_by_role("button", name="Restart task").wait_for(timeout=SHOWS_WITHIN_MS)
     assert watcher.get_by_role("button", name="Start task", exact=True).count() == 0
@@ -207,8 +126,8 @@ def test_a_page_that_opens_after_the_start_shows_the_same_task_button_as_the_hol
 
 def _scope_view(page, app):
     """Take control, tick Endoscope view, and wait until the page has the scope's overlay."""
-    _click(page, "tab", "View")
-    _click(page, "checkbox", "Endoscope view")
+    click(page, "tab", "View")
+    click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: app.values["camera_frame"] and app.scope_views.overlays)
 
 
@@ -239,11 +158,11 @@ def _click_target(page, app, target_index):
     page.mouse.click(*at)
 
 
-def test_trainer_mode_refuses_a_click_in_the_picture_and_an_assisted_click_is_scored_as_such(browser, app):
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Task")
-    _click(page, "checkbox", TRAINER_LABEL)
+def test_trainer_mode_refuses_a_click_in_the_picture_and_an_assisted_click_is_scored_as_such(pages, app):
+    page = pages.open()
+    take(page, app)
+    click(page, "tab", "Task")
+    click(page, "checkbox", TRAINER_LABEL)
     assert wait_until(lambda: app.values["trainer"])
     _start_task(page)
     _scope_view(page, app)
@@ -255,8 +174,8 @@ def test_trainer_mode_refuses_a_click_in_the_picture_and_an_assisted_click_is_sc
     np.testing.assert_array_equal(np.array(app.scene.handle.position, float), handle)
     assert app.task.task.assisted_moves == 0
     # trainer mode off: the same click aims, and the task's line says it was assisted
-    _click(page, "tab", "Task")
-    _click(page, "checkbox", TRAINER_LABEL)
+    click(page, "tab", "Task")
+    click(page, "checkbox", TRAINER_LABEL)
     assert wait_until(lambda: not app.values["trainer"])
     _click_target(page, app, 0)
     page.get_by_text("Centring the clicked point", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
@@ -264,11 +183,11 @@ def test_trainer_mode_refuses_a_click_in_the_picture_and_an_assisted_click_is_sc
     page.get_by_text("assisted: 1 click aimed the scope", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
 
 
-def test_an_arrow_points_to_a_target_off_the_picture_and_the_inset_leaves_a_done_target_in_sight(browser, app):
+def test_an_arrow_points_to_a_target_off_the_picture_and_the_inset_leaves_a_done_target_in_sight(pages, app):
     """Targets 1 and 2 done by clicks: target 3 is off the picture, done target 1 where the inset used to be."""
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Task")
+    page = pages.open()
+    take(page, app)
+    click(page, "tab", "Task")
     _start_task(page)
     _scope_view(page, app)
     task = app.task.task

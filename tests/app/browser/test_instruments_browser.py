@@ -5,27 +5,16 @@ with the real mouse in the room, and the scope brings the tools back to the pict
 the same through the scope's own picture. Under CI=true a missing browser fails these tests.
 """
 
-import os
 import time
 
 import numpy as np
 import pytest
-import waiting
 
-try:
-    import playwright.sync_api as playwright_api
-except ImportError:  # a failure in CI, a skip on a machine without the test extra
-    if os.environ.get("CI", "").lower() == "true":
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
+pytestmark = pytest.mark.browser
 
-from browser_support import ARTIFACTS, CAPTURE_SOCKETS, launch_chromium  # noqa: E402
+from browser_support import ARTIFACTS, SHOWS_WITHIN_MS, click, take, wait_until  # noqa: E402
 
 from telemanip.autocamera.rule import picture_coordinates  # noqa: E402
-
-#: How long a state the server has set may take to show on a software-rendered page on a loaded
-#: 2-core machine [ms] (tests/app/test_browser.py).
-SHOWS_WITHIN_MS = 60_000
 
 #: The autocamera's promise, as the test holds it to: the tools' midpoint back inside its dead zone
 #: (0.25 of the half height) within this long of the drag's end [s]: the camera moves at 35 mm/s, a
@@ -45,46 +34,6 @@ _NODE_ON_SCREEN = """([name, along]) => {
     return [rect.x + (q.x + 1) / 2 * rect.width, rect.y + (1 - q.y) / 2 * rect.height]; };
   return { ball: pixel(centre), arrow: pixel(centre.clone().add(axis.multiplyScalar(along))) };
 }"""
-
-
-def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.05):
-    return waiting.wait_until(condition, timeout, period)
-
-
-@pytest.fixture(scope="module")
-def app():
-    from telemanip.server.remote_session import RemoteSession
-    from telemanip_app.telemanip_app import TelemanipApp
-
-    application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
-    application.start()
-    yield application
-    application.stop()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as playwright:
-        chromium = launch_chromium(playwright)
-        yield chromium
-        chromium.close()
-
-
-def _open(browser, app):
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    page.set_default_timeout(120_000)
-    page.add_init_script(CAPTURE_SOCKETS)
-    page.goto(app.url)
-    page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
-        timeout=180_000
-    )
-    return page
-
-
-def _click(page, role, name):
-    control = page.get_by_role(role, name=name).first
-    control.wait_for(state="visible", timeout=SHOWS_WITHIN_MS)
-    control.click(force=True, timeout=SHOWS_WITHIN_MS)
 
 
 def _tips(app):
@@ -116,13 +65,12 @@ def _drag_with_the_mouse(page, start, offset, steps=25):
     page.mouse.up()
 
 
-def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_autocamera(browser, app):
-    page = _open(browser, app)
-    watcher = _open(browser, app)  # a second page watches meanwhile
-    _click(page, "button", "Take control")
-    assert wait_until(lambda: app.lock.holder is not None)
-    page.get_by_text("You hold control").wait_for(timeout=SHOWS_WITHIN_MS)
-    _click(page, "tab", "View")
+@pytest.mark.long
+def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_autocamera(pages, app):
+    page = pages.open()
+    watcher = pages.open()  # a second page watches meanwhile
+    take(page, app)
+    click(page, "tab", "View")
     page.get_by_role("textbox", name="Camera", exact=True).or_(page.get_by_label("Camera", exact=True)).first.click()
     page.get_by_role("option", name="auto", exact=True).click()
     assert wait_until(lambda: app.session.latest.camera_mode == "auto"), [e.message for e in app.session.events][-6:]
@@ -144,20 +92,20 @@ def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_auto
     print("after the tool stopped moving")
     assert app.session.latest.snapshot.rcm_error < 0.5e-3
     # the page shows it: the scope's picture, with the tools in it, and the camera's measures in the Task tab
-    _click(page, "checkbox", "Endoscope view")
+    click(page, "checkbox", "Endoscope view")
     time.sleep(8.0)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "autocamera_scope.png"))  # committed as docs/patient/autocamera_scope.png
-    _click(page, "tab", "Task")
+    click(page, "tab", "Task")
     page.get_by_text("Camera on auto", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     watcher.get_by_text("Camera on auto", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     # a watcher's camera choice is refused (its widget is read-only; a forged change is told)
     assert app.session.latest.camera_mode == "auto"
-    _click(page, "tab", "View")
-    _click(page, "checkbox", "Endoscope view")
+    click(page, "tab", "View")
+    click(page, "checkbox", "Endoscope view")
     time.sleep(3.0)
     page.screenshot(path=str(ARTIFACTS / "instruments_room.png"))  # committed as docs/patient/instruments_room.png
-    _click(page, "button", "Release control")
+    click(page, "button", "Release control")
     assert wait_until(lambda: app.lock.holder is None)
     assert wait_until(lambda: app.session.latest.camera_mode == "manual")  # Release control ends auto
     watcher.close()

@@ -4,57 +4,31 @@ Under CI=true a missing browser fails these tests instead of skipping them.
 """
 
 import io
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import waiting
 from waiting import keeps_stepping
 
-try:
-    import playwright.sync_api as playwright_api
-except ImportError:  # a failure in CI, a skip on a machine without the test extra
-    if os.environ.get("CI", "").lower() == "true":
-        raise
-    pytest.skip("playwright is not installed (pip install -e '.[test]')", allow_module_level=True)
+pytestmark = pytest.mark.browser
 
 from browser_support import (  # noqa: E402
     ARTIFACTS,
-    CAPTURE_SOCKETS,
-    RENDER_COUNTER,
     RENDER_SCALE,
-    launch_chromium,
+    SHOWS_WITHIN_MS,
+    click,
+    release,
     renders_per_second,
     send_drag,
+    take,
+    wait_until,
 )
 
 from telemanip_app.picture_resolution import SOFTWARE_SCALE  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
-
-#: How long a state the server has already set may take to show on the page [ms]: software WebGL
-#: on a loaded 2-core machine draws about one frame a second (0.9 frames/s measured in CI), and the
-#: page handles the server's messages between frames. A wait for it fails the test when it runs out.
-SHOWS_WITHIN_MS = 60_000
-
-
-def wait_until(condition, timeout=SHOWS_WITHIN_MS / 1000, period=0.02):
-    """:func:`waiting.wait_until` bounded by default as a page is: most waits here are for what a click causes."""
-    return waiting.wait_until(condition, timeout, period)
-
-
-@pytest.fixture(scope="module")
-def app():
-    from telemanip.server.remote_session import RemoteSession
-    from telemanip_app.telemanip_app import TelemanipApp
-
-    application = TelemanipApp(session=RemoteSession(), port=0)  # the engine in its own process, as served
-    application.start()
-    yield application
-    application.stop()
+REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture()
@@ -73,61 +47,6 @@ def fresh_app(app):
     yield application
     application.stop()
     app.session.resume()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_api.sync_playwright() as playwright:
-        chromium = launch_chromium(playwright)
-        yield chromium
-        chromium.close()
-
-
-_OPEN_PAGES = []
-
-
-@pytest.fixture(autouse=True)
-def _pages_closed_after_each_test(app):
-    """A test that fails mid-way leaves its page holding control; close it so the next test starts free."""
-    yield
-    while _OPEN_PAGES:
-        page = _OPEN_PAGES.pop()
-        if not page.is_closed():
-            page.close()
-    assert wait_until(lambda: app.lock.holder is None)
-
-
-def _open(browser, app, viewport=(1280, 800)):
-    page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
-    page.set_default_timeout(120_000)  # each click waits for a frame of a software-rendered page
-    _OPEN_PAGES.append(page)
-    page.add_init_script(CAPTURE_SOCKETS)
-    page.add_init_script(RENDER_COUNTER)
-    page.goto(app.url)
-    # a software-rendered page on a shared, loaded 2-core machine can take minutes to come up
-    page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for(
-        timeout=180_000
-    )
-    return page
-
-
-def _click(page, role, name):
-    """A real mouse click on the control; with the anatomy drawn, software WebGL on a loaded machine draws
-    about one frame a second, so Playwright's wait for two equal animation frames ("stable") is skipped."""
-    control = page.get_by_role(role, name=name).first
-    control.wait_for(state="visible", timeout=SHOWS_WITHIN_MS)  # a tab just clicked may not be drawn yet
-    control.click(force=True, timeout=SHOWS_WITHIN_MS)
-
-
-def _take(page, app):
-    _click(page, "button", "Take control")
-    assert wait_until(lambda: app.lock.holder is not None)
-    page.get_by_text("You hold control").wait_for(timeout=SHOWS_WITHIN_MS)
-
-
-def _release(page, app):
-    _click(page, "button", "Release control")
-    assert wait_until(lambda: app.lock.holder is None)
 
 
 def _text_box(page, label):
@@ -168,11 +87,11 @@ def _inside(box, width=1280, height=800):
     )
 
 
-def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit_the_window(browser, app):
+def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit_the_window(pages, app):
 
-    page = _open(browser, app)
+    page = pages.open()
     page.get_by_text("New here?").wait_for(timeout=SHOWS_WITHIN_MS)
-    _take(page, app)
+    take(page, app)
     send_drag(page, "/master_handle", np.array(app.scene.handle.position, float), [0.0, 0.03, 0.0])
     page.wait_for_timeout(2500)
 
@@ -187,7 +106,7 @@ def test_the_page_renders_and_after_take_control_the_status_and_the_tip_plot_fit
     assert wait_until(lambda: _inside(plot.bounding_box())), plot.bounding_box()  # the tip/RCM chart, no scrolling
     for text in ("tip error", "real-time factor", "late "):
         assert wait_until(lambda text=text: _inside(_text_box_in_page(page, text))), text
-    _release(page, app)
+    release(page, app)
     page.close()
 
 
@@ -239,12 +158,13 @@ def _drag_with_the_mouse(page, start, offset, steps=20):
     page.mouse.up()
 
 
-def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(browser, app):
+@pytest.mark.long  # a first load and a whole two-page session: two minutes of a software-rendered page
+def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(pages, app):
     """The first load's hint, Take control, a note and the first drag never move the settings tabs, the
     events fit in 1280 x 800, a watcher's page has no arrows to grab, and viser's software-WebGL notice goes."""
     from telemanip_app.software_webgl_notice import SHOWN_S, TITLE
 
-    page = _open(browser, app)
+    page = pages.open()
     page.get_by_text("New here?").wait_for(timeout=SHOWS_WITHIN_MS)
     assert wait_until(lambda: page.evaluate(_PANEL_EDGES)["events_bottom"] is not None)
     # the panel as laid out in its own font: one run, 15 s from start, measured the events 30 px lower
@@ -258,8 +178,8 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
     # so the panel fits with the scrollbar too (12 of 12 first loads at 762 px)
     first = _settled(page)
     assert first["events_bottom"] <= 800, first  # the whole events box, on the first load, hint and all
-    _take(page, app)
-    watcher = _open(browser, app)
+    take(page, app)
+    watcher = pages.open()
     watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
     # the watcher drags where the arrow would be: nothing to grab, so nothing is sent or refused
     time.sleep(2.0)  # the watcher's page has drawn its scene
@@ -292,35 +212,31 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(b
     ARTIFACTS.mkdir(exist_ok=True)
     watcher.screenshot(path=str(ARTIFACTS / "watcher.png"))
     watcher.close()
-    _release(page, app)
+    release(page, app)
     page.close()
 
 
-def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(browser, app):
+def test_a_drag_moves_the_tip_through_the_trocar_and_the_dropdown_switches_the_law(holder, app):
     # from home: the test before drags the holder's arrow, which can leave the tip in the virtual
     # fixture's margin, where the fixture bends this drag's path by about 1 mm
     app.session.reset()
     app.scene.handle.position = app.session.home_handle_position()
-    page = _open(browser, app)
-    _take(page, app)
+    page = holder
     tip0 = _tip_world(app)
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.04, 0.0])
     assert wait_until(lambda: np.linalg.norm(_tip_world(app) - tip0 - [0.0, 0.008, 0.0]) < 3e-4), _tip_world(app) - tip0
     time.sleep(0.5)
     assert app.session.latest.snapshot.rcm_error < 1e-3  # m
-    _click(page, "tab", "Law")
+    click(page, "tab", "Law")
     page.get_by_role("textbox", name="Law").or_(page.get_by_label("Law")).first.click()
     page.get_by_role("option", name="smc_ctc", exact=True).click()
     assert wait_until(lambda: app.session.latest.snapshot.controller == "smc_ctc")
-    _release(page, app)
-    page.close()
 
 
-def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(browser, app):
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Law")
+def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(holder, app):
+    page = holder
+    click(page, "tab", "Law")
     box = _text_box(page, "lambda [1/s]")
     in_use = box.input_value()
     assert float(in_use) > 0.0
@@ -337,8 +253,6 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     np.testing.assert_allclose(app.gains[app.values["law"]]["lambda"], 90.0)
     box.fill(in_use)
     box.press("Enter")
-    _release(page, app)
-    page.close()
 
 
 def _type_at_speed(page, box, text):
@@ -348,11 +262,10 @@ def _type_at_speed(page, box, text):
     page.keyboard.press("Enter")
 
 
-def test_a_value_typed_at_speed_runs_as_typed_and_the_box_shows_what_runs(browser, app):
+def test_a_value_typed_at_speed_runs_as_typed_and_the_box_shows_what_runs(holder, app):
     """'40' + Enter within the page's 50 ms message throttle once ran as 4 while the box showed 40."""
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Law")
+    page = holder
+    click(page, "tab", "Law")
     law = app.values["law"]
     box = _text_box(page, "lambda [1/s]")
     in_use = box.input_value()
@@ -362,96 +275,20 @@ def test_a_value_typed_at_speed_runs_as_typed_and_the_box_shows_what_runs(browse
         assert wait_until(ran), (typed, app.gains.get(law))
         assert wait_until(lambda typed=typed: box.input_value() == typed)  # and no late keystroke changes it after
         page.get_by_text("press Enter to apply").first.wait_for(state="hidden", timeout=SHOWS_WITHIN_MS)
-    _click(page, "tab", "Master")
+    click(page, "tab", "Master")
     cutoff = _text_box(page, "Cutoff [Hz]")
     _type_at_speed(page, cutoff, "4.5")
     assert wait_until(lambda: app.values["cutoff"] == 4.5)
     assert wait_until(lambda: app.session.settings.tremor_cutoff_hz == 4.5)  # what the engine was sent
     _type_at_speed(page, cutoff, "2")
     assert wait_until(lambda: app.values["cutoff"] == 2.0)
-    _release(page, app)
-    page.close()
 
 
-def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_told(browser, app):
-    holder, watcher = _open(browser, app, (800, 500)), _open(browser, app, (800, 500))
-    _take(holder, app)
-    watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
-    # the status and the button are two updates: the page may draw one a frame before the other;
-    # a watcher's Take control stays, greyed, so its panel has the holder's layout
-    assert wait_until(lambda: watcher.get_by_role("button", name="Take control").is_disabled(), 60.0)
-    buttons = {
-        "Master": ["Handle to tip"],
-        "Law": ["Reset adaptation"],
-        "Plant": ["Re-draw the robot"],
-        "Run": [
-            "Replay a path CSV...",
-            "Start recording the master path",
-            "Download session log",
-            "Pause",
-            "Resume",
-            "Reset to home",
-        ],
-        "Patient": [],
-        "Task": ["Start task"],
-    }
-    for tab, names in buttons.items():
-        _click(watcher, "tab", tab)
-        # viser draws only the selected tab's contents, in the same render that marks the tab
-        # selected (a page drawing one frame a second may take a while): then the visible inputs are this tab's
-        playwright_api.expect(watcher.get_by_role("tab", name=tab).first).to_have_attribute(
-            "aria-selected", "true", timeout=SHOWS_WITHIN_MS
-        )
-        inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
-        assert inputs.count() > 0 or tab in ("Run", "Task"), tab  # these two hold buttons only
-        for i in range(inputs.count()):
-            assert inputs.nth(i).is_disabled(), (tab, inputs.nth(i).evaluate("e => e.outerHTML")[:200])
-        for name in names:
-            assert watcher.get_by_role("button", name=name).is_disabled(), (tab, name)
-        if names:  # a click on a disabled control does nothing
-            watcher.get_by_role("button", name=names[0]).click(force=True)
-    _click(watcher, "tab", "Law")
-    law_box = watcher.locator("label", has_text="Law").first.locator("xpath=ancestor::div[.//input][1]//input").first
-    assert law_box.is_disabled()
-    # a page that sends the update anyway (a forged message) is refused and told
-    watcher_id = next(cid for cid in app.panels if cid != app.lock.holder)
-    law = app.panels[watcher_id].inputs["law"]
-    watcher.evaluate(
-        "(uuid) => window.__viserSend({type: 'GuiUpdateMessage', uuid, updates: {value: 'pd_gravity'}})",
-        law._impl.uuid,
-    )
-    watcher.get_by_text("Not in control").first.wait_for(timeout=SHOWS_WITHIN_MS)
-    assert app.session.latest.snapshot.controller != "pd_gravity"
-
-    def refused(what):
-        return [
-            e for e in app.session.events if e.kind == "refused" and f"client {watcher_id} tried to {what}" in e.message
-        ]
-
-    # the forged change is refused and logged; the page's messages arrive in order, so once its
-    # event is in, a click on a disabled button above would have been refused and logged too: none was sent
-    assert wait_until(lambda: refused("switch the law"))
-    assert len(refused("")) == 1, [e.message for e in refused("")]
-    # and a watcher's drag does nothing: its end is refused (the sign the server handled the
-    # drag), the master handle stayed where it was, so the tip has nothing to follow
-    tip0 = _tip_world(app)
-    handle = np.array(app.session.handle_position, float)
-    send_drag(watcher, "/master_handle", handle, [0.03, 0.0, 0.0])
-    assert wait_until(lambda: refused("move the handle"))
-    np.testing.assert_array_equal(app.session.handle_position, handle)
-    assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4
-    holder.close()  # the holder leaves: control is free again
-    assert wait_until(lambda: app.lock.holder is None)
-    _click(watcher, "button", "Take control")
-    assert wait_until(lambda: app.lock.holder is not None)
-    _release(watcher, app)
-    watcher.close()
-
-
-def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_server(browser, app, tmp_path):
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Run")
+@pytest.mark.long  # a whole session's recording; and it scans the checkout and home for new files, which the
+# suite's other worker writes (test_packaging builds in the checkout): it runs in the long tier, beside the soak only
+def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_server(holder, app, tmp_path):
+    page = holder
+    click(page, "tab", "Run")
     written = []
 
     def audit(event, args):  # every file this process opens for writing
@@ -462,14 +299,14 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     marker.write_text("")
     sys.addaudithook(audit)
     watch = [REPO, Path.home(), Path.cwd()]
-    _click(page, "button", "Start recording the master path")
+    click(page, "button", "Start recording the master path")
     assert wait_until(lambda: app.session.latest.recording)
     started = app.session.latest.snapshot.t  # [s] of simulated time: rows are taken at 50 per simulated second
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.03, 0.0], steps=15)
     assert wait_until(lambda: app.session.latest.snapshot.t >= started + 1.3, 60.0)
     with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
-        _click(page, "button", "Stop and download the master path")
+        click(page, "button", "Stop and download the master path")
     content = Path(download.value.path()).read_text().splitlines()
     recording_over = list(written)
     written.append("(audit hooks cannot be removed: this list is no longer read)")
@@ -489,33 +326,52 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
         and "__pycache__" not in p.parts
     ]
     assert newer == [], newer[:5]
-    _release(page, app)
-    page.close()
 
 
-@pytest.mark.parametrize(
-    ("name", "content", "reason"),
-    [
-        ("photo.csv", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)), "not UTF-8"),
-        ("nan.csv", b"t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"),
-        # 2.5 MB: over the 2 MB limit; a 10 MB file did not cross the page's websocket within 60 s in CI
-        ("huge.csv", b"t,x,y,z\n" + b"0.000,0.0000000,0.0000000,0.1000000\n" * 70_000, "2.5 MB"),
-    ],
+#: Uploads a person might try: (file name, content, what the refusal names).
+BAD_UPLOADS = (
+    ("photo.csv", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)), "not UTF-8"),
+    ("nan.csv", b"t,x,y,z\n0,0,0,0.1\n1,nan,0,0.1\n", "NaN"),
+    # 2.5 MB: over the 2 MB limit; a 10 MB file did not cross the page's websocket within 60 s in CI
+    ("huge.csv", b"t,x,y,z\n" + b"0.000,0.0000000,0.0000000,0.1000000\n" * 70_000, "2.5 MB"),
 )
-def test_a_bad_upload_is_refused_with_a_message_and_the_engine_keeps_stepping(browser, app, name, content, reason):
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Run")
-    with page.expect_file_chooser() as chooser:
-        _click(page, "button", "Replay a path CSV...")
-    chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
-    page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=60_000)
+
+
+def test_bad_uploads_are_refused_one_after_another_with_their_reasons_and_the_engine_keeps_stepping(holder, app):
+    page = holder
+    click(page, "tab", "Run")
+    for name, content, reason in BAD_UPLOADS:  # one page, as a person trying one file after another
+        with page.expect_file_chooser() as chooser:
+            click(page, "button", "Replay a path CSV...")
+        chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
+        page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
+        assert wait_until(lambda r=reason: any(e.kind == "refused" and r in e.message for e in app.session.events))
+        assert app.session.latest.scenario == "teleoperation", name
     page.locator("text=Could not load the path >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
-    assert app.session.latest.scenario == "teleoperation"
     assert keeps_stepping(lambda: app.session.latest.stats.steps)  # still stepping (speed: tools/bench_app.py)
-    assert "IHDR" not in " ".join(e.message for e in app.session.events)
-    _release(page, app)
-    page.close()
+    assert "IHDR" not in " ".join(e.message for e in app.session.events)  # no file's content is repeated
+
+
+#: Values a person might mistype: (the box's label on the Patient tab, the text typed, what the refusal says).
+BAD_FIELDS = (
+    ("Master-to-robot delay [ms]", "900", "must lie in [0, 500] ms"),
+    ("Robot-to-display loss [%]", "100", "must lie in [0, 100) %"),
+    ("Fixture margin [mm]", "-2", "must lie in [0, 30] mm"),
+)
+
+
+def test_bad_latencies_and_margins_are_refused_with_their_reasons_and_the_engine_keeps_stepping(holder, app):
+    page = holder
+    click(page, "tab", "Patient")
+    for label, text, reason in BAD_FIELDS:
+        box = _text_box(page, label)
+        before = box.input_value()
+        box.fill(text)
+        box.press("Enter")
+        page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
+        assert wait_until(lambda b=box, v=before: b.input_value() == v), label  # snapped back to the value in use
+        assert any(e.kind == "refused" and reason in e.message for e in app.session.events), label
+    assert keeps_stepping(lambda: app.session.latest.stats.steps)  # still stepping (speed: tools/bench_app.py)
 
 
 def _canvas_pixels(page):
@@ -531,7 +387,7 @@ def _canvas_pixels(page):
     return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
 
 
-def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_downloads(browser, fresh_app):
+def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_downloads(pages, fresh_app):
     """As a person would: reset, start the task, tick Endoscope view, look; then download the log.
 
     On the module's app the log held the whole module's run (about 20 MB after 5 minutes), whose
@@ -541,12 +397,12 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
 
     app = fresh_app
 
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", "Run")
-    _click(page, "button", "Reset to home")
-    _click(page, "tab", "Task")
-    _click(page, "button", "Start task")
+    page = pages.open(app=app)
+    take(page, app)
+    click(page, "tab", "Run")
+    click(page, "button", "Reset to home")
+    click(page, "tab", "Task")
+    click(page, "button", "Start task")
     page.get_by_text("Target 1", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     # the arm settles at home (target 1 ahead at 53 mm, 22 mm off the axis); the pictures below are
     # checked against the pose of their moment, so this only keeps the room picture still
@@ -554,8 +410,8 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     room, _ = _canvas_pixels(page)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "room_view.png"))  # committed as docs/patient/room_view.png
-    _click(page, "tab", "View")
-    _click(page, "checkbox", "Endoscope view")
+    click(page, "tab", "View")
+    click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: app.values["camera_frame"])  # the handle now moves the picture
     task = app.task.task
     assert task.current == 0  # the home pose does not already centre target 1
@@ -677,16 +533,16 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     page.mouse.up()
     assert wait_until(lambda: np.linalg.norm(np.array(app.scene.handle.position) - handle_before) > 1e-3, 30.0)
     # unticked: the page's room camera is back
-    _click(page, "checkbox", "Endoscope view")
+    click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
     assert wait_until(lambda: abs(render_scale() - 1.0) < 0.01), render_scale()  # the room at the page's own
     client = app.server.get_clients()[app.lock.holder]
     assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
 
-    _click(page, "tab", "Run")
+    click(page, "tab", "Run")
     started = time.monotonic()
     with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
-        _click(page, "button", "Download session log")
+        click(page, "button", "Download session log")
         # the server built the log and sent it: a missing download after this is the page's
         assert wait_until(lambda: any(e.kind == "session_log" for e in app.session.events), 60.0)
         built = time.monotonic() - started
@@ -699,33 +555,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
         counts = {summary.channels[i].topic: n for i, n in summary.statistics.channel_message_counts.items()}
     assert {"/joint_states", "/tip", "/master", "/events"} <= topics, topics
     assert counts["/joint_states"] > 300  # more than 3 s of the session at 100 Hz
-    _release(page, app)
-    page.close()
-
-
-@pytest.mark.parametrize(
-    ("tab", "label", "text", "reason"),
-    [
-        ("Patient", "Master-to-robot delay [ms]", "900", "must lie in [0, 500] ms"),
-        ("Patient", "Robot-to-display loss [%]", "100", "must lie in [0, 100) %"),
-        ("Patient", "Fixture margin [mm]", "-2", "must lie in [0, 30] mm"),
-    ],
-)
-def test_a_bad_latency_or_margin_is_refused_with_its_reason_and_the_engine_keeps_stepping(
-    browser, app, tab, label, text, reason
-):
-    page = _open(browser, app)
-    _take(page, app)
-    _click(page, "tab", tab)
-    box = _text_box(page, label)
-    before = box.input_value()
-    box.fill(text)
-    box.press("Enter")
-    page.get_by_text(reason, exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
-    assert wait_until(lambda: box.input_value() == before)  # snapped back to the value in use
-    assert keeps_stepping(lambda: app.session.latest.stats.steps)  # still stepping (speed: tools/bench_app.py)
-    assert any(e.kind == "refused" and reason in e.message for e in app.session.events)
-    _release(page, app)
+    release(page, app)
     page.close()
 
 
@@ -746,10 +576,10 @@ def api_app(app):
     app.session.resume()
 
 
-def test_a_program_holding_control_shows_on_the_page_and_the_ball_rides_on_the_tip(browser, api_app):
+def test_a_program_holding_control_shows_on_the_page_and_the_ball_rides_on_the_tip(pages, api_app):
     from telemanip.crtk import Arm, CrtkError
 
-    page = _open(browser, api_app)
+    page = pages.open(app=api_app)
     with Arm(endpoint=api_app.api_endpoint, client_name="browser_test") as program:
         program.take_control()
         page.get_by_text("API client browser_test holds control").wait_for(timeout=SHOWS_WITHIN_MS)
@@ -763,11 +593,88 @@ def test_a_program_holding_control_shows_on_the_page_and_the_ball_rides_on_the_t
         page.screenshot(path=str(ARTIFACTS / "api_holder.png"))
         program.release_control()
         page.get_by_text("Control is free").wait_for(timeout=SHOWS_WITHIN_MS)
-        take = page.get_by_role("button", name="Take control").first
-        assert wait_until(take.is_enabled)  # the button's state may reach the page a message after the text
-        _take(page, api_app)
+        take_button = page.get_by_role("button", name="Take control").first
+        assert wait_until(take_button.is_enabled)  # the button's state may reach the page a message after the text
+        take(page, api_app)
         # the page took control where the program left the arm: the ball sits on the tip, nothing jumps
         assert np.linalg.norm(np.array(api_app.scene.handle.position) - tip_world) < 1e-3
         with pytest.raises(CrtkError, match=r"page client \d+ holds control"):
             program.take_control()
-    _release(page, api_app)
+    release(page, api_app)
+
+
+def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_told(pages, app):
+    from playwright.sync_api import expect
+
+    holder, watcher = pages.open((800, 500)), pages.open((800, 500))
+    take(holder, app)
+    watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
+    # the status and the button are two updates: the page may draw one a frame before the other;
+    # a watcher's Take control stays, greyed, so its panel has the holder's layout
+    assert wait_until(lambda: watcher.get_by_role("button", name="Take control").is_disabled(), 60.0)
+    buttons = {
+        "Master": ["Handle to tip"],
+        "Law": ["Reset adaptation"],
+        "Plant": ["Re-draw the robot"],
+        "Run": [
+            "Replay a path CSV...",
+            "Start recording the master path",
+            "Download session log",
+            "Pause",
+            "Resume",
+            "Reset to home",
+        ],
+        "Patient": [],
+        "Task": ["Start task"],
+    }
+    for tab, names in buttons.items():
+        click(watcher, "tab", tab)
+        # viser draws only the selected tab's contents, in the same render that marks the tab
+        # selected (a page drawing one frame a second may take a while): then the visible inputs are this tab's
+        expect(watcher.get_by_role("tab", name=tab).first).to_have_attribute(
+            "aria-selected", "true", timeout=SHOWS_WITHIN_MS
+        )
+        inputs = watcher.locator("input:visible")  # the tab's checkboxes, sliders' boxes, text fields
+        assert inputs.count() > 0 or tab in ("Run", "Task"), tab  # these two hold buttons only
+        for i in range(inputs.count()):
+            assert inputs.nth(i).is_disabled(), (tab, inputs.nth(i).evaluate("e => e.outerHTML")[:200])
+        for name in names:
+            assert watcher.get_by_role("button", name=name).is_disabled(), (tab, name)
+        if names:  # a click on a disabled control does nothing
+            watcher.get_by_role("button", name=names[0]).click(force=True)
+    click(watcher, "tab", "Law")
+    law_box = watcher.locator("label", has_text="Law").first.locator("xpath=ancestor::div[.//input][1]//input").first
+    assert law_box.is_disabled()
+    # a page that sends the update anyway (a forged message) is refused and told
+    watcher_id = next(cid for cid in app.panels if cid != app.lock.holder)
+    law = app.panels[watcher_id].inputs["law"]
+    watcher.evaluate(
+        "(uuid) => window.__viserSend({type: 'GuiUpdateMessage', uuid, updates: {value: 'pd_gravity'}})",
+        law._impl.uuid,
+    )
+    watcher.get_by_text("Not in control").first.wait_for(timeout=SHOWS_WITHIN_MS)
+    assert app.session.latest.snapshot.controller != "pd_gravity"
+
+    def refused(what):
+        return [
+            e for e in app.session.events if e.kind == "refused" and f"client {watcher_id} tried to {what}" in e.message
+        ]
+
+    # the forged change is refused and logged; the page's messages arrive in order, so once its
+    # event is in, a click on a disabled button above would have been refused and logged too: none was sent
+    assert wait_until(lambda: refused("switch the law"))
+    assert len(refused("")) == 1, [e.message for e in refused("")]
+    # and a watcher's drag does nothing: its end is refused (the sign the server handled the
+    # drag), the master handle stayed where it was, so the tip has nothing to follow
+    tip0 = _tip_world(app)
+    handle = np.array(app.session.handle_position, float)
+    send_drag(watcher, "/master_handle", handle, [0.03, 0.0, 0.0])
+    assert wait_until(lambda: refused("move the handle"))
+    np.testing.assert_array_equal(app.session.handle_position, handle)
+    assert np.linalg.norm(_tip_world(app) - tip0) < 1e-4
+    holder.close()  # the holder leaves: control is free again
+    assert wait_until(lambda: app.lock.holder is None)
+    click(watcher, "button", "Take control")
+    assert wait_until(lambda: app.lock.holder is not None)
+    release(watcher, app)
+    watcher.close()
