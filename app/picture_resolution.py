@@ -1,12 +1,17 @@
-"""The scope picture's render resolution, per page: full on a GPU, a quarter where WebGL runs in software.
+"""The page's render resolution, per page: full on a GPU; where WebGL runs in software, a quarter for the
+scope picture and a half for the room.
 
 Why: a browser without a GPU draws WebGL in software (SwiftShader, llvmpipe), and there the
-scope picture is bound by its pixels. Measured on this project's 2-core machine, one chromium
+picture is bound by its pixels. Measured on this project's 2-core machine, one chromium
 page at 1280 x 800 with the engine running, the panel docked beside a 892 x 800 picture, during
 60 s of mouse drags on the picture (``tools/bench_app.py --scope``): 1.3 frames/s at full
 resolution, 2.4 at half, 5.6 at a quarter (tissue, field stop and the room's inset drawn every
-frame; docs/app.md). The picture is upscaled to the
-page's size, so a quarter looks soft but moves; on a GPU nothing is lost at full resolution.
+frame; docs/app.md). The room view too (measured 2026-12-25, the page at rest, the engine paused, the
+GPU process's time a frame from a chromium trace, two rounds): 209-350 ms at full resolution, 124-141 ms
+at a half, 76-95 ms at a quarter; and each such frame holds the page's main thread (the software
+compositor reads the frame back), so a page at full resolution answered a click in 1-3 s. The room
+keeps a half (its labels and thin lines stay legible), the picture a quarter. The picture is upscaled to
+the page's size, so it looks soft but moves; on a GPU nothing is lost at full resolution.
 
 How: viser 1.1.1 has no server API for a page's pixel ratio. Its page keeps one setting for it,
 the developer setting *Device Pixel Ratio* (viser's dev panel, or ``?fixedDpr=`` in the URL),
@@ -30,8 +35,14 @@ CHOICES = ("auto", "full", "1/2", "1/4")
 #: Render scale of each fixed choice (drawing-buffer pixels per CSS pixel, over the screen's own ratio).
 SCALES = {"full": 1.0, "1/2": 0.5, "1/4": 0.25}
 
-#: What "auto" picks where WebGL runs in software (on a GPU it picks full).
+#: What "auto" picks for the scope picture where WebGL runs in software (on a GPU it picks full).
 SOFTWARE_SCALE = 0.25
+
+#: What "auto" picks for the room where WebGL runs in software (on a GPU the page keeps viser's own ratio).
+ROOM_SOFTWARE_SCALE = 0.5
+
+#: The two views a page shows.
+VIEWS = ("scope", "room")
 
 #: A WebGL renderer whose name contains one of these draws in software (viser's own list).
 SOFTWARE_RENDERERS = ("swiftshader", "llvmpipe", "softpipe", "software")
@@ -49,21 +60,25 @@ _SCRIPT = """(() => {
       const lose = gl && gl.getExtension("WEBGL_lose_context");
       if (lose) lose.loseContext();
     }
-    scale = window.__telemanipSoftwareWebgl ? %(software_scale)s : 1.0;
+    scale = window.__telemanipSoftwareWebgl ? %(software_scale)s : %(hardware_scale)s;
   }
   settings.set({ fixedDpr: scale === null ? null : scale * window.devicePixelRatio });
 })();"""
 
 
-def scale_script(choice: str | None) -> str:
+def scale_script(choice: str | None, view: str = "scope") -> str:
     """The script that sets a page's render scale.
 
     Args:
         choice: one of :data:`CHOICES`, or None to give the page back its own (viser's adaptive) ratio.
+        view: ``scope`` (the endoscope's picture) or ``room``: what "auto" picks in software WebGL
+            (:data:`SOFTWARE_SCALE`, :data:`ROOM_SOFTWARE_SCALE`) and on a GPU (full; the room viser's own).
 
     Raises:
-        ValueError: an unknown choice (named in the message).
+        ValueError: an unknown choice or view (named in the message).
     """
+    if view not in VIEWS:
+        raise ValueError(f"view {view!r} is not one of {', '.join(VIEWS)}")
     if choice is None:
         scale = "null"
     elif choice == "auto":
@@ -72,9 +87,16 @@ def scale_script(choice: str | None) -> str:
         scale = repr(SCALES[choice])
     else:
         raise ValueError(f"picture resolution {choice!r} is not one of {', '.join(CHOICES)}")
-    return _SCRIPT % {"scale": scale, "software": json.dumps(SOFTWARE_RENDERERS), "software_scale": SOFTWARE_SCALE}
+    software = SOFTWARE_SCALE if view == "scope" else ROOM_SOFTWARE_SCALE
+    hardware = "1.0" if view == "scope" else "null"
+    return _SCRIPT % {
+        "scale": scale,
+        "software": json.dumps(SOFTWARE_RENDERERS),
+        "software_scale": software,
+        "hardware_scale": hardware,
+    }
 
 
-def set_picture_scale(client: viser.ClientHandle, choice: str | None) -> None:
-    """Set ``client``'s render scale (None: its own again), for that page only."""
-    run_in_page(client, scale_script(choice))
+def set_picture_scale(client: viser.ClientHandle, choice: str | None, view: str = "scope") -> None:
+    """Set ``client``'s render scale for ``view`` (None: its own again), for that page only."""
+    run_in_page(client, scale_script(choice, view))

@@ -67,6 +67,8 @@ class ScopeViews:
                 app.anatomy.leave_scope(panel.client)
             if on and was_on:  # the resolution (or the optics) changed
                 set_picture_scale(panel.client, panel.resolution.value)
+            if not on and not was_on:  # the resolution changed in the room
+                set_picture_scale(panel.client, panel.resolution.value, view="room")
         if app.lock.is_holder(panel.client_id) and not app.restarting:
             if app.task.optics_deg != angle:
                 app.task.set_optics(angle)
@@ -108,7 +110,8 @@ class ScopeViews:
             overlay, on_click = entry
             client.scene.remove_click_callback(on_click)
             overlay.remove()
-            set_picture_scale(client, None)  # the room at the page's own resolution again
+            panel = self.app.panels.get(client.client_id)
+            set_picture_scale(client, panel.resolution.value if panel else "auto", view="room")  # the room's again
         self.app.arrows.update(client, self.app.may_drag(client.client_id))
 
     def forget(self, client_id: int) -> None:

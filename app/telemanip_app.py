@@ -52,6 +52,7 @@ from telemanip_app.heap import configure_heap
 from telemanip_app.instrument_drags import InstrumentDrags
 from telemanip_app.instrument_view import InstrumentView
 from telemanip_app.live_plots import LivePlots
+from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_views import ScopeViews
@@ -261,6 +262,7 @@ class TelemanipApp:
             with self._panels_lock:
                 self.panels[client.client_id] = panel
             panel.buttons["task"].label = self.task.button_label  # after it is listed: a start meanwhile relabels it
+        set_picture_scale(client, panel.resolution.value, view="room")  # a half in software WebGL
         self.refresh_control()
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:

@@ -33,8 +33,8 @@ def build(panel, values: dict) -> None:
         "Picture resolution",
         PICTURE_RESOLUTIONS,
         initial_value=PICTURE_RESOLUTIONS[0],
-        hint="the scope picture's render scale in this page; auto: full on a GPU, 1/4 where the "
-        "browser draws WebGL in software (5-6 frames/s there instead of 1.3)",
+        hint="this page's render scale; auto: full on a GPU; where the browser draws WebGL in software "
+        "1/4 for the scope's picture (5-6 frames/s there instead of 1.3) and 1/2 for the room",
     )
     for widget in (panel.endoscope, panel.optics, panel.resolution):
         widget.on_update(lambda event: panel.app.on_view(panel, event))

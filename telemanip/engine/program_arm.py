@@ -115,10 +115,10 @@ class ProgramArm:
         self.command_stamp: float | None = None
         #: the last orientation warning, for the API to publish (coalesced there)
         self.orientation_note: str | None = None
-        #: what the holding program's positions are shifted by, into the setpoint's frame [m, trocar frame]
-        self.frame_offset = np.zeros(3)
-        #: what its roll about the shaft is turned by, into the setpoint's [rad]
-        self.roll_offset = 0.0
+        #: the holding program's first setpoint and where the arm held then [m, trocar frame], or None
+        self._position_anchor: tuple[np.ndarray, np.ndarray] | None = None
+        #: the roll about the shaft it asked for first and the arm's roll then [rad], or None
+        self._roll_anchor: tuple[float, float] | None = None
         self._registering = False  # a program took control and has sent no servo setpoint yet
         home_q = session.kinematics.home()
         self.home_tip, self.home_rotation, _, _ = session.kinematics.tip_frame(home_q, data=self._data)
@@ -290,7 +290,7 @@ class ProgramArm:
         self.hold()
         self.command_stamp = None
         self.session.teleop_reference.set_program_driven(program_holds)
-        self.frame_offset, self.roll_offset = np.zeros(3), 0.0
+        self._position_anchor = self._roll_anchor = None
         self._registering = program_holds
 
     def register(self, position, orientation=None) -> None:
@@ -306,19 +306,32 @@ class ProgramArm:
         kinematics = session.kinematics
         measured_q = session.simulation.last_measurement.q
         reach, turn = self.encoder_reach(measured_q)
-        offset = session.teleop_reference.target - np.asarray(position, float)
-        if not float(np.linalg.norm(offset)) <= reach:
+        first = np.array([float(c) for c in position])
+        held = session.teleop_reference.target.copy()
+        if not float(np.linalg.norm(held - first)) <= reach:
             return
-        self.frame_offset = offset
+        self._position_anchor = (first, held)
         if orientation is not None:
-            shaft = session.teleop_reference.target / np.linalg.norm(session.teleop_reference.target)
-            roll = math.remainder(
-                kinematics.roll_angle(session.teleop_reference.current.q, data=self._data)
-                - roll_about_shaft(rotation_of(orientation), shaft)[0],
-                2.0 * math.pi,
-            )
-            if abs(roll) <= turn:
-                self.roll_offset = roll
+            asked = roll_about_shaft(rotation_of(orientation), held / np.linalg.norm(held))[0]
+            holds = kinematics.roll_angle(session.teleop_reference.current.q, data=self._data)
+            if abs(math.remainder(holds - asked, 2.0 * math.pi)) <= turn:
+                self._roll_anchor = (asked, holds)
+
+    @property
+    def frame_offset(self) -> np.ndarray:
+        """Where the arm held less the holding program's first setpoint [m] (zero when unregistered)."""
+        if self._position_anchor is None:
+            return np.zeros(3)
+        first, held = self._position_anchor
+        return held - first
+
+    @property
+    def roll_offset(self) -> float:
+        """The arm's roll less the holding program's first one at its registration [rad] (zero when unregistered)."""
+        if self._roll_anchor is None:
+            return 0.0
+        asked, holds = self._roll_anchor
+        return math.remainder(holds - asked, 2.0 * math.pi)
 
     def encoder_reach(self, q: np.ndarray) -> tuple[float, float]:
         """How far one encoder count of every joint moves the tip at ``q``: (distance [m], turn [rad]).
@@ -334,22 +347,31 @@ class ProgramArm:
     def in_program_frame(self, pose_xyzquat: np.ndarray) -> np.ndarray:
         """A setpoint pose (x, y, z [m], qx, qy, qz, qw; trocar frame) as the program commands it.
 
-        The position less :attr:`frame_offset`, the orientation turned back by :attr:`roll_offset` about the
-        shaft (the tip frame's z axis): what ``setpoint_cp`` reports.
+        The position moved by the registration (the program's first setpoint where the arm held then),
+        the orientation turned back by :attr:`roll_offset` about the shaft (the tip frame's z axis): what
+        ``setpoint_cp`` reports.
         """
-        if self.roll_offset == 0.0 and not self.frame_offset.any():
+        if self._position_anchor is None and self._roll_anchor is None:
             return pose_xyzquat
+        position = pose_xyzquat[:3]
+        if self._position_anchor is not None:
+            first, held = self._position_anchor
+            position = first + (position - held)
         x, y, z, w = pose_xyzquat[3:]
         s, c = math.sin(-0.5 * self.roll_offset), math.cos(-0.5 * self.roll_offset)
         # q * (0, 0, s, c): a turn about the body's own z axis
         turned = (x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s)
-        return np.concatenate((pose_xyzquat[:3] - self.frame_offset, turned))
+        return np.concatenate((position, turned))
 
     def _setpoint_frame(self, position) -> np.ndarray:
-        """A program's position [m] in the setpoint's frame (checked finite by the API's gate)."""
-        x, y, z = (float(c) for c in position)
-        dx, dy, dz = self.frame_offset
-        return np.array([x + dx, y + dy, z + dz])
+        """A program's position [m] in the setpoint's frame (checked finite by the API's gate): where the arm
+        held at the registration plus the position's difference from the first setpoint, so the first is
+        the held target to the last bit."""
+        point = np.array([float(c) for c in position])
+        if self._position_anchor is None:
+            return point
+        first, held = self._position_anchor
+        return held + (point - first)
 
     # --- helpers -------------------------------------------------------------------------------
     def _within_limits(self, position) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -369,13 +391,17 @@ class ProgramArm:
 
     def _aim_roll(self, target: np.ndarray, rotation: np.ndarray, roll_offset: float | None = None) -> None:
         """Aim the roll at the one ``rotation`` asks about the shaft through ``target`` (a program's, turned by
-        ``roll_offset``: :attr:`roll_offset` if None)."""
+        ``roll_offset``, or by the registration if None)."""
         shaft = target / np.linalg.norm(target)
         wanted, tilt = roll_about_shaft(rotation, shaft)
         reference = self.session.teleop_reference
         now = self.session.kinematics.roll_angle(reference.current.q, data=self._data)
-        offset = self.roll_offset if roll_offset is None else roll_offset
-        reference.turn_roll_by(math.remainder(wanted + offset - now, 2.0 * math.pi))
+        if roll_offset is None and self._roll_anchor is not None:
+            asked, holds = self._roll_anchor  # the first roll asked is the roll held, to the last bit
+            wanted = holds + math.remainder(wanted - asked, 2.0 * math.pi)
+        elif roll_offset is not None:
+            wanted += roll_offset
+        reference.turn_roll_by(math.remainder(wanted - now, 2.0 * math.pi))
         if math.degrees(tilt) > ORIENTATION_TOLERANCE_DEG:
             self.orientation_note = (
                 f"orientation's z axis is {math.degrees(tilt):.1f} deg off the shaft through the trocar: "

@@ -19,24 +19,30 @@ Two measurements per law:
   loop, the plant, safety, fixture, link, the published state), headless, so the
   distribution (median, p99, max) is the step's cost and not the scheduler's;
 * the loop: the same scene on the :class:`~telemanip.engine.realtime.RealTimeRunner`
-  for ``seconds`` of wall time, the master driven from another thread as the app's is:
-  late fraction, start-lag percentiles, max lag and control rate.
+  for ``seconds`` of wall time, this process prepared as the engine's own is
+  (:func:`as_in_the_engine_process`), the master driven from another thread as the engine's pipe
+  drives it: late fraction, start-lag percentiles, max lag and control rate, beside the host's
+  floor (:class:`~telemanip.studies.host_floor.HostFloor`: a bare 1 kHz loop over the same window).
 
 It drives a :class:`~telemanip.engine.session.TeleopSession` with the API streaming
 (:mod:`telemanip.studies.streaming_scene`): the studies sit above the engine and its server.
 """
 
+import gc
 import math
+import os
 import statistics
+import sys
 import time
 from collections.abc import Callable
-from contextlib import nullcontext
+from contextlib import contextmanager, nullcontext
 
 import numpy as np
 
 from telemanip.engine.instruments import Instruments
 from telemanip.engine.patient import Patient, attach_patient, default_patient
 from telemanip.engine.session import TeleopSession
+from telemanip.server.engine_process import prepare_engine_process
 from telemanip.sim.latency import LinkSettings
 from telemanip.studies.host_floor import HostFloor
 from telemanip.studies.streaming_scene import api_streaming
@@ -168,12 +174,42 @@ def run_realtime(session: TeleopSession, seconds: float) -> dict:
     reference = session.teleop_reference
     master = _master(session)
     floor = HostFloor(session.dt)
-    with floor:
+    with floor, as_in_the_engine_process(session):
         figures = _run_loop(session, seconds, master, reference)
     return {**figures, "host_floor": floor.result}
 
 
+@contextmanager
+def as_in_the_engine_process(session: TeleopSession):
+    """This process prepared as the engine's own is for its loop, for the block; put back after it.
+
+    :func:`~telemanip.server.engine_process.prepare_engine_process`: the GIL handed over within 0.2 ms,
+    SCHED_FIFO for the loop (and this thread, below it) where granted, the heap frozen. Without it
+    the bench's loop ran at normal priority with Python's 5 ms switch interval beside the API's
+    listener: everything on was 11.17 % late where the engine process was not (issue 39).
+    """
+    switch = sys.getswitchinterval()
+    thresholds = gc.get_threshold()
+    try:
+        policy = os.sched_getscheduler(0), os.sched_getparam(0)
+    except (AttributeError, OSError):
+        policy = None
+    prepare_engine_process(session)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(switch)
+        gc.set_threshold(*thresholds)
+        gc.unfreeze()
+        if policy is not None:
+            try:
+                os.sched_setscheduler(0, policy[0], policy[1])
+            except OSError:
+                pass
+
+
 def _run_loop(session: TeleopSession, seconds: float, master, reference) -> dict:
+    """The loop's figures over ``seconds`` of wall time, the master moved from this thread every 20 ms."""
     session.start()
     steps = session.runner.record_steps()
     began = time.perf_counter()

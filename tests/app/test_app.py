@@ -394,11 +394,12 @@ def test_leaving_the_endoscope_view_restores_the_camera(app):
     assert page.camera.position == (1.0, 2.0, 3.0) and page.camera.look_at == (0.5, 0.5, 0.5)
 
 
-def test_the_scope_view_sets_its_pages_picture_resolution_and_leaving_it_gives_the_page_its_own(app):
+def test_each_view_sets_its_pages_picture_resolution_the_room_on_connect_the_scope_on_entering(app):
     """Each page its own: a watcher's view and choice reach only the watcher's page."""
     from telemanip_app.picture_resolution import scale_script
 
     holder, watcher = app.pages[HOLDER], app.pages[WATCHER]
+    assert scale_script("auto", view="room") in watcher.scripts  # on connect: the room's (a half in software)
     for page in (holder, watcher):  # the scripts every page gets on connect are not this test's
         page.scripts.clear()
     panel = app.panels[WATCHER]
@@ -407,9 +408,9 @@ def test_the_scope_view_sets_its_pages_picture_resolution_and_leaving_it_gives_t
     fire(panel.resolution, "1/2", WATCHER)
     assert watcher.scripts[-1] == scale_script("1/2")
     fire(panel.endoscope, False, WATCHER)
-    assert watcher.scripts[-1] == scale_script(None) and holder.scripts == []
-    fire(panel.resolution, "full", WATCHER)  # the room view: the page keeps its own ratio
-    assert watcher.scripts[-1] == scale_script(None)
+    assert watcher.scripts[-1] == scale_script("1/2", view="room") and holder.scripts == []
+    fire(panel.resolution, "full", WATCHER)  # in the room: the room's scale follows the choice
+    assert watcher.scripts[-1] == scale_script("full", view="room")
     fire(panel.endoscope, True, WATCHER)
     assert watcher.scripts[-1] == scale_script("full")
 

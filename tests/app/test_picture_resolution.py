@@ -1,11 +1,11 @@
-"""The scope picture's render scale: the script each choice sends, run in a real page with a stated WebGL renderer."""
+"""The page's render scale: the script each choice sends for each view, run in a page with a stated WebGL renderer."""
 
 import sys
 from pathlib import Path
 
 import pytest
 
-from telemanip_app.picture_resolution import CHOICES, SCALES, SOFTWARE_SCALE, scale_script
+from telemanip_app.picture_resolution import CHOICES, ROOM_SOFTWARE_SCALE, SCALES, SOFTWARE_SCALE, scale_script
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -36,6 +36,8 @@ def test_every_choice_has_a_script_and_an_unknown_one_is_refused_by_name():
     assert 'let scale = "auto";' in scale_script("auto") and "let scale = null;" in scale_script(None)
     with pytest.raises(ValueError, match=r"'2x' is not one of auto, full, 1/2, 1/4"):
         scale_script("2x")
+    with pytest.raises(ValueError, match=r"view 'hall' is not one of scope, room"):
+        scale_script("auto", view="hall")
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +66,23 @@ def page():
 )
 def test_the_script_sets_the_pages_pixel_ratio_to_the_scale_times_the_screens(page, renderer, choice, ratio):
     assert page.evaluate(STUB_PAGE, [renderer, scale_script(choice)]) == ratio
+
+
+SWIFTSHADER = "ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero)), SwiftShader driver)"
+GPU = "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)"
+
+
+@pytest.mark.parametrize(
+    ("renderer", "choice", "ratio"),
+    [
+        (SWIFTSHADER, "auto", 2 * ROOM_SOFTWARE_SCALE),  # a half in software
+        (GPU, "auto", None),  # on a GPU the room keeps viser's own adaptive ratio
+        (GPU, "1/4", 0.5),  # a fixed choice is the same in either view
+        (SWIFTSHADER, "full", 2.0),
+    ],
+)
+def test_the_rooms_script_halves_the_ratio_in_software_and_leaves_a_gpu_page_its_own(page, renderer, choice, ratio):
+    assert page.evaluate(STUB_PAGE, [renderer, scale_script(choice, view="room")]) == ratio
 
 
 def test_a_page_without_visers_settings_store_is_left_alone(page):

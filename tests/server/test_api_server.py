@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 import zenoh
-from waiting import keeps_stepping, wait_until
+from waiting import API_ANSWER_S, keeps_stepping, wait_until
 
 from telemanip.crtk import Arm, CrtkError, keys
 from telemanip.crtk.messages import encode
@@ -43,6 +43,8 @@ def arm(engine):
     client = Arm(endpoint=endpoint, client_name="test")
     yield client
     client.close()
+    # a closed client's control goes when its liveliness token does, or after the 0.5 s watchdog: measured
+    # 0.5 s at most in contended suite runs (python tests/waiting.py); 5 s is 10x that
     assert wait_until(lambda: session.control.holder is None, 5.0)
 
 
@@ -62,14 +64,14 @@ def test_the_streams_show_the_arm_in_the_trocar_frame(engine, arm):
     state = arm.operating_state()
     assert state["state"] == "ENABLED" and state["is_homed"] and not state["is_busy"] and state["holder"] is None
     first = arm.message("setpoint_cp")["stamp"]
-    assert wait_until(lambda: arm.message("setpoint_cp")["stamp"] > first, 2.0)
+    assert wait_until(lambda: arm.message("setpoint_cp")["stamp"] > first, API_ANSWER_S)
 
 
 def test_a_holder_moves_the_arm_and_gives_control_back(engine, arm):
     session, _, _ = engine
     lease = arm.take_control()
     assert session.control.holder.name == "API client test" and session.control.holder.lease == lease
-    assert wait_until(lambda: arm.operating_state()["holder"] == "API client test", 2.0)
+    assert wait_until(lambda: arm.operating_state()["holder"] == "API client test", API_ANSWER_S)
     start, _ = arm.setpoint_cp()
     goal = start + [0.0, 0.004, 0.0]
     assert arm.move_cp(goal).wait(10.0)
@@ -77,7 +79,7 @@ def test_a_holder_moves_the_arm_and_gives_control_back(engine, arm):
     for k in range(200):
         arm.servo_cp(goal + [0.0, 0.0, 2e-5 * k], stamp=1000 + k)
         time.sleep(0.002)
-    assert wait_until(lambda: arm.message("setpoint_cp").get("command_stamp") == 1199, 2.0)
+    assert wait_until(lambda: arm.message("setpoint_cp").get("command_stamp") == 1199, API_ANSWER_S)
     assert session.teleop_reference.target[2] == pytest.approx(goal[2] + 2e-5 * 199)
     arm.hold()
     arm.release_control()
@@ -183,6 +185,7 @@ def test_a_holder_that_dies_loses_control_after_the_watchdog_and_a_newcomer_take
         assert session.control.holder.name == "API client doomed"
         holder.kill()  # no release, no goodbye: the process is gone
         holder.wait(5)
+        # the watchdog's 0.5 s after the token went: measured 0.51 s in contended suite runs; 5 s more allowed
         assert wait_until(lambda: session.control.holder is None, api.watchdog_s + 5.0)
     finally:
         holder.kill()
@@ -220,16 +223,18 @@ def test_the_instruments_stream_and_the_holder_moves_them_within_their_ports(eng
         psm1.servo_cp(goal)
         psm1.jaw_servo_jp(0.4)
         time.sleep(0.01)
-    assert wait_until(lambda: np.allclose(psm1.measured_cp()[0], goal, atol=1e-9), 3.0)
-    assert wait_until(lambda: psm1.message("measured_js")["position"] == [0.4], 2.0)
+    assert wait_until(lambda: np.allclose(psm1.measured_cp()[0], goal, atol=1e-9), API_ANSWER_S)
+    assert wait_until(lambda: psm1.message("measured_js")["position"] == [0.4], API_ANSWER_S)
     from telemanip.model.rotations import quaternion_xyzw
 
     rolled = instrument.port.pose(goal, 0.7)[:3, :3]  # an orientation asks for the roll about the shaft
     psm1.servo_cp(goal, quaternion_xyzw(rolled))
-    assert wait_until(lambda: instrument.roll == pytest.approx(0.7, abs=1e-9), 2.0), instrument.roll
+    assert wait_until(lambda: instrument.roll == pytest.approx(0.7, abs=1e-9), API_ANSWER_S), instrument.roll
     psm1.errors()
     psm1.servo_cp(instrument.port.pivot + 0.5 * instrument.port.axis)  # beyond the insertion limit
-    assert wait_until(lambda: any(e["kind"] == "clamped" and "insertion" in e["reason"] for e in psm1.errors()), 2.0)
+    assert wait_until(
+        lambda: any(e["kind"] == "clamped" and "insertion" in e["reason"] for e in psm1.errors()), API_ANSWER_S
+    )
     assert np.linalg.norm(instrument.target - instrument.port.pivot) <= instrument.port.max_depth + 1e-12
     arm.release_control()
     with pytest.raises(CrtkError, match="needs control"):
@@ -249,22 +254,24 @@ def test_the_cameras_grant_moves_the_scope_alone_and_the_surgeon_always_wins(eng
         for k in range(50):
             camera.servo_cp(start + [0.0, 2e-5 * k, 0.0])
             time.sleep(0.004)
-        assert wait_until(lambda: session.teleop_reference.target[1] == pytest.approx(start[1] + 2e-5 * 49), 2.0)
+        assert wait_until(
+            lambda: session.teleop_reference.target[1] == pytest.approx(start[1] + 2e-5 * 49), API_ANSWER_S
+        )
         psm1 = camera.arm("PSM1")
         psm1.servo_cp(session.instruments["PSM1"].tip)
         with pytest.raises(CrtkError, match="needs control"):
             camera.enable()  # a state command is the surgeon's
-        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in psm1.errors()), 2.0)  # no instrument
+        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in psm1.errors()), API_ANSWER_S)  # no instrument
         session.move_handle(session.handle_position.copy())  # the surgeon's scope input
         held = session.teleop_reference.target.copy()
         camera.servo_cp(held + [0.0, 0.001, 0.0])
-        assert wait_until(lambda: any(e["kind"] == "surgeon_override" for e in camera.errors()), 2.0)
+        assert wait_until(lambda: any(e["kind"] == "surgeon_override" for e in camera.errors()), API_ANSWER_S)
         assert np.array_equal(session.teleop_reference.target, held)
         session.release_control(page.lease)  # Release control ends the camera's grant too
         assert session.control.camera is None and session.camera.mode == "manual"
         camera.errors()
         camera.servo_cp(held)
-        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in camera.errors()), 2.0)
+        assert wait_until(lambda: any(e["kind"] == "not_holder" for e in camera.errors()), API_ANSWER_S)
     finally:
         camera.close()
         session.release_control(page.lease)

@@ -4,6 +4,7 @@ Under CI=true a missing browser fails these tests instead of skipping them.
 """
 
 import io
+import os
 import sys
 import time
 from pathlib import Path
@@ -26,7 +27,7 @@ from browser_support import (  # noqa: E402
     wait_until,
 )
 
-from telemanip_app.picture_resolution import SOFTWARE_SCALE  # noqa: E402
+from telemanip_app.picture_resolution import ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -291,9 +292,12 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     click(page, "tab", "Run")
     written = []
 
+    wait_log = os.environ.get("TELEMANIP_WAIT_LOG")  # the suite's own log of its waits (tests/waiting.py)
+
     def audit(event, args):  # every file this process opens for writing
         if event == "open" and args[0] is not None and isinstance(args[1], str) and set(args[1]) & set("wax+"):
-            written.append(str(args[0]))
+            if str(args[0]) != wait_log:
+                written.append(str(args[0]))
 
     marker = tmp_path / "marker"
     marker.write_text("")
@@ -408,6 +412,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # checked against the pose of their moment, so this only keeps the room picture still
     wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)  # [rad/s]
     room, _ = _canvas_pixels(page)
+    assert abs(page.evaluate(RENDER_SCALE) - ROOM_SOFTWARE_SCALE) < 0.01  # software WebGL: the room at a half
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "room_view.png"))  # committed as docs/patient/room_view.png
     click(page, "tab", "View")
@@ -535,7 +540,8 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # unticked: the page's room camera is back
     click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
-    assert wait_until(lambda: abs(render_scale() - 1.0) < 0.01), render_scale()  # the room at the page's own
+    # the room at its own scale again: a half of the page's pixels in software WebGL (app/picture_resolution.py)
+    assert wait_until(lambda: abs(render_scale() - ROOM_SOFTWARE_SCALE) < 0.01), render_scale()
     client = app.server.get_clients()[app.lock.holder]
     assert wait_until(lambda: np.linalg.norm(np.array(client.camera.position) - app.session.trocar.origin) > 0.5)
 
