@@ -211,6 +211,8 @@ class RealTimeRunner:
     def stats(self) -> LoopStats:
         """The current statistics (thread safe enough: plain reads of numbers)."""
         steps = self.steps
+        # each maximum read once: the loop may raise it meanwhile, and the percentiles are capped at it
+        max_lag_ms, max_step_ms = 1e3 * self._max_lag, 1e3 * self._max_step
         return LoopStats(
             steps=steps,
             late_steps=self.late_steps,
@@ -220,10 +222,10 @@ class RealTimeRunner:
             resyncs=self.resyncs,
             running=self.alive and not self.paused,
             lag_histogram=tuple(self._lag_histogram),
-            max_lag_ms=1e3 * self._max_lag,
-            lag_percentiles_ms=lag_percentiles_ms(list(self._fine_lag_histogram), 1e3 * self._max_lag),
-            step_percentiles_ms=lag_percentiles_ms(list(self._step_histogram), 1e3 * self._max_step),
-            max_step_ms=1e3 * self._max_step,
+            max_lag_ms=max_lag_ms,
+            lag_percentiles_ms=lag_percentiles_ms(list(self._fine_lag_histogram), max_lag_ms),
+            step_percentiles_ms=lag_percentiles_ms(list(self._step_histogram), max_step_ms),
+            max_step_ms=max_step_ms,
         )
 
     def request_realtime_priority(self, priority: int = 10) -> str:
