@@ -10,7 +10,7 @@ Threads:
   the master mapping. Every callback is wrapped (:meth:`TelemanipApp.safely`): nothing
   a page does can raise into viser's task runner; a refused or failed request is told to
   that page (a notification and the note line) and logged once;
-* :meth:`TelemanipApp._display_loop` (30 Hz) reads the session's published state,
+* :func:`~telemanip_app.display_loop.run_display_loop` (30 Hz) reads the session's published state,
   updates the scene, the status, the plots and the endoscope cameras
   (:class:`~telemanip_app.scope_views.ScopeViews`), and supervises the engine process
   (:class:`~telemanip_app.engine_supervisor.EngineSupervisor`): if it dies, every page is told

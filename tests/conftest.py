@@ -48,7 +48,7 @@ def pytest_configure(config):
 
 
 def pytest_collection_modifyitems(config, items):
-    # the browser tests share one app and one browser (tests/app/conftest.py): one worker runs them all
+    # the browser tests share one app and one browser (tests/app/browser/conftest.py): one worker runs them all
     for item in items:
         if item.get_closest_marker("browser"):
             item.add_marker(pytest.mark.xdist_group("browser"))

@@ -37,6 +37,26 @@ def wait_until(condition, timeout=ENGINE_ANSWER_S, period=0.02):
     return held
 
 
+def log_page_waits(locator_class) -> None:
+    """With the wait log on, note Playwright's waits on a page element too (``Locator.wait_for``, its bound in ms)."""
+    if not os.environ.get("TELEMANIP_WAIT_LOG") or getattr(locator_class, "_waits_logged", False):
+        return
+    wait_for = locator_class.wait_for
+
+    def logged(self, *args, timeout=None, **kwargs):
+        started = time.monotonic()
+        try:
+            result = wait_for(self, *args, timeout=timeout, **kwargs)
+        except Exception:
+            _note(time.monotonic() - started, (timeout or 30_000) / 1e3, False)
+            raise
+        _note(time.monotonic() - started, (timeout or 30_000) / 1e3, True)
+        return result
+
+    locator_class.wait_for = logged
+    locator_class._waits_logged = True
+
+
 def _note(waited: float, timeout: float, held: bool) -> None:
     log = os.environ.get("TELEMANIP_WAIT_LOG")
     if not log:

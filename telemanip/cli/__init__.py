@@ -6,6 +6,6 @@ in :mod:`~telemanip.cli.arguments`, where their output goes in :mod:`~telemanip.
 Bad input gives one line on stderr that names the value, exit status 2, and no output file.
 """
 
-from telemanip.cli.main import build_parser, main
+from telemanip.cli.entry import build_parser, main
 
 __all__ = ["build_parser", "main"]

@@ -2,6 +2,6 @@
 
 import sys
 
-from telemanip.cli.main import main
+from telemanip.cli.entry import main
 
 sys.exit(main())

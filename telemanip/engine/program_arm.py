@@ -150,13 +150,17 @@ class ProgramArm:
             raise ConfigurationError(f"{command} refused: the {self.session.scenario} scenario drives the arm")
 
     # --- servo ---------------------------------------------------------------------------------
-    def servo_cp(self, position, orientation=None, stamp: float | None = None) -> None:
-        """Stream a tip target [m, trocar frame], optionally an orientation (x, y, z, w) for the roll."""
+    def servo_cp(self, position, orientation=None, stamp: float | None = None, anchored: bool = True) -> None:
+        """Stream a tip target [m, trocar frame], optionally an orientation (x, y, z, w) for the roll.
+
+        ``anchored``: read in the holding program's frame, registered at its first setpoint (see the
+        module's docstring); False for the arm's own frame (the camera's grant, joint commands).
+        """
         self._require_enabled("servo_cp")
         session = self.session
-        if self._registering:
+        if anchored and self._registering:
             self.register(position, orientation)
-        target, acted = self._within_limits(self._setpoint_frame(position))
+        target, acted = self._within_limits(self._setpoint_frame(position) if anchored else position)
         current = session.teleop_reference._target  # swapped whole, never changed in place: no copy needed
         jump = math.dist(target, current)
         if jump > SERVO_JUMP_M:
@@ -168,12 +172,15 @@ class ProgramArm:
             self._move = None
             self._set_target(target, acted)
             if orientation is not None:
-                self._aim_roll(target, rotation_of(orientation))
+                self._aim_roll(target, rotation_of(orientation), None if anchored else 0.0)
             if stamp is not None:
                 self.command_stamp = stamp
 
     def servo_jp(self, q, stamp: float | None = None) -> None:
-        """Stream joint angles [rad]: accepted only where they keep the trocar, then as the tip pose they give."""
+        """Stream joint angles [rad]: accepted only where they keep the trocar, then as the tip pose they give.
+
+        Joints are the arm's own: the pose they give is not moved by a program's registration.
+        """
         q = np.asarray(q, float)
         robot = self.session.nominal
         outside = np.flatnonzero((q < robot.joint_lower) | (q > robot.joint_upper))
@@ -191,13 +198,19 @@ class ProgramArm:
                 f"{1e3 * SERVO_JP_RCM_TOLERANCE_M:g} mm): the scope may only move through the trocar"
             )
         tip, rotation, _, _ = kinematics.tip_frame(q, data=self._data)
-        self.servo_cp(tip, _xyzw(rotation), stamp)
+        self.servo_cp(tip, _xyzw(rotation), stamp, anchored=False)
 
     # --- move, hold ----------------------------------------------------------------------------
-    def move_cp(self, position, orientation=None) -> float:
-        """Go to a tip goal [m, trocar frame] on a minimum-jerk path; returns the simulated time it starts [s]."""
+    def move_cp(self, position, orientation=None, anchored: bool = True) -> float:
+        """Go to a tip goal [m, trocar frame] on a minimum-jerk path; returns the simulated time it starts [s].
+
+        ``anchored``: as for :meth:`servo_cp`. A goal before any setpoint ends the registration: the
+        program's frame is then the arm's.
+        """
         self._require_enabled("move_cp")
-        self._registering = False  # a goal, not a stream from here: taken as it is
+        if not anchored:
+            return self._move_to(position, orientation, roll_offset=0.0)
+        self._registering = False
         return self._move_to(self._setpoint_frame(position), orientation)
 
     def _move_to(self, position: np.ndarray, orientation=None, roll_offset: float | None = None) -> float:
@@ -216,6 +229,7 @@ class ProgramArm:
     def home(self) -> float:
         """Move to the home tip with the home roll; returns the simulated time the move starts [s]."""
         self._require_enabled("move_cp")
+        self._registering = False  # as any goal
         return self._move_to(self.home_tip, _xyzw(self.home_rotation), roll_offset=0.0)  # the arm's own home
 
     def hold(self) -> None:
@@ -304,6 +318,8 @@ class ProgramArm:
         self._registering = False
         session = self.session
         kinematics = session.kinematics
+        if session.simulation.last_measurement is None:
+            return  # the loop has not stepped: nothing measured to register against
         measured_q = session.simulation.last_measurement.q
         reach, turn = self.encoder_reach(measured_q)
         first = np.array([float(c) for c in position])

@@ -112,7 +112,7 @@ def default_trocar() -> Trocar:
     The place was chosen by ``tools/place_trocar.py``, a sweep over port positions
     and tilts that maximises, over a working sphere of 60 mm diameter around 100 mm
     insertion, the smallest distance to any joint limit and the smallest |theta5|
-    (wrist singularity). Both stay above 24 deg; ``tests/test_trocar.py`` checks 20.
+    (wrist singularity). Both stay above 24 deg; ``tests/model/test_trocar.py`` checks 20.
     """
     pose = np.eye(4)
     pose[:3, :3] = np.diag([1.0, -1.0, -1.0])  # z down into the patient, x forward

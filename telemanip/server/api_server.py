@@ -265,6 +265,7 @@ class ApiServer:
                     self.refusals.refuse(label, "surgeon_override", refusal, self._stamp())
                     return None, refusal
                 self.session.camera.moved_by_rule = True  # the surgeon's handle re-anchors where it went
+                fields = {**fields, "from_camera": True}  # in the arm's frame: not the holder's registration
             elif camera_command and camera is not None:
                 self.session.camera.surgeon_input()  # the holder's own scope command wins over the camera
         return fields, ""
@@ -298,8 +299,9 @@ class ApiServer:
             if newest is None:
                 continue
             try:
-                if command == "servo_cp":
-                    program.servo_cp(newest["position"], newest.get("orientation"), newest.get("stamp"))
+                if command == "servo_cp":  # the camera's grant commands in the arm's own frame
+                    anchored = not newest.get("from_camera")
+                    program.servo_cp(newest["position"], newest.get("orientation"), newest.get("stamp"), anchored)
                 else:
                     program.servo_jp(newest["position"], newest.get("stamp"))
             except TelemanipError as error:
@@ -354,7 +356,8 @@ class ApiServer:
                 self._leases.pop(fields["lease"], None)
                 return {"accepted": released, "reason": "" if released else "this lease does not hold control"}
             if command == "move_cp":
-                return {"accepted": True, "stamp": program.move_cp(fields["position"], fields.get("orientation"))}
+                stamp = program.move_cp(fields["position"], fields.get("orientation"), not fields.get("from_camera"))
+                return {"accepted": True, "stamp": stamp}
             if command == "state_command":
                 return {"accepted": True, "stamp": program.state_command(fields["command"])}
             program.hold()
@@ -415,7 +418,7 @@ class ApiServer:
         if "measured_cv" in listened:
             _, _, linear, angular = kinematics.tip_frame(q, qd, data=data)
             publishers["measured_cv"].put(encode(twist_message(t, linear, angular)))
-        if "setpoint_cp" in listened:  # in the frame the holder commands in (ProgramArm.anchor_to_measured)
+        if "setpoint_cp" in listened:  # in the frame the holder commands in (ProgramArm.in_program_frame)
             pose = self.session.program.in_program_frame(kinematics.tip_pose_xyzquat(reference.q, data)).tolist()
             message = {"stamp": t, "frame": "trocar", "position": pose[:3], "orientation": pose[3:]}
             publishers["setpoint_cp"].put(encode({**message, "command_stamp": command_stamp}))

@@ -207,3 +207,30 @@ def test_a_program_is_registered_to_the_arm_at_its_first_setpoint_and_streaming_
     session.program.servo_cp(start + [0.0, 0.0, 2 * reach])  # a first setpoint beyond reach is taken as it is
     np.testing.assert_allclose(session.teleop_reference.target, start + [0.0, 0.0, 2 * reach], atol=1e-15)
     session.release_control(far.lease)
+
+
+def test_the_cameras_grant_and_joint_commands_are_in_the_arms_own_frame_and_leave_the_registration_alone():
+    session = PatientSession()
+    session.advance(500)
+    grant = session.take_control("API client holder", "api")
+    session.advance(20)
+    held = session.teleop_reference.target.copy()
+    # the autocamera moves first (the engine's camera grant sends anchored=False): taken as it is
+    session.program.servo_cp(held + [0.0, 1e-4, 0.0], anchored=False)
+    np.testing.assert_array_equal(session.teleop_reference.target, held + [0.0, 1e-4, 0.0])
+    assert not session.program.frame_offset.any()  # not the holder's registration
+    session.advance(200)
+    moved = session.teleop_reference.target.copy()
+    tip, rotation = measured_pose(session)
+    session.program.servo_cp(tip, quaternion_xyzw(rotation))  # the holder's first: registered now
+    np.testing.assert_array_equal(session.teleop_reference.target, moved)
+    offset = session.program.frame_offset.copy()
+    assert offset.any()
+    session.program.servo_cp(moved + [0.0, 0.0, 1e-3], anchored=False)  # the camera again: its own frame still
+    np.testing.assert_array_equal(session.teleop_reference.target, moved + [0.0, 0.0, 1e-3])
+    q = session.teleop_reference.current.q.copy()
+    expected, _, _, _ = session.kinematics.tip_frame(q)
+    session.program.servo_jp(q)  # joints are the arm's own: the pose they give, unshifted
+    np.testing.assert_allclose(session.teleop_reference.target, expected, atol=1e-12)
+    np.testing.assert_array_equal(session.program.frame_offset, offset)  # and the registration stays
+    session.release_control(grant.lease)

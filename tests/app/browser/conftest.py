@@ -9,6 +9,7 @@ import os
 
 import pytest
 from browser_support import Pages, click, launch_chromium, take, wait_until
+from waiting import log_page_waits
 
 try:
     import playwright.sync_api as playwright_api
@@ -16,6 +17,8 @@ except ImportError:  # a failure in CI, a skip on a machine without the test ext
     if os.environ.get("CI", "").lower() == "true":
         raise
     playwright_api = None
+else:
+    log_page_waits(playwright_api.Locator)  # with TELEMANIP_WAIT_LOG set (tests/waiting.py)
 
 
 @pytest.fixture(scope="session")
