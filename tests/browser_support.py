@@ -103,15 +103,15 @@ def send_drag(page, name, start, offset, steps=10):
 
 
 #: How long a state the server has already set may take to show on the page [ms]: software WebGL on a
-#: loaded 2-core machine draws about a frame a second (0.9 frames/s measured in CI), and each frame holds
-#: the page's main thread for the whole of its software render (its readback for the software compositor:
-#: 0.3-0.6 s a frame measured here on 2026-12-25 in a chromium trace), so the page handles the server's
-#: messages between frames; the slowest such wait seen in a contended suite run took 20 s. A wait for it
-#: fails the test when it runs out.
+#: loaded 2-core machine draws a frame or two a second, and each frame holds the page's main thread for
+#: the whole of its software render (its readback for the software compositor: 0.1-0.35 s a frame in a
+#: chromium trace here, 2026-12-25), so the page handles the server's messages between frames. The
+#: slowest such wait in three contended suite runs took 9.9 s (a drawn picture, before the room was drawn
+#: at half resolution in software) and 3.9 s since (``python tests/waiting.py``); 60 s is 6x the first.
 SHOWS_WITHIN_MS = 60_000
 
-#: How long a new page may take to show the panel [ms]: 4-9 s measured on a quiet machine; a
-#: software-rendered page on a shared, loaded 2-core machine has taken minutes.
+#: How long a new page may take to show the panel [ms]: 3.7-12.5 s in those three runs; 180 s is 14x the
+#: slowest (a software-rendered page on a loaded CI machine has taken minutes).
 PAGE_UP_WITHIN_MS = 180_000
 
 

@@ -12,14 +12,14 @@ import sys
 import time
 import traceback
 
-#: What a loopback API message or an engine's answer to a query waits for, at most [s]: measured in
-#: contended suite runs (two workers, a browser test beside) on 2026-12-25: the slowest such wait 0.45 s
-#: (`python tests/waiting.py`), a few ms on a quiet machine (Zenoh's one-way latency is 0.2 ms, queries
-#: are answered every 10 ms); 2 s is 4x the slowest seen.
+#: What a loopback API message or an engine's answer to a query waits for, at most [s]: the slowest
+#: such wait 0.03 s in three contended suite runs (two workers, a browser test beside; 2026-12-25,
+#: ``python tests/waiting.py``); Zenoh's one-way latency is 0.2 ms and queries are answered every 10 ms.
+#: 2 s is 60x the slowest seen (CI's machine ran the suite 2x slower than this one).
 API_ANSWER_S = 2.0
 
 #: What a real-time engine in another process takes to do what a test asked (a law switch, a few hundred
-#: steps, a restart's first state) [s]: the slowest seen in contended runs 6 s, under 1 s quietly; 15 s.
+#: steps, a move's first millimetres) [s]: the slowest 0.47 s in the same three runs; 15 s is 30x that.
 ENGINE_ANSWER_S = 15.0
 
 

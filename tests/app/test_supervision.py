@@ -39,14 +39,15 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
 
         # the arm away from home when the engine dies: 20 mm of master at scale 0.5
         app.session.move_handle(app.session.home_handle_position() + np.array([0.02, 0.0, 0.0]))
-        assert wait_until(lambda: tip_from_home() > 0.005, 30.0)
+        assert wait_until(lambda: tip_from_home() > 0.005, 30.0)  # 0.17 s at most in contended runs (tests/waiting.py)
         app.session._process.kill()
         killed = time.monotonic()
         # every page is told, control is released
+        # the page notifications of a death: 0.08 s at most in contended runs (tests/waiting.py); 60 s
         assert wait_until(lambda: all(any("stopped" in t for t, _ in p.notifications) for p in pages.values()), 60.0)
         assert app.lock.holder is None
         assert "restarting" in app.panels[HOLDER].control_status.content
-        assert wait_until(lambda: "no simulation is running" in app.status.content, 60.0)
+        assert wait_until(lambda: "no simulation is running" in app.status.content, 60.0)  # 0.15 s at most
         assert not app.session.alive and "real-time factor" not in app.status.content  # no stale figures
         # a request meanwhile is refused in the page, never raised (fire() would propagate an exception)
         told = pages[HOLDER].notifications
@@ -60,6 +61,7 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         assert ("Not yet", "the simulation engine is restarting") in pages[HOLDER].notifications
         go_on.set()
         # back within a few seconds, with the last settings, the arm at rest at home
+        # a new engine process up with the last settings: 2.7-3.4 s in contended runs (tests/waiting.py); 60 s
         assert wait_until(lambda: app.engine_restarts == 1 and app.session.alive, 60.0)
         print(f"engine back {time.monotonic() - killed:.1f} s after the kill")
         state = app.session.latest

@@ -166,7 +166,7 @@ def test_a_killed_engine_is_noticed_calls_fail_cleanly_and_restart_keeps_the_set
         session.set_scale(0.5)
         session.set_gain("K_D", 500.0)
         session._process.kill()
-        assert wait_until(lambda: not session.alive, timeout=5.0)
+        assert wait_until(lambda: not session.alive, timeout=5.0)  # a killed process is seen gone in 0.02 s
         assert "SIGKILL" in session.death_cause
         with pytest.raises(EngineUnavailableError, match="not running"):
             session.set_scale(0.3)  # no BrokenPipeError
@@ -219,6 +219,7 @@ def test_the_session_log_is_followed_in_the_background_and_a_download_adds_only_
     session.start()
     try:
         # followed before anyone asks: the builder's child has the rows of the first updates
+        # the builder process started and fed twice at 0.5 s: 2.8-4.5 s in contended runs (tests/waiting.py); 60 s
         assert wait_until(lambda: session._log_builder is not None and session._log_builder._rows_given >= 150, 60.0)
         spooled, fd = session.spooled_session_record()
         try:

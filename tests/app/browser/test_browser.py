@@ -183,7 +183,7 @@ def test_the_panel_holds_still_and_fits_and_only_the_holder_has_arrows_to_drag(p
     watcher = pages.open()
     watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
     # the watcher drags where the arrow would be: nothing to grab, so nothing is sent or refused
-    time.sleep(2.0)  # the watcher's page has drawn its scene
+    time.sleep(2.0)  # the watcher's page has drawn its scene (a frame takes 0.1-0.35 s: several frames)
     spot = watcher.evaluate(_HANDLE_ON_SCREEN, 0.16)
     _drag_with_the_mouse(watcher, spot["arrow"], (60, 20))
     handle = np.array(app.session.handle_position, float)
@@ -308,7 +308,7 @@ def test_the_recorder_ends_in_a_browser_download_and_no_file_appears_on_the_serv
     started = app.session.latest.snapshot.t  # [s] of simulated time: rows are taken at 50 per simulated second
     handle = np.array(app.scene.handle.position, float)
     send_drag(page, "/master_handle", handle, [0.0, 0.03, 0.0], steps=15)
-    assert wait_until(lambda: app.session.latest.snapshot.t >= started + 1.3, 60.0)
+    assert wait_until(lambda: app.session.latest.snapshot.t >= started + 1.3, 60.0)  # 1.3 s of real time
     with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
         click(page, "button", "Stop and download the master path")
     content = Path(download.value.path()).read_text().splitlines()
@@ -410,7 +410,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     page.get_by_text("Target 1", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
     # the arm settles at home (target 1 ahead at 53 mm, 22 mm off the axis); the pictures below are
     # checked against the pose of their moment, so this only keeps the room picture still
-    wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)  # [rad/s]
+    wait_until(lambda: np.abs(app.session.latest.snapshot.qd).max() < 5e-3, 30.0)  # [rad/s]; at rest already, seen
     room, _ = _canvas_pixels(page)
     assert abs(page.evaluate(RENDER_SCALE) - ROOM_SOFTWARE_SCALE) < 0.01  # software WebGL: the room at a half
     ARTIFACTS.mkdir(exist_ok=True)
@@ -498,7 +498,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     assert beyond.sum() > 1000 and pixels[beyond].max() < 8 and centre.mean() > 20
     # the task has run with the arm at rest since its start (settled within its first second): idle
     metrics = task.metrics
-    assert wait_until(lambda: metrics.duration >= 6.0, 30.0)
+    assert wait_until(lambda: metrics.duration >= 6.0, 30.0)  # 6 s of real time, counted from the start
     assert metrics.idle_time >= 4.5, (metrics.idle_time, metrics.duration)
 
     # one window: a real click on target 1 in the picture re-aims the scope at it, and it stays there
@@ -509,7 +509,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
         page.mouse.click(box["x"] + expected_col, box["y"] + expected_row)
         page.get_by_text("Centring the clicked point at 50 mm", exact=False).first.wait_for(timeout=SHOWS_WITHIN_MS)
         wait_until(lambda: not at_rest(), 5.0)  # the move has begun (or, on a slow page, is already over)
-        assert wait_until(at_rest, 30.0)
+        assert wait_until(at_rest, 30.0)  # the re-aim ends at rest: 0.10 s at most after the text (tests/waiting.py)
 
     moving_rate = renders_per_second(page, click_and_let_the_move_run)  # from the click to the arm at rest
     print(f"\nscope picture from the click to the arm at rest: {moving_rate:.1f} renders/s, at {render_scale():.2f} of")
@@ -522,7 +522,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
         xy, _ = task.camera.image_coordinates(camera_pose, task.targets[0].position)
         return float(np.hypot(*xy[0])), float(np.linalg.norm(task.targets[0].position - camera_pose[:3, 3]))
 
-    time.sleep(3.0)  # stays moved: nothing pulls the scope back
+    time.sleep(3.0)  # stays moved: nothing pulls the scope back (a pull-back would show within the 2 s hold)
     offset, distance = target_1_in_picture()
     assert offset < 0.05 and 0.045 < distance < 0.055, (offset, distance)
     moved = _canvas_pixels(page)[0]
@@ -536,7 +536,9 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     page.mouse.down()
     page.mouse.move(x + 0.2 * h, y, steps=8)
     page.mouse.up()
-    assert wait_until(lambda: np.linalg.norm(np.array(app.scene.handle.position) - handle_before) > 1e-3, 30.0)
+    assert wait_until(
+        lambda: np.linalg.norm(np.array(app.scene.handle.position) - handle_before) > 1e-3, 30.0
+    )  # at once, seen
     # unticked: the page's room camera is back
     click(page, "checkbox", "Endoscope view")
     assert wait_until(lambda: not app.values["camera_frame"])
@@ -550,7 +552,7 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     with page.expect_download(timeout=2 * SHOWS_WITHIN_MS) as download:
         click(page, "button", "Download session log")
         # the server built the log and sent it: a missing download after this is the page's
-        assert wait_until(lambda: any(e.kind == "session_log" for e in app.session.events), 60.0)
+        assert wait_until(lambda: any(e.kind == "session_log" for e in app.session.events), 60.0)  # 1.4 s at most
         built = time.monotonic() - started
     print(f"session log: built and sent {built:.1f} s, downloaded {time.monotonic() - started:.1f} s after the click")
     assert download.value.suggested_filename.endswith(".mcap")
@@ -617,7 +619,7 @@ def test_a_watcher_cannot_change_any_widget_and_a_forged_request_is_refused_and_
     watcher.get_by_text("you are watching").wait_for(timeout=SHOWS_WITHIN_MS)
     # the status and the button are two updates: the page may draw one a frame before the other;
     # a watcher's Take control stays, greyed, so its panel has the holder's layout
-    assert wait_until(lambda: watcher.get_by_role("button", name="Take control").is_disabled(), 60.0)
+    assert wait_until(lambda: watcher.get_by_role("button", name="Take control").is_disabled(), 60.0)  # 1.4 s at most
     buttons = {
         "Master": ["Handle to tip"],
         "Law": ["Reset adaptation"],

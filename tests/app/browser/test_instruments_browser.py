@@ -74,7 +74,7 @@ def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_auto
     page.get_by_role("textbox", name="Camera", exact=True).or_(page.get_by_label("Camera", exact=True)).first.click()
     page.get_by_role("option", name="auto", exact=True).click()
     assert wait_until(lambda: app.session.latest.camera_mode == "auto"), [e.message for e in app.session.events][-6:]
-    assert wait_until(lambda: _midpoint_off_centre(app) < 0.1, 20.0)  # the camera has settled on the tools
+    assert wait_until(lambda: _midpoint_off_centre(app) < 0.1, 20.0)  # settled at once in every run seen
     # the right tool's arrow (its y: across the patient), grabbed with the real mouse and pulled 45 px (about 40 mm)
     time.sleep(2.0)  # the page has drawn the handle's arrows since it took control
     spot = page.evaluate(_NODE_ON_SCREEN, ["/instrument_balls/PSM1", 0.09])

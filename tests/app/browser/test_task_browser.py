@@ -166,7 +166,7 @@ def test_trainer_mode_refuses_a_click_in_the_picture_and_an_assisted_click_is_sc
     assert wait_until(lambda: app.values["trainer"])
     _start_task(page)
     _scope_view(page, app)
-    assert wait_until(lambda: _at_rest(app), 30.0)
+    assert wait_until(lambda: _at_rest(app), 30.0)  # at rest when asked, every run seen (a re-aim: 2 s)
     handle = np.array(app.scene.handle.position, float)
     _click_target(page, app, 0)
     # refused with the reason on the page's note line; the refusal returns before anything moves
@@ -192,10 +192,10 @@ def test_an_arrow_points_to_a_target_off_the_picture_and_the_inset_leaves_a_done
     _scope_view(page, app)
     task = app.task.task
     for k in (0, 1):
-        assert wait_until(lambda: _at_rest(app), 30.0)
+        assert wait_until(lambda: _at_rest(app), 30.0)  # at rest when asked, every run seen (a re-aim: 2 s)
         _click_target(page, app, k)
         assert wait_until(lambda k=k: task.current > k)  # centred at 40-60 mm and held 1 s
-    assert wait_until(lambda: _at_rest(app), 30.0)
+    assert wait_until(lambda: _at_rest(app), 30.0)  # at rest when asked, every run seen (a re-aim: 2 s)
     pose = _camera_pose(app)
     positions, fov = app.task.progress().positions, app.anatomy.field_of_view_deg
     # the camera model: target 3 is off the picture (its way: the arrow's angle), and done target 1
