@@ -1,6 +1,6 @@
 """The inside of the patient in the viser scene: anatomy, the scope's own light, task targets, the endoscope camera.
 
-* The tissues of :class:`telemanip.teleop.Patient` are added once, in the trocar's frame,
+* The tissues of :class:`telemanip.engine.Patient` are added once, in the trocar's frame,
   with their per-vertex tissue colours (``add_mesh_trimesh`` keeps them). The cavity wall
   faces inwards, so from the room the organs show through the translucent patient and
   from the scope the wall closes the view.
@@ -26,8 +26,8 @@ import threading
 import numpy as np
 import viser
 
+from telemanip.engine import Patient
 from telemanip.model import EndoscopeCamera, Trocar, quaternion_wxyz
-from telemanip.teleop import Patient
 from telemanip_app.target_labels import TargetLabels
 
 #: Target sphere colours: pending, current, done (RGB 0-255).

@@ -1,7 +1,7 @@
 """The camera-navigation task of the app: started by the control holder, scored on the published states.
 
 The task is scored in the viewer's process on the published states (about 30 a second),
-with the same :class:`telemanip.teleop.CameraNavigationTask` that ``telemanip task`` uses
+with the same :class:`telemanip.tasks.CameraNavigationTask` that ``telemanip task`` uses
 headless at 100 Hz. The fixture and limit hits come from the state's acting limits.
 
 One task runs for the whole app (there is one arm); each page's *Task* tab shows
@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from telemanip.engine import Patient
 from telemanip.model import EndoscopeCamera, Robot, Trocar
-from telemanip.teleop import CameraNavigationTask, Patient
+from telemanip.tasks import CameraNavigationTask
 from telemanip_app.anatomy_view import AnatomyView
 
 #: Published states between two computations of the jerk while the task runs (about 2 a second).

@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from browser_support import RENDER_COUNTER, launch_chromium  # noqa: E402
 
+from telemanip.studies.host_floor import HostFloor, floor_line  # noqa: E402
 from telemanip_app.picture_resolution import CHOICES as PICTURE_RESOLUTIONS  # noqa: E402
 
 
@@ -79,7 +80,7 @@ def share(before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
 
 def time_the_download_stages(app) -> dict[str, float]:
     """Wrap the app's session-log call and its send, to time each: returns where the times will be [s, perf_counter]."""
-    import telemanip_app.telemanip_app as app_module
+    import telemanip_app.tabs.run_tab as app_module  # where the Run tab sends the log from
 
     stages: dict[str, float] = {}
     session_log, send = app.session.session_log, app_module.send_session_log
@@ -215,7 +216,7 @@ def main() -> None:
                     label = "Picture resolution"
                     page.get_by_role("textbox", name=label).or_(page.get_by_label(label)).first.click(force=True)
                     page.get_by_role("option", name=args.resolution, exact=True).click(force=True)
-            while len([v for v in app._endoscope_view.values() if v is not None]) < args.pages:
+            while len([v for v in app.scope_views.optics.values() if v is not None]) < args.pages:
                 time.sleep(0.1)
             time.sleep(5.0)  # the pages settle into the picture
             box = holder.locator("canvas").first.bounding_box()
@@ -230,6 +231,7 @@ def main() -> None:
                 f"{'steal %':>8}{'idle %':>7}  cores engine/viewer/chromium  renders/s per page",
                 flush=True,
             )
+            floor = HostFloor().start()  # the host alone, over the same window (telemanip.studies.host_floor)
             first = Window(app)
             last, last_renders = first, [renders(p) for p in pages]
             strokes = 0
@@ -255,6 +257,7 @@ def main() -> None:
                     last, last_renders = now, counts
                     next_row += 60.0
             session = first.row(last)
+            floor.stop()
             download = None
             if not args.no_download:
                 click(holder, "tab", "Run")
@@ -286,6 +289,7 @@ def main() -> None:
         f"{session['idle_pct']:.1f} %; cores used: "
         + ", ".join(f"{name} {cores:.2f}" for name, cores in session["cores"].items())
     )
+    print(floor_line(floor.result))
     lag = stats.lag_percentiles_ms
     # a build before the loop timed its steps has no step figures: NaN (the tool also measures older builds)
     step = getattr(stats, "step_percentiles_ms", (float("nan"),) * 3)
