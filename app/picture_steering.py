@@ -114,11 +114,12 @@ class PictureSteering:
             return False
         return True
 
-    def _move_handle_by(self, client_id: int, world_displacement: np.ndarray) -> None:
+    def _aim_handle_by(self, world_displacement: np.ndarray):
+        """Jump the handle by ``world_displacement`` [m]; the tip follows on a planned move (returned)."""
         app = self.app
         handle = np.array(app.scene.handle.position, float) + world_displacement
         app.scene.handle.position = handle
-        app.session.move_handle(handle, dragging=False)
+        return app.session.aim_handle(handle)
 
     # --- click: centre the point ----------------------------------------------------------
     def on_click(self, event) -> None:
@@ -163,7 +164,7 @@ class PictureSteering:
         camera_frame = bool(app.values["camera_frame"])
         if camera_frame:
             session.set_camera_frame(None)
-        self._move_handle_by(event.client_id, rotation @ (aim.tip - np.asarray(state.master_target, float)) / scale)
+        plan = self._aim_handle_by(rotation @ (aim.tip - np.asarray(state.master_target, float)) / scale)
         if camera_frame:
             session.set_camera_frame(self._optics(event.client_id))
         app.task.note_assisted_move()  # the task's score says a click did this
@@ -176,7 +177,8 @@ class PictureSteering:
         panel = app.panels.get(event.client_id)
         if panel is not None:
             note = f" {aim.note}" if aim.note else ""
-            panel.say(f"Centring the clicked point at {1e3 * aim.distance:.0f} mm.{note}")
+            move = f"a {plan.duration:.1f}-s move"
+            panel.say(f"Centring the clicked point at {1e3 * aim.distance:.0f} mm ({move}).{note}")
 
     # --- drags: pan, zoom, roll -----------------------------------------------------------
     def on_drag(self, event) -> None:

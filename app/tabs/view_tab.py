@@ -79,4 +79,4 @@ def apply(app, key: str, value) -> None:
 def press(app, key: str, panel) -> None:
     """A roll of the scope about its shaft by :data:`ROLL_STEP_DEG`."""
     if key in ("roll_left", "roll_right"):
-        app.session.add_roll(np.radians(ROLL_STEP_DEG if key == "roll_right" else -ROLL_STEP_DEG))
+        app.session.roll_by(np.radians(ROLL_STEP_DEG if key == "roll_right" else -ROLL_STEP_DEG))  # a planned turn

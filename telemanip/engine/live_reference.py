@@ -19,7 +19,7 @@ Optional stages, each off until set (:mod:`telemanip.engine.patient` switches th
   are pushed out of the tissue before the IK, the command's velocity into the tissue is
   removed, and ``on_event`` is told when the fixture starts acting.
 * roll: :meth:`add_roll` turns the scope about its shaft (relative, from the master's
-  handle rotation). The roll command has its own critically damped filter and speed
+  handle rotation or a button). The roll command has its own critically damped filter and speed
   limit; the roll is applied after the tip solve by :meth:`TrocarKinematics.roll_about_shaft`
   (tip and RCM unchanged), and its rate and acceleration enter the sixth row of
   :meth:`TrocarKinematics.trocar_rates` (exact: the spin about the shaft is commanded).
@@ -27,17 +27,25 @@ Optional stages, each off until set (:mod:`telemanip.engine.patient` switches th
 The tip solve is the closed form (:meth:`TrocarKinematics.solve_report`): the scope
 moves without spinning about its shaft, and qd and qdd say the same.
 
-Thread safety: :meth:`set_target` may be called from any thread (it swaps one array);
-everything else belongs to the control loop's thread.
+A step of the command (a click's re-aim, a roll button) may come as a :class:`Glide`
+(:mod:`telemanip.engine.planned_move`): the step is applied to the command at once, less an
+offset that falls from the whole step to nothing on a minimum-jerk profile over the glide's
+steps, evaluated at each knot; a hand moving meanwhile keeps its own motion.
+
+Thread safety: :meth:`set_target`, :meth:`add_roll` and :meth:`turn_roll_by` may be called from any
+thread (a lock keeps a command and its glide together); everything else belongs to the control
+loop's thread.
 """
 
 import math
+import threading
 from collections.abc import Callable
 
 import numpy as np
 
 from telemanip.engine.fixture import VirtualFixture
 from telemanip.engine.interpolation_cycle import INTERPOLATION_STEPS, Knot, QuinticJointInterpolation, at_rest
+from telemanip.engine.planned_move import Glide
 from telemanip.engine.tip_filter import UNFILTERED_CUTOFF_HZ, TipFilter
 from telemanip.model.signals import JointReference
 from telemanip.model.trocar_kinematics import TrocarKinematics
@@ -110,6 +118,11 @@ class TeleopReference(ReferenceSource):
         self._roll_command = 0.0  # cumulative roll asked by the master [rad]
         self._roll_applied = 0.0  # cumulative roll applied to the reference [rad]
         self.roll_filter = TipFilter(np.zeros(3), cutoff_hz, MAX_ROLL_SPEED)  # x component only
+        # the steps still being eased in: tip glides and roll glides; one lock keeps a command and its glide
+        # together (the loop must never see a step without its offset, or the offset without its step)
+        self._command_lock = threading.Lock()
+        self._tip_glides: tuple[Glide, ...] = ()
+        self._roll_glides: tuple[Glide, ...] = ()
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -120,11 +133,26 @@ class TeleopReference(ReferenceSource):
         """The unfiltered tip target [m, trocar frame]."""
         return self._target.copy()
 
-    def set_target(self, tip: np.ndarray) -> None:
-        """New tip target [m, trocar frame] (from the master mapping)."""
+    def set_target(self, tip: np.ndarray, glide_steps: int | None = None) -> None:
+        """New tip target [m, trocar frame] (from the master mapping).
+
+        ``glide_steps``: the step from the last target is eased in over this many control steps
+        (a planned move), instead of reaching the filter at once.
+        """
         tip = np.array(tip, float)
         if tip.shape == (3,) and np.all(np.isfinite(tip)):
-            self._target = tip
+            if glide_steps is None:
+                self._target = tip
+                return
+            with self._command_lock:
+                glide = Glide(self._step, max(1, int(glide_steps)), tip - self._target)
+                self._tip_glides = (*self._tip_glides, glide)
+                self._target = tip
+
+    @property
+    def gliding(self) -> bool:
+        """Whether a planned step of the tip or the roll is still being eased in."""
+        return bool(self._tip_glides or self._roll_glides)
 
     @property
     def current(self) -> JointReference:
@@ -134,12 +162,20 @@ class TeleopReference(ReferenceSource):
     def turn_roll_by(self, angle: float) -> None:
         """Aim the roll ``angle`` [rad] beyond the roll applied so far (absolute aiming from any thread)."""
         if np.isfinite(angle):
-            self._roll_command = self._roll_applied + float(angle)
+            with self._command_lock:
+                self._roll_glides = ()
+                self._roll_command = self._roll_applied + float(angle)
 
-    def add_roll(self, angle: float) -> None:
-        """Turn the scope by ``angle`` [rad] about its shaft (relative; from any thread)."""
+    def add_roll(self, angle: float, glide_steps: int | None = None) -> None:
+        """Turn the scope by ``angle`` [rad] about its shaft (relative; from any thread).
+
+        ``glide_steps``: ease the turn in over this many control steps (a planned move).
+        """
         if np.isfinite(angle):
-            self._roll_command += float(angle)
+            with self._command_lock:
+                if glide_steps is not None:
+                    self._roll_glides = (*self._roll_glides, Glide(self._step, max(1, int(glide_steps)), float(angle)))
+                self._roll_command += float(angle)
 
     @property
     def roll(self) -> float:
@@ -177,7 +213,9 @@ class TeleopReference(ReferenceSource):
         self._next = None
         self._knot, self._between = at_rest(self._current), []
         self._clearance = (None, 0.0)
-        self._roll_command = self._roll_applied
+        with self._command_lock:
+            self._tip_glides = self._roll_glides = ()
+            self._roll_command = self._roll_applied
         self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
         if self.link is not None:
             self.link.reset((tip.copy(), self._roll_applied))
@@ -236,6 +274,8 @@ class TeleopReference(ReferenceSource):
         trocar solve, the roll and the rates act on the last of those samples.
         """
         target, roll_command = self._target, self._roll_command
+        if self._tip_glides or self._roll_glides:
+            target, roll_command = self._eased(self._step + span)
         dt = self.dt
         if self.link is not None:
             t = (self._step + 1) * dt  # the time of this cycle's first sample: what has arrived by then
@@ -283,7 +323,9 @@ class TeleopReference(ReferenceSource):
                 self._roll_applied = float(roll.position[0])
                 roll_rate, roll_acceleration = float(roll.velocity[0]), float(roll.acceleration[0])
             else:
-                self._roll_command = self._roll_applied  # the roll waits at the limit, no wind-up
+                with self._command_lock:
+                    self._roll_glides = ()
+                    self._roll_command = self._roll_applied  # the roll waits at the limit, no wind-up
                 self.roll_filter.reset(np.array([self._roll_applied, 0.0, 0.0]))
         if acted:
             self.filter.reset(solution.target)  # the filter waits at the limit instead of winding up
@@ -300,6 +342,18 @@ class TeleopReference(ReferenceSource):
             acted = acted + ("fixture",)
         self.limits_acted = acted
         return Knot(JointReference(q, qd, qdd, solution.target.copy()), tip_velocity, tip_acceleration)
+
+    def _eased(self, step: int) -> tuple[np.ndarray, float]:
+        """The target and roll command at control step ``step``, less what their glides have still to go."""
+        with self._command_lock:
+            target, roll_command = self._target, self._roll_command
+            for glide in self._tip_glides:
+                target = target - glide.remaining(step)
+            for glide in self._roll_glides:
+                roll_command -= glide.remaining(step)
+            self._tip_glides = tuple(g for g in self._tip_glides if not g.done(step))
+            self._roll_glides = tuple(g for g in self._roll_glides if not g.done(step))
+        return target, roll_command
 
     def _roll_sample(self, roll_command: float, last=None):
         """The roll filter's next sample (``last`` if it rests) and whether the scope is to roll this step.

@@ -11,7 +11,9 @@ Every command checks its arguments in the caller's thread and raises a one-line
 import numpy as np
 
 from telemanip.engine.instruments import Instruments
+from telemanip.engine.live_reference import MAX_ROLL_SPEED
 from telemanip.engine.patient import Patient, attach_patient, default_patient
+from telemanip.engine.planned_move import MovePlan
 from telemanip.engine.session import TeleopSession
 from telemanip.engine.session_logging import attach_session_recorder, session_log_bytes, spooled_session_record
 from telemanip.errors import ConfigurationError
@@ -106,13 +108,30 @@ class PatientSession(TeleopSession):
 
     # --- scope roll -------------------------------------------------------------------------
     def add_roll(self, angle: float) -> None:
-        """Turn the scope about its shaft by ``angle`` [rad] (relative; the roll filter smooths it)."""
+        """Turn the scope about its shaft by ``angle`` [rad] at once (a hand's roll, small increments; the
+        roll filter smooths it). A button's turn is :meth:`roll_by`."""
         angle = _finite(angle, "roll", "rad")
         if abs(angle) > MAX_ROLL_STEP:
             raise ConfigurationError(f"roll step {np.degrees(angle):g} deg must lie within +-180 deg")
         if self.scenario != "teleoperation" or self.safety.fault is not None:
             raise ConfigurationError("the scope rolls only in teleoperation, not on hold or during a scenario")
         self.teleop_reference.add_roll(angle)
+
+    def roll_by(self, angle: float) -> MovePlan:
+        """Turn the scope about its shaft by ``angle`` [rad] on a planned minimum-jerk path inside the
+        arm's torque and speed limits (a button's turn; :mod:`telemanip.engine.planned_move`).
+
+        Returns the plan: its duration [s] and what bounds it.
+        """
+        angle = _finite(angle, "roll", "rad")
+        if abs(angle) > MAX_ROLL_STEP:
+            raise ConfigurationError(f"roll step {np.degrees(angle):g} deg must lie within +-180 deg")
+        if self.scenario != "teleoperation" or self.safety.fault is not None:
+            raise ConfigurationError("the scope rolls only in teleoperation, not on hold or during a scenario")
+        reference = self.teleop_reference
+        plan = self.planner.roll(reference.current.q, angle, MAX_ROLL_SPEED)
+        reference.add_roll(angle, glide_steps=round(plan.duration / self.dt))
+        return plan
 
     # --- camera-frame mapping ---------------------------------------------------------------
     def set_camera_frame(self, optics_deg: float | None) -> None:

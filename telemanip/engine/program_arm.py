@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.crtk.messages import rotation_of
+from telemanip.engine.planned_move import MinimumJerkMove
 from telemanip.errors import ConfigurationError
 from telemanip.model.rotations import cross3, quaternion_xyzw
 
@@ -74,27 +75,6 @@ def roll_about_shaft(rotation: np.ndarray, shaft: np.ndarray) -> tuple[float, fl
     roll = math.atan2(float(cross3(reference, x) @ shaft), float(reference @ x))
     tilt = math.acos(max(-1.0, min(1.0, float(rotation[:, 2] @ shaft))))
     return roll, tilt
-
-
-class MinimumJerkMove:
-    """A straight minimum-jerk path from one tip target to another.
-
-    Args:
-        start: where the target starts [m, trocar frame].
-        goal: where it ends [m].
-        start_t: the simulated time it starts [s].
-        speed: its peak speed [m/s] (the duration follows: 1.875 distance / speed).
-    """
-
-    def __init__(self, start: np.ndarray, goal: np.ndarray, start_t: float, speed: float = MOVE_SPEED) -> None:
-        self.start, self.goal, self.start_t = start.copy(), goal.copy(), start_t
-        distance = float(np.linalg.norm(goal - start))
-        self.duration = max(0.05, 1.875 * distance / speed)
-
-    def target(self, t: float) -> np.ndarray:
-        """The target at simulated time ``t`` [s]."""
-        s = min(1.0, max(0.0, (t - self.start_t) / self.duration))
-        return self.start + (self.goal - self.start) * (s**3 * (10.0 - 15.0 * s + 6.0 * s * s))
 
 
 class ProgramArm:
@@ -218,7 +198,7 @@ class ProgramArm:
         goal, acted = session.mapping.limits.apply(np.asarray(position, float))
         with self._lock:
             t = session.simulation.plant.t
-            self._move = MinimumJerkMove(session.teleop_reference.target, goal, t)
+            self._move = MinimumJerkMove(session.teleop_reference.target, goal, t, MOVE_SPEED)
             self._move_goal = goal
             if orientation is not None:
                 self._aim_roll(goal, rotation_of(orientation), roll_offset)

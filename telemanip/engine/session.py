@@ -23,6 +23,7 @@ from telemanip.engine.control_authority import ControlAuthority, Grant
 from telemanip.engine.live_reference import TeleopReference
 from telemanip.engine.master import MasterLimits, MasterMapping
 from telemanip.engine.path_csv import parse_path_csv
+from telemanip.engine.planned_move import MovePlan, MovePlanner
 from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.program_arm import ProgramArm
 from telemanip.engine.realtime import RealTimeRunner
@@ -97,6 +98,8 @@ class TeleopSession:
         }
         self.teleop_reference = TeleopReference(self.kinematics, dt, max_speed=max_tip_speed)
         self._master_lock = threading.Lock()
+        #: plans a click's re-aim and a roll button's turn inside the drives' limits (pages' threads)
+        self.planner = MovePlanner(self.nominal, self.trocar)
         self.mapping = MasterMapping(self.trocar, self.teleop_reference.target, limits=master_limits)
         self.handle_position = self.mapping.handle_on_tip()
         self.safety = SafetySupervisor(
@@ -525,6 +528,17 @@ class TeleopSession:
 
         Ignored while the arm holds after a fault or a scenario other than teleoperation runs.
         """
+        return self._handle_moved(position, bool(dragging), planned=False)[0]
+
+    def aim_handle(self, position: np.ndarray) -> MovePlan:
+        """The handle jumped to ``position`` (world frame) [m] (a click re-aims the scope): the tip goes on a
+        planned minimum-jerk path inside the arm's torque and speed limits (:mod:`telemanip.engine.planned_move`).
+
+        Returns the plan: its duration [s] and what bounds it (zero where the session ignores the handle).
+        """
+        return self._handle_moved(position, False, planned=True)[1]
+
+    def _handle_moved(self, position, dragging: bool, planned: bool) -> tuple[np.ndarray, MovePlan]:
         try:
             position = np.asarray(position, float)
         except (TypeError, ValueError):
@@ -532,13 +546,13 @@ class TeleopSession:
         if position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ConfigurationError(f"handle position {position!r} must be three finite numbers [m]")
         with self._master_lock:
-            fresh = self.safety.master_input(bool(dragging))
+            fresh = self.safety.master_input(dragging)
             self.handle_position = position.copy()
             if not fresh:
                 self.mapping.anchor(position)  # after a watchdog hold: continue from here, no jump
             if self.scenario != "teleoperation" or self.safety.fault is not None:
                 self.mapping.anchor(position)
-                return self.mapping.target
+                return self.mapping.target, MovePlan(0.0, "not steering")
             camera = self.camera
             if camera.mode == "auto":
                 camera.surgeon_input()  # the surgeon wins: the autocamera yields
@@ -546,8 +560,14 @@ class TeleopSession:
                 self.mapping.anchor(position, self.teleop_reference.target)  # on from where the camera went
                 camera.moved_by_rule = False
             target = self.mapping.update(position)
-            self.teleop_reference.set_target(target)
-            return target
+            reference = self.teleop_reference
+            if not planned:
+                reference.set_target(target)
+                return target, MovePlan(0.0, "a hand's move")
+            now = reference.current
+            plan = self.planner.tip_move(now.q, now.tip, target, reference.filter.max_speed)
+            reference.set_target(target, glide_steps=round(plan.duration / self.dt))
+            return target, plan
 
     def end_drag(self) -> None:
         """The drag ended (the watchdog stops watching)."""

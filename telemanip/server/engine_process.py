@@ -54,6 +54,7 @@ ALLOWED = frozenset(
         "reset",
         "resume_from_fault",
         "move_handle",
+        "aim_handle",
         "end_drag",
         "master_lost",
         "set_clutch",
@@ -66,6 +67,7 @@ ALLOWED = frozenset(
         "set_fixture",
         "set_master_link",
         "add_roll",
+        "roll_by",
         "set_camera_frame",
         "set_instrument_target",
         "set_camera_mode",
@@ -79,9 +81,11 @@ ALLOWED = frozenset(
 ARM_COMMANDS = frozenset(
     {
         "move_handle",
+        "aim_handle",
         "set_clutch",
         "handle_to_tip",
         "add_roll",
+        "roll_by",
         "set_scenario",
         "reset",
         "resume_from_fault",

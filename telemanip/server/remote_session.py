@@ -32,6 +32,7 @@ import numpy as np
 
 from telemanip.controllers import DEFAULT_CONTROLLER
 from telemanip.engine.control_authority import Grant
+from telemanip.engine.planned_move import MovePlan
 from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.safety import SafetyLimits
 from telemanip.engine.session import HISTORY_RATE_HZ, HISTORY_SECONDS, TeleopSession
@@ -333,6 +334,11 @@ class RemoteSession:
         self.handle_position = np.asarray(position, float).copy()
         self._cast("move_handle", self.handle_position, dragging)
 
+    def aim_handle(self, position) -> MovePlan:
+        """The handle jumped (a click re-aims): answered with the planned move (its duration [s])."""
+        self.handle_position = np.asarray(position, float).copy()
+        return self._call("aim_handle", self.handle_position)
+
     def end_drag(self) -> None:
         self._cast("end_drag")
 
@@ -375,6 +381,9 @@ class RemoteSession:
 
     def add_roll(self, angle: float) -> None:
         self._call("add_roll", angle)
+
+    def roll_by(self, angle: float) -> MovePlan:
+        return self._call("roll_by", angle)
 
     def set_camera_frame(self, optics_deg: float | None) -> None:
         self._call("set_camera_frame", optics_deg)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from telemanip.engine.patient_session import PatientSession
-from telemanip.engine.program_arm import MOVE_SPEED, MinimumJerkMove, roll_about_shaft
+from telemanip.engine.planned_move import MinimumJerkMove
+from telemanip.engine.program_arm import MOVE_SPEED, roll_about_shaft
 from telemanip.errors import ConfigurationError
 from telemanip.model.rotations import quaternion_xyzw
 
@@ -117,7 +118,7 @@ def test_servo_jp_is_accepted_only_where_it_keeps_the_trocar(session):
 
 
 def test_a_minimum_jerk_move_starts_and_ends_at_rest():
-    move = MinimumJerkMove(np.zeros(3), np.array([0.03, 0.0, 0.0]), start_t=1.0)
+    move = MinimumJerkMove(np.zeros(3), np.array([0.03, 0.0, 0.0]), start_t=1.0, speed=MOVE_SPEED)
     h = 1e-4
     assert move.duration == pytest.approx(1.875 * 0.03 / MOVE_SPEED)
     for t in (1.0, 1.0 + move.duration):  # finite differences: no speed at either end
@@ -139,7 +140,8 @@ def test_move_cp_is_busy_until_the_tip_arrives(session):
         steps += 1
     assert not session.program.is_busy and steps < 5000
     assert np.linalg.norm(in_program_frame(session, session.teleop_reference.current.tip) - goal) < 1e-5
-    assert steps * session.dt >= MinimumJerkMove(np.zeros(3), goal - goal + [0.01, -0.01, 0.005], 0.0).duration
+    move = MinimumJerkMove(np.zeros(3), goal - goal + [0.01, -0.01, 0.005], 0.0, MOVE_SPEED)
+    assert steps * session.dt >= move.duration
 
 
 def test_state_commands_follow_crtk(session):
