@@ -45,8 +45,8 @@ class IntegralComputedTorque(ComputedTorqueController):
 
     name = "pid_ctc"
     gains_spec = (
-        Gain("Kp", KP, 0.0, 1e6, "1/s^2", "position gain of the error dynamics"),
-        Gain("Kv", KV, 0.0, 1e4, "1/s", "velocity gain of the error dynamics"),
+        Gain("Kp", KP, 0.0, 1e6, "1/s^2", "position gain of the error dynamics", low_open=True),
+        Gain("Kv", KV, 0.0, 1e4, "1/s", "velocity gain of the error dynamics", low_open=True),
         Gain("Ki", 2000.0, 0.0, 1e7, "1/s^3", "integral gain"),
         Gain("z_max", 0.01, 0.0, 1.0, "rad s", "anti-windup bound of the error integral"),
     )

@@ -147,7 +147,14 @@ def test_gain_flag_reaches_the_law(capsys):
 
 
 @pytest.mark.parametrize(
-    ("gain", "named"), [("K_D=-4", "-4.0"), ("nope=1", "'nope'"), ("K_D", "NAME=VALUE"), ("K_D=1,2", "[1.0, 2.0]")]
+    ("gain", "named"),
+    [
+        ("K_D=-4", "-4.0"),
+        ("nope=1", "'nope'"),
+        ("K_D", "NAME=VALUE"),
+        ("K_D=1,2", "[1.0, 2.0]"),
+        ("lambda=0", "gain lambda = 0.0 1/s at joint 1 is outside (0, 500]"),  # 0 removes the feedback
+    ],
 )
 def test_bad_gain_flag_is_one_line(gain, named, capsys):
     assert main(["run", "--controller", "smc_ctc", "--duration", "0.5", "--gain", gain]) == 2
@@ -161,6 +168,14 @@ def test_gains_lists_every_law_with_units(capsys):
     for name in ("pd_ctc", "smc_ctc", "fuzzy_smc_ctc", "afsmc_ctc", "pd_gravity", "slotine_li"):
         assert f"{name}:" in out
     assert "[N m s/rad]" in out and "[N m/rad]" in out
+
+
+def test_gains_lists_a_feedback_gains_range_as_the_law_checks_it(capsys):
+    """``(0, 500]``: the listing, the page and the check all read the gain's ``low_open``; 0 is allowed elsewhere."""
+    assert main(["gains", "--controller", "smc_ctc"]) == 0
+    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()[1:]}
+    assert "[1/s] in (0, 500]," in lines["lambda"] and "[N m s/rad] in (0, 10000]," in lines["K_D"]
+    assert "[rad/s] in [0, 10]," in lines["phi"] and "[-] in [0, 3]," in lines["dob"]
 
 
 def test_compare_prints_both_profiles_and_writes_json_csv_and_figures(tmp_path, capsys):

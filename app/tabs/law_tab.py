@@ -3,7 +3,6 @@
 import numpy as np
 
 from telemanip.controllers import CONTROLLERS, Gain
-from telemanip.engine import FEEDBACK_GAINS
 from telemanip_app.number_field import NumberField, format_number
 
 TITLE = "Law"
@@ -12,9 +11,11 @@ WHAT = {"law": "switch the law", "reset_adaptation": "reset the adaptation"}
 
 
 def accepted_range(gain: Gain) -> str:
-    """The values a gain's box accepts, as the note under it says them: ``(0, 1e4]`` for a feedback gain."""
-    opening = "(" if gain.name in FEEDBACK_GAINS and gain.low <= 0.0 else "["
-    return f"{opening}{format_number(gain.low)}, {format_number(gain.high)}]"
+    """The values a gain's box accepts, as the note under it says them: ``(0, 1e4]`` for a feedback gain.
+
+    The bracket is the gain's own (:attr:`Gain.low_open`), the one the session's refusal uses.
+    """
+    return gain.interval(format_number)
 
 
 def build(panel, values: dict) -> None:

@@ -21,6 +21,6 @@ def gains_command(args: argparse.Namespace) -> int:
         print(f"{name}: {CONTROLLERS[name].__doc__.strip().splitlines()[0]}")
         for gain in CONTROLLERS[name].gains_spec:
             default = gain.default if isinstance(gain.default, float) else ",".join(f"{v:g}" for v in gain.default)
-            bounds = f"[{gain.unit}] in [{gain.low:g}, {gain.high:g}]"
+            bounds = f"[{gain.unit}] in {gain.interval()}"  # (0, 500]: a feedback gain refuses 0
             print(f"  {gain.name:18} {bounds}, default {default}: {gain.description}")
     return 0

@@ -14,7 +14,7 @@ a single trial, ``rneaInParallel`` on a batch (the one dispatch,
 """
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Self
 
@@ -39,6 +39,10 @@ class Gain:
         high: largest accepted value.
         unit: unit of the gain, e.g. ``"1/s^2"``.
         description: one line saying what it does.
+        low_open: the lowest value is excluded: ``(low, high]``. Set on the gains that close the
+            feedback loop (lambda, K_D, Kp, Kv, Kd), where 0 would leave the arm without it. The one
+            place that says so: :meth:`validate` (every constructor, ``--gain``, the live session),
+            the app's Law tab and ``telemanip gains`` all read it.
     """
 
     name: str
@@ -47,6 +51,15 @@ class Gain:
     high: float
     unit: str
     description: str
+    low_open: bool = False
+
+    def interval(self, number: Callable[[float], str] = "{:g}".format) -> str:
+        """The values this gain accepts, written as an interval: ``(0, 500]`` or ``[0, 3]``.
+
+        Args:
+            number: how a bound is written (``"{:g}".format`` unless the caller has its own).
+        """
+        return f"{'(' if self.low_open else '['}{number(self.low)}, {number(self.high)}]"
 
     def validate(self, value: float | np.ndarray, trials: int | None = None) -> np.ndarray:
         """The gain as a (6,) array (or (6, trials), column-major, for a batch), or a ConfigurationError.
@@ -62,13 +75,14 @@ class Gain:
         if array.shape not in shapes:
             wanted = "one or six numbers" if trials is None else f"one, six or 6 x {trials} numbers"
             raise ConfigurationError(f"gain {self.name} must be {wanted}, got {value!r}")
-        bad = ~np.isfinite(array) | (array < self.low) | (array > self.high)
+        too_low = array <= self.low if self.low_open else array < self.low
+        bad = ~np.isfinite(array) | too_low | (array > self.high)
         if np.any(bad):
             where = np.unravel_index(int(np.argmax(bad)), bad.shape)
             trial = f" of trial {int(where[1])}" if array.ndim == 2 else ""
             raise ConfigurationError(
                 f"gain {self.name} = {float(array[where])!r} {self.unit} at joint {int(where[0]) + 1}{trial} "
-                f"is outside [{self.low:g}, {self.high:g}]"
+                f"is outside {self.interval()}"
             )
         if trials is not None:
             array = np.asfortranarray(np.broadcast_to(array.reshape(6, -1), (6, trials)))

@@ -19,8 +19,8 @@ class PDComputedTorque(ComputedTorqueController):
 
     name = "pd_ctc"
     gains_spec = (
-        Gain("Kp", DEFAULT_KP, 0.0, 1e6, "1/s^2", "position gain of the error dynamics"),
-        Gain("Kv", DEFAULT_KV, 0.0, 1e4, "1/s", "velocity gain of the error dynamics"),
+        Gain("Kp", DEFAULT_KP, 0.0, 1e6, "1/s^2", "position gain of the error dynamics", low_open=True),
+        Gain("Kv", DEFAULT_KV, 0.0, 1e4, "1/s", "velocity gain of the error dynamics", low_open=True),
         DOB_GAIN,
     )
 

@@ -24,8 +24,8 @@ class PDGravity(Controller):
 
     name = "pd_gravity"
     gains_spec = (
-        Gain("Kp", _per_joint(_KP), 0.0, 1e7, "N m/rad", "joint stiffness"),
-        Gain("Kd", _per_joint(_KV), 0.0, 1e5, "N m s/rad", "joint damping"),
+        Gain("Kp", _per_joint(_KP), 0.0, 1e7, "N m/rad", "joint stiffness", low_open=True),
+        Gain("Kd", _per_joint(_KV), 0.0, 1e5, "N m s/rad", "joint damping", low_open=True),
         DOB_GAIN,
     )
 

@@ -22,7 +22,7 @@ from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.realtime import LoopStats, RealTimeRunner
 from telemanip.engine.safety import SEVERITIES, SafetyEvent, SafetyLimits, SafetySupervisor
 from telemanip.engine.scope_aim import Aim, aim_at, pick_tissue
-from telemanip.engine.session import FEEDBACK_GAINS, HISTORY_RATE_HZ, HISTORY_SECONDS, SCENARIOS, TeleopSession
+from telemanip.engine.session import HISTORY_RATE_HZ, HISTORY_SECONDS, SCENARIOS, TeleopSession
 from telemanip.engine.session_logging import attach_session_recorder, session_log_bytes
 from telemanip.engine.session_state import SessionState
 from telemanip.engine.tip_filter import TipFilter
@@ -30,7 +30,6 @@ from telemanip.engine.tip_filter import TipFilter
 __all__ = [
     "CAMERA_MODES",
     "DEFAULT_MARGIN",
-    "FEEDBACK_GAINS",
     "HISTORY_RATE_HZ",
     "HISTORY_SECONDS",
     "MAX_PATH_CSV_BYTES",

@@ -57,9 +57,6 @@ PUBLISH_RATE_HZ = 36.0
 RECORD_RATE_HZ = 50
 RECORD_MAX_SECONDS = 600.0
 
-#: Gains that close the feedback loop: a zero would leave the arm without it, so a live session refuses it.
-FEEDBACK_GAINS = frozenset({"lambda", "K_D", "Kp", "Kv", "Kd"})
-
 
 class TeleopSession:
     """The live session: simulation, master mapping, safety, real-time loop and published state.
@@ -316,7 +313,7 @@ class TeleopSession:
         self.submit(lambda: self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S))
 
     def set_gain(self, name: str, value: float | np.ndarray) -> None:
-        """Change a gain of the active law (validated now)."""
+        """Change a gain of the active law (validated now, by its :class:`Gain`: a feedback gain refuses 0)."""
         controller = self.simulation.controller
         for gain in controller.gains_spec:
             if gain.name == name:
@@ -325,10 +322,6 @@ class TeleopSession:
                 except (TypeError, ValueError):
                     raise ConfigurationError(f"gain {name} = {value!r} must be one number or six") from None
                 gain.validate(value)
-                if name in FEEDBACK_GAINS and np.any(value <= 0.0):
-                    raise ConfigurationError(
-                        f"gain {name} = {value.tolist()!r} must be positive: 0 removes the feedback"
-                    )
                 self.submit(lambda checked=value: controller.set_gain(name, checked))
                 return
         raise ConfigurationError(f"{controller.name} has no gain {name!r}")

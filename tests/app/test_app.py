@@ -174,8 +174,8 @@ def test_a_commit_sends_the_page_the_text_in_use_even_where_the_server_thinks_it
 @pytest.mark.parametrize(
     ("gain", "text", "reason"),
     [
-        ("K_D", "0", "positive"),
-        ("lambda", "0", "positive"),
+        ("K_D", "0", "0.0 N m s/rad at joint 1 is outside (0, 10000]"),
+        ("lambda", "0", "0.0 1/s at joint 1 is outside (0, 500]"),
         ("K_D", "abc", "not a number"),
         ("K_D", "1,2", "or 6"),
         ("K_D", "1e9", "outside"),

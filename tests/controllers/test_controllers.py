@@ -59,6 +59,29 @@ def test_bad_gains_are_refused_with_the_value_in_the_message(gains, named, robot
         make_controller("afsmc_ctc", robot, **gains)
 
 
+#: The gains that close the feedback loop, where 0 would leave the arm without it.
+FEEDBACK_GAINS = {"lambda", "K_D", "Kp", "Kv", "Kd"}
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_a_feedback_gain_refuses_its_lowest_value_and_the_others_accept_theirs(name, robot):
+    """The gain's own check (every caller goes through it) refuses 0 for a feedback gain, with unit and range."""
+    for gain in CONTROLLERS[name].gains_spec:
+        assert gain.low_open == (gain.name in FEEDBACK_GAINS), (name, gain.name)
+        if gain.low_open:
+            at_low = [1.0] * 6
+            at_low[4] = gain.low
+            with pytest.raises(ConfigurationError) as refused:
+                gain.validate(at_low)
+            assert f"gain {gain.name} = {gain.low!r} {gain.unit} at joint 5 is outside (" in str(refused.value)
+            with pytest.raises(ConfigurationError, match=r"of trial 1 is outside \("):
+                make_controller(name, robot, trials=2, **{gain.name: np.column_stack([[1.0] * 6, at_low])})
+            assert gain.interval().startswith("(")
+        else:
+            np.testing.assert_array_equal(gain.validate(gain.low), np.full(6, gain.low))
+            assert gain.interval().startswith("[")
+
+
 def test_bad_gain_set_while_running_keeps_the_old_value(robot):
     controller = make_controller("smc_ctc", robot)
     before = controller.gains["K"].copy()

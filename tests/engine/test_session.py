@@ -209,7 +209,12 @@ def test_the_path_scenario_takes_csv_text_checked_as_the_cli_checks_it(session):
     assert session.scenario == "path"
 
 
-def test_feedback_gains_of_zero_are_refused(session):
-    for name in ("lambda", "K_D"):
-        with pytest.raises(ConfigurationError, match="positive"):
-            session.set_gain(name, 0.0)
+def test_feedback_gains_of_zero_are_refused_by_the_gain_with_its_unit_and_range(session):
+    """The session refuses 0 as the gain's own check words it (one rule for the session, the CLI, the page)."""
+    refusals = {
+        "lambda": r"lambda = 0.0 1/s at joint 1 is outside \(0, 500\]",
+        "K_D": r"K_D = 0.0 N m s/rad at joint 3",
+    }
+    for name, words in refusals.items():
+        with pytest.raises(ConfigurationError, match=words):
+            session.set_gain(name, 0.0 if name == "lambda" else [1.0, 1.0, 0.0, 1.0, 1.0, 1.0])
