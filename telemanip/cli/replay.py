@@ -46,28 +46,18 @@ def add_parser(commands) -> None:
     replay.set_defaults(handler=replay_command)
 
 
-def _is_mcap(path: Path) -> bool:
-    """``path`` is a file that begins as an MCAP file does (anything else is refused in one line)."""
-    from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC  # the specification's first bytes
-
-    try:
-        with open(path, "rb") as stream:
-            return stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
-    except OSError:
-        return False
-
-
 def replay_command(args: argparse.Namespace) -> int:
     """``telemanip replay``: run a session log again, headless, and print how the replay differs from it.
 
     A ``telemanip run --log`` log is replayed from its configuration (:mod:`telemanip.studies.replay`),
     an app session's from its logged joint reference (:mod:`telemanip.engine.session_replay`).
     """
-    from telemanip.loop.session_log import REPLAY_TOPICS, read_session_log
+    from telemanip.loop.session_log import REPLAY_TOPICS, check_session_log, read_session_log
     from telemanip.studies.replay import APP_SCENARIO, replay_run
 
     say = progress_printer(args.quiet)
-    if say is not None and _is_mcap(Path(args.log)):  # decoding takes a second or more per minute of session
+    check_session_log(args.log)  # a bad file: its one-line refusal, and no "reading" line before it
+    if say is not None:  # decoding takes a second or more per minute of session
         say(f"replay: reading {args.log} ({Path(args.log).stat().st_size / 1e6:.1f} MB)")
     log = read_session_log(args.log, REPLAY_TOPICS)
     if log.configuration.get("scenario") == APP_SCENARIO:

@@ -23,12 +23,14 @@ and the download's other stages, are in docs/app.md (``tools/bench_session_log.p
 
 import io
 import json
+import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
+from mcap.writer import MCAP0_MAGIC
 
 from telemanip.errors import ConfigurationError
 from telemanip.loop.mcap_bulk import write_mcap
@@ -38,7 +40,15 @@ from telemanip.loop.session_record import SessionRecord, SpooledRecord
 from telemanip.model.signals import JointReference, Measurement
 from telemanip.model.trocar_kinematics import TrocarKinematics
 
-__all__ = ["SessionLog", "SessionRecord", "SessionRecorder", "SpooledRecord", "read_session_log", "write_session_mcap"]
+__all__ = [
+    "SessionLog",
+    "SessionRecord",
+    "SessionRecorder",
+    "SpooledRecord",
+    "check_session_log",
+    "read_session_log",
+    "write_session_mcap",
+]
 
 
 class SessionRecorder:
@@ -191,7 +201,71 @@ class SessionLog:
 REPLAY_TOPICS = ("/joint_states", "/tip", "/master", "/controller", "/events")
 
 
-def read_session_log(source: str | bytes | BinaryIO, topics: Iterable[str] | None = None) -> SessionLog:
+def _named(source: str | bytes | BinaryIO) -> str:
+    """How an error names a session log: its path, or its size when it came as bytes or a nameless stream."""
+    if isinstance(source, str):
+        return f"session log {source!r}"
+    if isinstance(source, bytes):
+        return f"session log of {len(source)} bytes"
+    name = getattr(source, "name", None)
+    return f"session log {name!r}" if isinstance(name, str) else "session log stream"
+
+
+def _framing_problem(stream: BinaryIO) -> str | None:
+    """What is wrong with a seekable stream's MCAP framing (None if it opens and closes as MCAP does).
+
+    An MCAP file begins and ends with the same 8 magic bytes (the specification's); checking both
+    ends first turns the reader's own words on a foreign or cut file ("unpack requires a buffer
+    of 8 bytes", "record has length 7155168460791945642") into what the user can act on.
+    The stream is left where it was.
+    """
+    where = stream.tell()
+    try:
+        size = stream.seek(0, os.SEEK_END) - where
+        stream.seek(where)
+        head = stream.read(len(MCAP0_MAGIC))
+        if size <= 0:
+            return "is empty (0 bytes): not an MCAP session log"
+        if not (MCAP0_MAGIC.startswith(head) if size < len(MCAP0_MAGIC) else head == MCAP0_MAGIC):
+            return f"is not an MCAP session log (it begins {head!r}, not with MCAP's magic bytes {MCAP0_MAGIC!r})"
+        stream.seek(where + max(size - len(MCAP0_MAGIC), 0))
+        if size < 2 * len(MCAP0_MAGIC) or stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+            return f"is not a whole MCAP session log (it ends {size} bytes in, before MCAP's closing bytes: truncated?)"
+        return None
+    finally:
+        stream.seek(where)
+
+
+def check_session_log(source: str | os.PathLike | bytes | BinaryIO) -> None:
+    """Refuse, in one line naming it, a session log that cannot be opened or is not framed as MCAP.
+
+    Cheap (it reads 16 bytes): a command calls it before saying that it reads the log, so that a
+    bad file gives the refusal and nothing else. :func:`read_session_log` calls it too.
+
+    Args:
+        source: a path, the log's bytes, or a binary stream (a stream that cannot seek is left
+            to the reader).
+
+    Raises:
+        ConfigurationError: the file is missing, unreadable, empty, not MCAP, or cut short.
+    """
+    if isinstance(source, os.PathLike):
+        source = os.fspath(source)
+    if isinstance(source, str):
+        try:
+            with open(source, "rb") as stream:
+                problem = _framing_problem(stream)
+        except OSError as error:
+            raise ConfigurationError(f"{_named(source)} cannot be opened: {error.strerror}") from None
+    elif isinstance(source, bytes):
+        problem = _framing_problem(io.BytesIO(source))
+    else:
+        problem = _framing_problem(source) if source.seekable() else None
+    if problem is not None:
+        raise ConfigurationError(f"{_named(source)} {problem}")
+
+
+def read_session_log(source: str | os.PathLike | bytes | BinaryIO, topics: Iterable[str] | None = None) -> SessionLog:
     """Read an MCAP session log (a path, the bytes, or a binary stream).
 
     Args:
@@ -199,15 +273,18 @@ def read_session_log(source: str | bytes | BinaryIO, topics: Iterable[str] | Non
         topics: only these topics' messages (all if None): decoding the rest takes time for nothing.
 
     Raises:
-        ConfigurationError: the file is missing or not an MCAP session log.
+        ConfigurationError: the file is missing or not an MCAP session log (one line that names it).
     """
+    if isinstance(source, os.PathLike):
+        source = os.fspath(source)
+    check_session_log(source)
     if isinstance(source, bytes):
         stream: BinaryIO = io.BytesIO(source)
     elif isinstance(source, str):
         try:
             stream = open(source, "rb")  # noqa: SIM115 - closed below
         except OSError as error:
-            raise ConfigurationError(f"session log {source!r} cannot be opened: {error.strerror}") from None
+            raise ConfigurationError(f"{_named(source)} cannot be opened: {error.strerror}") from None
     else:
         stream = source
     try:
@@ -225,8 +302,9 @@ def read_session_log(source: str | bytes | BinaryIO, topics: Iterable[str] | Non
         attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
     except ConfigurationError:
         raise
-    except Exception as error:  # the mcap reader raises several kinds on a damaged or foreign file
-        raise ConfigurationError(f"not a readable MCAP session log: {type(error).__name__}: {error}") from None
+    except Exception as error:  # framed as MCAP but damaged inside: the mcap reader raises several kinds
+        reason = " ".join(f"{type(error).__name__}: {error}".split())  # one line, whatever the reader said
+        raise ConfigurationError(f"{_named(source)} is a damaged MCAP session log ({reason})") from None
     finally:
         if isinstance(source, str):
             stream.close()

@@ -1,5 +1,8 @@
 """MCAP session logs: topics, counts and values read back with the mcap reader; replay."""
 
+import io
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -117,6 +120,61 @@ def test_bad_log_paths_exit_2(tmp_path, path_file, capsys):
     assert "does not exist" in errors[0] and "x.json" in errors[1] and "none.mcap" in errors[2]
     with pytest.raises(ConfigurationError, match="MCAP"):
         read_session_log(b"junk")
+
+
+@pytest.fixture(scope="module")
+def run_log_bytes(tmp_path_factory) -> bytes:
+    """A real ``telemanip run --log`` session log (0.1 s), as bytes."""
+    log = tmp_path_factory.mktemp("log") / "run.mcap"
+    assert main(["run", "--duration", "0.1", "--quiet", "--log", str(log)]) == 0
+    return log.read_bytes()
+
+
+#: Bad session logs: what the file holds (from the real log's bytes), and what the refusal says of it.
+CUT = "is not a whole MCAP session log (it ends {size} bytes in, before MCAP's closing bytes: truncated?)"
+BAD_LOGS = {
+    "empty": (lambda log: b"", "is empty (0 bytes): not an MCAP session log"),
+    "random": (
+        lambda log: b"\x00" + np.random.default_rng(7).bytes(299),
+        "is not an MCAP session log (it begins b'\\x00",
+    ),
+    "text": (lambda log: b"t,x,y,z\n0,0,0,0.1\n", "is not an MCAP session log (it begins b't,x,y,z\\n', not with"),
+    "cut in its magic": (lambda log: log[:1], CUT),
+    "cut after 12 bytes": (lambda log: log[:12], CUT),
+    "cut in half": (lambda log: log[: len(log) // 2], CUT),
+    "last byte missing": (lambda log: log[:-1], CUT),
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD_LOGS))
+def test_a_bad_session_log_is_refused_in_one_line_naming_the_file_and_what_is_wrong(
+    kind, run_log_bytes, tmp_path, capsys
+):
+    """Empty, foreign or cut short: ``replay`` exits 2 with one line (not the reader's "unpack requires a buffer")."""
+    content, says = BAD_LOGS[kind]
+    path = tmp_path / "bad.mcap"
+    path.write_bytes(content(run_log_bytes))
+    says = says.format(size=path.stat().st_size)
+    assert main(["replay", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1  # one line: no "replay: reading" before it
+    assert captured.err.startswith(f"telemanip: error: session log {str(path)!r} {says}")
+    for source in (str(path), path):  # a path of either kind
+        with pytest.raises(ConfigurationError, match=f"session log {re.escape(repr(str(path)))} is "):
+            read_session_log(source)
+    with pytest.raises(ConfigurationError, match=f"session log of {path.stat().st_size} bytes is "):
+        read_session_log(path.read_bytes())
+
+
+def test_a_whole_session_log_passes_the_framing_check_and_the_stream_stays_where_it_was(run_log_bytes):
+    """The check reads both ends of a stream and puts it back, so the reader then reads the whole log."""
+    from telemanip.loop.session_log import check_session_log
+
+    stream = io.BytesIO(run_log_bytes)
+    check_session_log(stream)
+    assert stream.tell() == 0
+    assert len(read_session_log(stream, ["/joint_states"]).times("/joint_states")) > 0
 
 
 def reference_messages(record, kinematics) -> list[tuple[str, int, bytes]]:
