@@ -2,11 +2,10 @@
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 from telemanip.cli.arguments import UsageError, add_servo_arguments, choice, comma_list, integer, servo_from
-from telemanip.cli.output import finite_json, write_json_atomically
+from telemanip.cli.output import finite_json, progress_printer, write_json_atomically
 from telemanip.controllers import CONTROLLERS
 
 
@@ -55,10 +54,11 @@ def bench_command(args: argparse.Namespace) -> int:
     if any(size < 1 for size in sizes):
         raise UsageError(f"--batch-sizes {args.batch_sizes!r} must be integers >= 1")
     servo = servo_from(args)
-    say = lambda line: print(line, file=sys.stderr)  # noqa: E731 - progress on stderr, the table on stdout
     if args.teleop:
-        return _teleop_bench(args, say)
-    result = run_bench(steps=args.steps, repeats=args.repeats, progress=say, servo=servo)
+        return _teleop_bench(args)
+    # progress on stderr, the tables on stdout: a block a stage, its live line erased before its table
+    with progress_printer(quiet=False) as say:
+        result = run_bench(steps=args.steps, repeats=args.repeats, progress=say, servo=servo)
     print(format_bench(result))
     if sizes:
         from telemanip.studies.bench import (
@@ -69,17 +69,18 @@ def bench_command(args: argparse.Namespace) -> int:
             run_batch_bench,
         )
 
-        batches = [
-            run_batch_bench(
-                sizes=sizes,
-                single_steps=args.steps,
-                trial_steps=20 * args.steps,  # about a batch of 64 runs args.steps / 3 steps a repeat
-                repeats=min(args.repeats, 5),
-                progress=say,
-                template=template,
-            )
-            for template in (IDEAL_TEMPLATE, REALISTIC_TEMPLATE)
-        ]
+        with progress_printer(quiet=False) as say:
+            batches = [
+                run_batch_bench(
+                    sizes=sizes,
+                    single_steps=args.steps,
+                    trial_steps=20 * args.steps,  # about a batch of 64 runs args.steps / 3 steps a repeat
+                    repeats=min(args.repeats, 5),
+                    progress=say,
+                    template=template,
+                )
+                for template in (IDEAL_TEMPLATE, REALISTIC_TEMPLATE)
+            ]
         result = combine_with_single_bench(result, *batches)
         print(format_batched_beside_toolbox(result))
     if args.profile:
@@ -89,7 +90,7 @@ def bench_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _teleop_bench(args: argparse.Namespace, say) -> int:
+def _teleop_bench(args: argparse.Namespace) -> int:
     """``telemanip bench --teleop``: the live step of each law and its real-time loop (realistic servo loop)."""
     from telemanip.studies.step_bench import format_teleop_bench, run_teleop_bench
 
@@ -99,13 +100,15 @@ def _teleop_bench(args: argparse.Namespace, say) -> int:
         raise UsageError("bench --teleop runs the live session's servo loop, the realistic one: drop --servo")
     if not (math.isfinite(args.api_seconds) and 0.0 <= args.api_seconds <= 600.0):
         raise UsageError(f"--api-seconds {args.api_seconds!r} must lie in [0, 600]")
-    result = run_teleop_bench(steps=max(args.steps, 1000), seconds=args.seconds, progress=say)
+    with progress_printer(quiet=False) as say:
+        result = run_teleop_bench(steps=max(args.steps, 1000), seconds=args.seconds, progress=say)
     print(format_teleop_bench(result))
     if args.api_seconds > 0:
         from telemanip.controllers import DEFAULT_CONTROLLER
         from telemanip.studies.api_bench import format_api_bench, run_api_bench
 
-        result["api"] = run_api_bench(DEFAULT_CONTROLLER, args.api_seconds, progress=say)
+        with progress_printer(quiet=False) as say:
+            result["api"] = run_api_bench(DEFAULT_CONTROLLER, args.api_seconds, progress=say)
         print(format_api_bench(result["api"]))
     if args.json_out:
         write_json_atomically(Path(args.json_out), finite_json(result))

@@ -44,24 +44,27 @@ def compare_command(args: argparse.Namespace) -> int:
 
         _pyplot()  # fail now, not after the runs, if matplotlib is missing
 
-    progress = progress_printer(args.quiet)
     if args.servo != "realistic":
         raise UsageError(f"--servo {args.servo!r}: compare runs both profiles; its options set the realistic one")
     base = ExperimentConfig(duration=args.duration, servo=servo_from(args))
     base.validate()
-    result = run_comparison(base, robustness=not args.no_robustness, progress=progress)
+    # one progress block a study: on a terminal its line is erased before its table prints
+    with progress_printer(args.quiet) as progress:
+        result = run_comparison(base, robustness=not args.no_robustness, progress=progress)
     print(format_comparison(result))
     frontier = None
     if args.frontier:
         from telemanip.studies.frontier import COMPARE_VARIANTS, format_frontier, run_frontier
 
-        frontier = run_frontier(base, progress=progress, variants=COMPARE_VARIANTS)
+        with progress_printer(args.quiet) as progress:
+            frontier = run_frontier(base, progress=progress, variants=COMPARE_VARIANTS)
         print(format_frontier(frontier))
     rejection = None
     if args.rejection:
         from telemanip.studies.rejection import format_rejection, run_rejection
 
-        rejection = run_rejection(base, progress=progress)
+        with progress_printer(args.quiet) as progress:
+            rejection = run_rejection(base, progress=progress)
         print(format_rejection(rejection))
     if out is not None:
         write_json_atomically(out / "comparison.json", finite_json(result.to_dict()))

@@ -55,16 +55,16 @@ def replay_command(args: argparse.Namespace) -> int:
     from telemanip.loop.session_log import REPLAY_TOPICS, check_session_log, read_session_log
     from telemanip.studies.replay import APP_SCENARIO, replay_run
 
-    say = progress_printer(args.quiet)
     check_session_log(args.log)  # a bad file: its one-line refusal, and no "reading" line before it
-    if say is not None:  # decoding takes a second or more per minute of session
-        say(f"replay: reading {args.log} ({Path(args.log).stat().st_size / 1e6:.1f} MB)")
-    log = read_session_log(args.log, REPLAY_TOPICS)
-    if log.configuration.get("scenario") == APP_SCENARIO:
-        from telemanip.engine.session_replay import replay_session
+    with progress_printer(args.quiet) as say:  # on a terminal the line is erased before the comparison
+        if say is not None:  # decoding takes a second or more per minute of session
+            say(f"replay: reading {args.log} ({Path(args.log).stat().st_size / 1e6:.1f} MB)")
+        log = read_session_log(args.log, REPLAY_TOPICS)
+        if log.configuration.get("scenario") == APP_SCENARIO:
+            from telemanip.engine.session_replay import replay_session
 
-        run = replay_session(log, progress=say)
-    else:
-        run = replay_run(log, progress=say)
+            run = replay_session(log, progress=say)
+        else:
+            run = replay_run(log, progress=say)
     print(run.comparison().format())
     return 0

@@ -174,7 +174,8 @@ def run_command(args: argparse.Namespace) -> int:
     simulation = build_simulation(config)
     servo_record = simulation.servo.describe()
     recorder = _session_recorder(simulation, config, args.log) if args.log else None
-    metrics = simulation.run(config.duration, progress=progress_printer(args.quiet))
+    with progress_printer(args.quiet) as say:  # on a terminal the line is erased before the table
+        metrics = simulation.run(config.duration, progress=say)
     if recorder is not None:
         recorder.event(simulation.t, "info", "end", f"max tip error {metrics.tip_error_max_mm:.4f} mm")
         write_atomically(Path(args.log), recorder.to_bytes())

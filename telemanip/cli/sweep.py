@@ -1,10 +1,10 @@
 """``telemanip sweep``: the Monte Carlo robustness study over laws, uncertainty, disturbance and seeds."""
 
 import argparse
-import sys
 from pathlib import Path
 
 from telemanip.cli.arguments import add_servo_arguments, choice, comma_list, finite_float, integer, servo_from
+from telemanip.cli.output import progress_printer
 from telemanip.controllers import CONTROLLERS
 
 
@@ -63,14 +63,9 @@ def sweep_command(args: argparse.Namespace) -> int:
         robots=args.robots,
     )
     out = Path(args.out)
-
-    def progress(line: str) -> None:
-        if not args.quiet:
-            print("\r" + line, end="", file=sys.stderr, flush=True)
-
-    report = run_sweep(trials, out, args.workers, args.backend, args.address, progress, batch_size=args.batch_size)
-    if not args.quiet and report["ran"]:
-        print(file=sys.stderr)
+    # the bar rewritten in place on a terminal and erased before the summary; whole lines in a pipe or a log
+    with progress_printer(args.quiet) as say:
+        report = run_sweep(trials, out, args.workers, args.backend, args.address, say, batch_size=args.batch_size)
     summary = summarise(out)
     write_summary(summary, out)
     print(format_summary(summary))

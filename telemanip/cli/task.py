@@ -67,14 +67,15 @@ def task_command(args: argparse.Namespace) -> int:
     link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
         raise UsageError(f"--json {args.json_out!r}: its folder does not exist")
-    score = score_path(
-        path,
-        controller=args.controller,
-        plant=PlantSettings(seed=args.seed),
-        master_link=link,
-        optics_deg=args.optics,
-        progress=progress_printer(args.quiet),
-    )
+    with progress_printer(args.quiet) as say:  # on a terminal the line is erased before the score
+        score = score_path(
+            path,
+            controller=args.controller,
+            plant=PlantSettings(seed=args.seed),
+            master_link=link,
+            optics_deg=args.optics,
+            progress=say,
+        )
     payload = {**score.to_dict(), "configuration": {**vars(args), "command": "task"}}
     if args.json_out == "-":
         json.dump(finite_json(payload), sys.stdout, indent=2)
@@ -103,14 +104,15 @@ def _instrument_task(args: argparse.Namespace) -> int:
     scope_path = None if args.path is None else path_argument(args.path)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
         raise UsageError(f"--json {args.json_out!r}: its folder does not exist")
-    score = score_instruments(
-        instruments,
-        camera=camera,
-        scope_path=scope_path,
-        controller=args.controller,
-        plant=PlantSettings(seed=args.seed),
-        progress=progress_printer(args.quiet),
-    )
+    with progress_printer(args.quiet) as say:
+        score = score_instruments(
+            instruments,
+            camera=camera,
+            scope_path=scope_path,
+            controller=args.controller,
+            plant=PlantSettings(seed=args.seed),
+            progress=say,
+        )
     payload = {**score.to_dict(), "configuration": {**vars(args), "camera": camera, "command": "task"}}
     if args.json_out == "-":
         json.dump(finite_json(payload), sys.stdout, indent=2)
