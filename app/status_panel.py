@@ -1,8 +1,9 @@
-"""The status box: five fixed lines under the control strip, so nothing below it moves when one changes.
+"""The status box: six fixed lines under the control strip, so nothing below it moves when one changes.
 
 Law, scenario, servo loop and the flags that change what the arm does; tip and RCM error [mm];
-simulated time, real-time factor, control rate and resynchronisations; the 1 kHz loop's late steps,
-its start-lag percentiles and its longest lag; the fault, the limits acting or the camera's mode.
+simulated time, real-time factor and control rate; the 1 kHz loop's late steps, start-lag
+percentiles (p50, p99) and longest lag over the last 10 s (what the last moments did), then since start,
+labelled, with the resynchronisations; the fault, the limits acting or the camera's mode.
 """
 
 import html
@@ -11,7 +12,7 @@ import math
 from telemanip_app.fixed_box import fixed_box
 
 #: Lines of the status box, whatever it says.
-STATUS_LINES = 5
+STATUS_LINES = 6
 
 
 def status_html(state, values: dict, engine_note: str | None) -> str:
@@ -26,6 +27,7 @@ def status_html(state, values: dict, engine_note: str | None) -> str:
         lines = [
             f"<b style='color:#c00'>{html.escape(engine_note)}</b>",
             "no simulation is running: the figures come back with the new engine",
+            "&nbsp;",
             "&nbsp;",
             "&nbsp;",
             "&nbsp;",
@@ -48,19 +50,35 @@ def status_html(state, values: dict, engine_note: str | None) -> str:
         f"<b>{html.escape(snap.controller)}</b> · {html.escape(state.scenario)} · "
         f"{html.escape(str(values['servo']))}" + (f" · <b>{' '.join(flags)}</b>" if flags else ""),
         f"tip error <b>{1e3 * snap.tip_error:.3f} mm</b> · RCM error <b>{1e3 * snap.rcm_error:.3f} mm</b>{alarm}",
-        f"sim time {snap.t:.2f} s · real-time factor {stats.real_time_factor:.2f} · "
-        f"{stats.control_rate_hz:.0f} Hz · resyncs {stats.resyncs}",
-        f"late {100 * stats.late_fraction:.2f} % · "
-        f"lag p50/p99/p99.9 {lags_text(stats.lag_percentiles_ms)} ms · max {stats.max_lag_ms:.1f} ms",
+        f"sim time {snap.t:.2f} s · real-time factor {stats.real_time_factor:.2f} · {stats.control_rate_hz:.0f} Hz",
+        recent_text(stats.recent),
+        f"since start: late {100 * stats.late_fraction:.2f} % · max lag {stats.max_lag_ms:.1f} ms · "
+        f"resyncs {stats.resyncs}",
     ]
-    camera = "<b>camera on auto</b> · " if state.camera_mode == "auto" else ""
+    camera = ""
+    waits = state.camera_yield_s  # on auto the rule yields to the surgeon's hand until 2 s after its last move
+    if state.camera_mode == "auto":
+        camera = f"<b>auto camera paused {waits:.1f} s</b> · " if waits else "<b>camera on auto</b> · "
     if state.fault:
         lines.append(f"<b style='color:#c00'>FAULT</b> {html.escape(state.fault)}")
     elif state.limits_acted:
         lines.append(camera + "limits acting: " + html.escape(", ".join(sorted(set(state.limits_acted)))))
+    elif state.camera_mode == "auto" and waits:
+        lines.append(f"<b>camera on auto, paused for your move</b>: resumes in {waits:.1f} s")
     else:
         lines.append(camera.removesuffix(" · ") or "&nbsp;")
     return fixed_box("<br>".join(lines), lines=STATUS_LINES)
+
+
+def recent_text(recent) -> str:
+    """The loop over its last seconds (:class:`~telemanip.engine.loop_window.WindowStats`), labelled."""
+    if recent.steps == 0:
+        return "last 10 s: no steps (paused, or not started)"
+    label = f"last {min(recent.seconds, 10.0):.0f} s" if recent.seconds >= 1.0 else "last second"
+    return (
+        f"{label}: late {100 * recent.late_fraction:.2f} % · "
+        f"lag p50/p99 {lags_text(recent.lag_percentiles_ms[:2])} ms · max {recent.max_lag_ms:.1f} ms"
+    )
 
 
 def lags_text(percentiles: tuple[float, ...]) -> str:

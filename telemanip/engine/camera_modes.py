@@ -57,6 +57,10 @@ class CameraModes:
         """The surgeon moved the scope less than :data:`SURGEON_OVERRIDE_S` ago."""
         return self.session.simulation.plant.t < self._suspended_until
 
+    def yielding_for(self) -> float:
+        """How long the rule still yields to the surgeon [s of simulated time] (0 when it does not)."""
+        return max(0.0, float(self._suspended_until - self.session.simulation.plant.t))
+
     def external_taken(self, name: str) -> None:
         """A program has the camera's grant: *auto* is its."""
         self.external = name

@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from telemanip.engine.loop_window import RecentWindow, WindowStats
 from telemanip.engine.wake_latency import WakeLatencyRequest
 from telemanip.errors import ConfigurationError
 
@@ -99,6 +100,8 @@ class LoopStats:
         step_percentiles_ms: wall time of a step, start to end, at the same quantiles [ms]
             (the same histogram, so an upper bound within 12 %); NaN before the first step.
         max_step_ms: longest step [ms].
+        recent: the same over the last seconds (:mod:`telemanip.engine.loop_window`): since start
+            is the rest of these figures.
     """
 
     steps: int
@@ -113,6 +116,7 @@ class LoopStats:
     lag_percentiles_ms: tuple[float, ...] = (math.nan, math.nan, math.nan)
     step_percentiles_ms: tuple[float, ...] = (math.nan, math.nan, math.nan)
     max_step_ms: float = 0.0
+    recent: WindowStats = WindowStats()
 
 
 class RealTimeRunner:
@@ -161,6 +165,8 @@ class RealTimeRunner:
         self._max_lag = 0.0
         self._max_step = 0.0
         self._step_record: list[float] | None = None
+        self._recent = RecentWindow(FINE_LAG_BINS, lag_percentiles_ms)
+        self._recent_since = time.perf_counter()  # when the recent window's current bucket began [s]
 
     def record_steps(self) -> list[float]:
         """From now on, note each step's wall time [s] in the list returned (benchmarks).
@@ -226,6 +232,7 @@ class RealTimeRunner:
             lag_percentiles_ms=lag_percentiles_ms(list(self._fine_lag_histogram), max_lag_ms),
             step_percentiles_ms=lag_percentiles_ms(list(self._step_histogram), max_step_ms),
             max_step_ms=max_step_ms,
+            recent=self._recent.stats(time.perf_counter() - self._recent_since),
         )
 
     def request_realtime_priority(self, priority: int = 10) -> str:
@@ -259,6 +266,8 @@ class RealTimeRunner:
                 due = clock()
                 window_start, window_steps = due, 0
                 self._rate = self._rtf = 0.0
+                self._recent.clear()
+                self._recent_since = due
                 continue
             now = clock()
             if now < due:
@@ -266,14 +275,21 @@ class RealTimeRunner:
                 now = clock()
             lag = now - due
             lag_ms = 1e3 * lag
+            fine_bin = fine_lag_bin(lag_ms)
             self._lag_histogram[bisect.bisect_left(LAG_BINS_MS, lag_ms)] += 1
-            self._fine_lag_histogram[fine_lag_bin(lag_ms)] += 1
+            self._fine_lag_histogram[fine_bin] += 1
             self._max_lag = max(self._max_lag, lag)
+            recent = self._recent.current
+            recent.steps += 1
+            recent.histogram[fine_bin] += 1
+            if lag_ms > recent.max_lag_ms:
+                recent.max_lag_ms = lag_ms
             if lag > self._resync_after:
                 self.resyncs += 1
                 due = now
             elif lag > dt:
                 self.late_steps += 1
+                recent.late += 1
             try:
                 self._step()
             except Exception as error:
@@ -294,3 +310,5 @@ class RealTimeRunner:
                 self._rate = window_steps / elapsed
                 self._rtf = self._rate * dt
                 window_start, window_steps = now, 0
+                self._recent.next_second(now - self._recent_since)
+                self._recent_since = now

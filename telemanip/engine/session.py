@@ -283,6 +283,7 @@ class TeleopSession:
             control_kind=None if holder is None else holder.kind,
             operating_state=self.program.operating_state(),
             camera_mode=self.camera.mode,
+            camera_yield_s=self.camera.yielding_for() if self.camera.mode == "auto" else 0.0,
             instruments=()
             if self.instruments is None
             else tuple((arm.name, arm.pose(), arm.jaw) for arm in self.instruments.arms.values()),

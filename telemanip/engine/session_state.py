@@ -27,6 +27,7 @@ class SessionState:
         control_kind: ``page`` or ``api`` (None: control is free).
         operating_state: CRTK's DISABLED, ENABLED, PAUSED or FAULT.
         camera_mode: ``manual`` or ``auto``.
+        camera_yield_s: on auto, how long the autocamera still waits after the surgeon's last move [s].
         instruments: per instrument (name, 4x4 tip pose in the trocar frame, jaw opening [rad]), or () without them.
     """
 
@@ -45,3 +46,4 @@ class SessionState:
     operating_state: str = "ENABLED"
     camera_mode: str = "manual"
     instruments: tuple = ()
+    camera_yield_s: float = 0.0

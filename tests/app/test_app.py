@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import viser
 
+from telemanip.engine.loop_window import WindowStats
 from telemanip.engine.patient_session import PatientSession
 from telemanip.engine.safety import SafetyEvent
 from telemanip.errors import ConfigurationError
@@ -272,14 +273,15 @@ def test_status_shows_the_numbers_with_units_and_keeps_its_height(app):
         "mm",
         "RCM",
         "max ",
-        "lag p50/p99/p99.9 -/-/- ms",  # headless steps keep no lag: dashes, not NaN
+        "since start: late ",
+        "last 10 s: no steps",  # headless steps are not the real-time loop's: its window is empty
     ):
         assert piece in text
     assert "height:" in text and "overflow:hidden" in text
 
 
 def test_every_status_line_fits_the_panel_whatever_the_figures(app):
-    """The status clips a line that is too long (five fixed lines, no wrap): at the worst figures a line may
+    """The status clips a line that is too long (six fixed lines, no wrap): at the worst figures a line may
     take, each stays within the 68 characters the 1280 x 800 panel showed before its ellipsis (measured in
     chromium on the status as it was, whose fourth line was cut there)."""
     import html
@@ -294,6 +296,7 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         resyncs=9999,
         lag_percentiles_ms=(9.99, 251.19, 251.19),
         max_lag_ms=9999.9,
+        recent=WindowStats(10.0, 10_000, 1.0, 9999.9, (9.99, 251.19, 251.19)),
     )
     snapshot = SimpleNamespace(controller="fuzzy_smc_ctc", t=99_999.99, tip_error=0.09999, rcm_error=0.09999)
     state = SimpleNamespace(
@@ -306,13 +309,18 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         fault=None,
         limits_acted=("fixture", "PSM1 insertion"),
         camera_mode="auto",
+        camera_yield_s=2.0,
     )
     app.values["clutch"] = True
     inner = re.search(r"'>(.*)</div>$", status_html(state, app.values, None)).group(1)
     lines = [html.unescape(re.sub("<[^>]+>", "", line)) for line in inner.split("<br>")]
-    assert len(lines) == 5
+    assert len(lines) == 6
     for line in lines:
         assert len(line) <= 68, line
+    state.limits_acted = ()  # the camera's pause then has the line to itself
+    inner = re.search(r"'>(.*)</div>$", status_html(state, app.values, None)).group(1)
+    last = html.unescape(re.sub("<[^>]+>", "", inner.split("<br>")[-1]))
+    assert last == "camera on auto, paused for your move: resumes in 2.0 s" and len(last) <= 68
 
 
 def test_the_recorder_sends_a_download_with_the_rows_and_writes_nothing(app, tmp_path, monkeypatch):
