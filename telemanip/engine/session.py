@@ -104,6 +104,7 @@ class TeleopSession:
         )
         q0 = self.teleop_reference.initial_q
         law = self._controller(controller)
+        self._law_asked = law  # the law the commands sent now are for (set_controller changes it)
         plant = self._make_plant(self.plant_settings, q0)
         servo, estimator = make_servo(plant, ServoConfig(self.plant_settings.servo), law)
         self.simulation = Simulation(
@@ -314,11 +315,21 @@ class TeleopSession:
         if not isinstance(name, str):
             raise ConfigurationError(f"controller name {name!r} must be a string")
         controller = self._controller(name)  # validates now, in the caller's thread
-        self.submit(lambda: self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S))
+        self._law_asked = controller  # a gain set next is this law's, though the loop has not switched yet
+
+        def apply() -> None:
+            before = self.simulation.controller.name
+            self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S)
+            if before != controller.name:
+                blend = f"bumpless over {BUMPLESS_BLEND_S:g} s"
+                self.safety.log("info", "law", f"law {before} -> {controller.name} ({blend})")
+
+        self.submit(apply)
 
     def set_gain(self, name: str, value: float | np.ndarray) -> None:
-        """Change a gain of the active law (validated now, by its :class:`Gain`: a feedback gain refuses 0)."""
-        controller = self.simulation.controller
+        """Change a gain of the law last asked for (validated now, by its :class:`Gain`: a feedback gain
+        refuses 0); the loop applies it after any law switch asked before it."""
+        controller = self._law_asked
         for gain in controller.gains_spec:
             if gain.name == name:
                 try:
@@ -326,13 +337,19 @@ class TeleopSession:
                 except (TypeError, ValueError):
                     raise ConfigurationError(f"gain {name} = {value!r} must be one number or six") from None
                 gain.validate(value)
-                self.submit(lambda checked=value: controller.set_gain(name, checked))
+
+                def apply(checked=value, gain=gain) -> None:
+                    controller.set_gain(name, checked)
+                    shown = f"{float(checked):g}" if checked.ndim == 0 else ", ".join(f"{v:g}" for v in checked)
+                    self.safety.log("info", "gain", f"{controller.name} {name} = {shown} {gain.unit}")
+
+                self.submit(apply)
                 return
         raise ConfigurationError(f"{controller.name} has no gain {name!r}")
 
     def reset_adaptation(self) -> None:
-        """Forget the active law's learned state (an event says so: the session log's replay redoes it)."""
-        controller = self.simulation.controller
+        """Forget the learned state of the law last asked for (an event says so: the session log's replay redoes it)."""
+        controller = self._law_asked
 
         def apply() -> None:
             controller.reset()

@@ -218,3 +218,15 @@ def test_feedback_gains_of_zero_are_refused_by_the_gain_with_its_unit_and_range(
     for name, words in refusals.items():
         with pytest.raises(ConfigurationError, match=words):
             session.set_gain(name, 0.0 if name == "lambda" else [1.0, 1.0, 0.0, 1.0, 1.0, 1.0])
+
+
+def test_law_and_gain_changes_are_events_with_their_values_and_units(session):
+    """The page's Events show what the session log has: which law now, and each gain as applied."""
+    session.set_controller("smc_ctc")
+    session.set_gain("lambda", 40.0)
+    session.set_gain("K_D", [10.0, 20.0, 10.0, 1.0, 1.0, 1.0])
+    session.set_controller("smc_ctc")  # the same law again: nothing to say
+    session.advance(2)
+    said = [(event.kind, event.message) for event in session.events if event.kind in ("law", "gain")]
+    assert said[0][0] == "law" and said[0][1].endswith("-> smc_ctc (bumpless over 0.2 s)")
+    assert said[1:] == [("gain", "smc_ctc lambda = 40 1/s"), ("gain", "smc_ctc K_D = 10, 20, 10, 1, 1, 1 N m s/rad")]
