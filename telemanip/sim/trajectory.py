@@ -195,6 +195,33 @@ def read_text_file(path: str | Path, what: str) -> str:
         raise ConfigurationError(f"{what} {str(path)!r} cannot be read: {error}") from None
 
 
+#: The path CSV's header: time [s] and the tip target [m, trocar frame].
+PATH_HEADER = ("t", "x", "y", "z")
+
+#: ... with the scope's roll about its shaft [rad] (the master handle's rotation).
+PATH_HEADER_WITH_ROLL = (*PATH_HEADER, "roll")
+
+
+def _spline_value(times: np.ndarray, values: np.ndarray, second: np.ndarray, t: float) -> np.ndarray:
+    """A clamped cubic spline's value at ``t`` (held at the ends).
+
+    Args:
+        times: (n,) knot times [s].
+        values: (n, k) knot values.
+        second: (n, k) second derivatives at the knots (:func:`_clamped_cubic_spline_second_derivatives`).
+        t: time [s].
+    """
+    if t <= times[0]:
+        return values[0].copy()
+    if t >= times[-1]:
+        return values[-1].copy()
+    i = int(np.searchsorted(times, t, side="right")) - 1
+    h = times[i + 1] - times[i]
+    a = (times[i + 1] - t) / h
+    b = 1.0 - a
+    return a * values[i] + b * values[i + 1] + ((a**3 - a) * second[i] + (b**3 - b) * second[i + 1]) * h**2 / 6.0
+
+
 def read_csv_rows(text: str, header: tuple[str, ...], source: str) -> np.ndarray:
     """The numeric rows of a CSV text under its header line, checked: ``(n, len(header))``.
 
@@ -236,18 +263,27 @@ class PathTrajectory(TipTrajectory):
     tip starts and stops at rest. Before the first sample and after the last the tip
     holds still.
 
+    A path may also carry the scope's roll about its shaft (the master handle's rotation,
+    a fifth CSV column ``roll``): :meth:`roll_at` gives it on a spline of its own, relative to
+    the first sample's. :meth:`sample` stays the tip's alone; the readers that drive the
+    scope's roll (``telemanip task``) ask for it.
+
     Args:
         times: (n,) strictly increasing sample times [s], n >= 2.
         points: (n, 3) tip positions in the trocar frame [m].
         source: where the samples came from, for messages.
+        rolls: (n,) roll about the shaft at each sample [rad] (right-handed about the tip's z axis,
+            out of the scope), or None for a path without roll.
     """
 
-    def __init__(self, times: np.ndarray, points: np.ndarray, source: str = "path"):
+    def __init__(self, times: np.ndarray, points: np.ndarray, source: str = "path", rolls: np.ndarray | None = None):
         t = np.asarray(times, float)
         p = np.asarray(points, float)
         _require(t.ndim == 1 and len(t) >= 2, f"{source}: a path needs at least 2 samples, got {len(t)}")
         _require(p.shape == (len(t), 3), f"{source}: points must be (n, 3), got {p.shape}")
-        bad = np.flatnonzero(~np.all(np.isfinite(np.column_stack([t, p])), axis=1))
+        columns = [t, p] if rolls is None else [t, p, np.asarray(rolls, float)]
+        _require(rolls is None or columns[2].shape == t.shape, f"{source}: rolls must be (n,), one per sample")
+        bad = np.flatnonzero(~np.all(np.isfinite(np.column_stack(columns)), axis=1))
         _require(bad.size == 0, f"{source}: sample {bad[0] + 1 if bad.size else 0} is not finite (NaN or inf)")
         steps = np.diff(t)
         back = np.flatnonzero(steps <= 0.0)
@@ -256,10 +292,13 @@ class PathTrajectory(TipTrajectory):
         self.times = t
         self.points = p
         self._second = _clamped_cubic_spline_second_derivatives(t, p)
+        #: (n,) roll at each sample relative to the first's [rad], or None
+        self.rolls = None if rolls is None else columns[2] - columns[2][0]
+        self._roll_second = None if rolls is None else _clamped_cubic_spline_second_derivatives(t, self.rolls[:, None])
 
     @classmethod
     def from_csv(cls, path: str | Path) -> "PathTrajectory":
-        """Read ``t,x,y,z`` rows (seconds, metres, trocar frame) with a header line.
+        """Read ``t,x,y,z`` (or ``t,x,y,z,roll``) rows (seconds, metres, trocar frame, radians) with a header line.
 
         Raises:
             ConfigurationError: the file is missing, unreadable, malformed or holds NaN.
@@ -268,7 +307,7 @@ class PathTrajectory(TipTrajectory):
 
     @classmethod
     def from_text(cls, text: str, source: str = "path") -> "PathTrajectory":
-        """Parse ``t,x,y,z`` rows (seconds, metres, trocar frame) under a header line.
+        """Parse ``t,x,y,z`` rows (seconds, metres, trocar frame) under a header line, or ``t,x,y,z,roll``.
 
         Messages name the line and the problem, never the content (an uploaded file may be
         anything; its text is not repeated back to whoever reads the message).
@@ -280,8 +319,17 @@ class PathTrajectory(TipTrajectory):
         Raises:
             ConfigurationError: malformed, too short, not increasing, or holding NaN/inf.
         """
-        data = read_csv_rows(text, ("t", "x", "y", "z"), source)
-        return cls(data[:, 0] - data[0, 0] if len(data) else data[:, 0], data[:, 1:], source=source)
+        first = next(iter(text.splitlines()), "")  # the header line, as read_csv_rows reads it
+        with_roll = [cell.strip().lower() for cell in first.split(",")] == list(PATH_HEADER_WITH_ROLL)
+        data = read_csv_rows(text, PATH_HEADER_WITH_ROLL if with_roll else PATH_HEADER, source)
+        times = data[:, 0] - data[0, 0] if len(data) else data[:, 0]
+        return cls(times, data[:, 1:4], source=source, rolls=data[:, 4] if with_roll else None)
+
+    def roll_at(self, t: float) -> float:
+        """The roll about the shaft at ``t`` relative to the first sample's [rad] (0 for a path without roll)."""
+        if self.rolls is None:
+            return 0.0
+        return float(_spline_value(self.times, self.rolls[:, None], self._roll_second, t)[0])
 
     @property
     def duration(self) -> float:

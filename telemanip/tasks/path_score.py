@@ -33,7 +33,10 @@ def score_path(
 
     The path's samples are the master's tip target at :data:`MASTER_RATE_HZ`; they go through
     the link, the fixture, the tremor filter and the trocar IK to the law and the plant, as
-    in the app. The task is scored on the true tip at the same rate.
+    in the app. A path with a ``roll`` column turns the scope about its shaft as the master's
+    handle does: each sample aims the roll at the path's (relative to its first sample), through
+    the link and the roll's own filter and speed limit. The task is scored on the true tip at
+    the same rate.
 
     Args:
         path: the CSV file.
@@ -59,7 +62,11 @@ def score_path(
     steps = int(round((trajectory.duration + settle_s) / session.dt))
     report = SimulatedTimeProgress(progress, steps * session.dt)
     for k in range(0, steps, every):
-        reference.set_target(trajectory.sample(k * session.dt)[0])
+        t = k * session.dt
+        reference.set_target(trajectory.sample(t)[0])
+        if trajectory.rolls is not None:
+            # absolute aiming: after a roll limit held it back, the next sample aims at the path's roll again
+            reference.turn_roll_by(trajectory.roll_at(t) - reference.roll)
         session.advance(every)
         simulation = session.simulation
         tip_pose = to_trocar @ session.nominal.frame_pose(simulation.plant.q, "tip")

@@ -76,6 +76,22 @@ def test_path_spline_interpolates_and_is_c2(tmp_path):
     assert path.duration == pytest.approx(3.0)
 
 
+def test_a_path_may_carry_the_scopes_roll_relative_to_its_first_sample(tmp_path):
+    t = np.linspace(0.0, 2.0, 9)
+    roll = 0.3 + 0.5 * np.sin(t)  # [rad], an offset at the start
+    rows = np.column_stack([t, np.zeros_like(t), np.zeros_like(t), np.full_like(t, 0.1), roll])
+    csv = tmp_path / "rolled.csv"
+    csv.write_text("t,x,y,z,roll\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows))
+    path = PathTrajectory.from_csv(csv)
+    # the spline passes through each sample, relative to the first: the master handle's turn since the start
+    for ti, ri in zip(t, roll, strict=True):
+        assert path.roll_at(ti) == pytest.approx(ri - roll[0], abs=1e-12)
+    assert path.roll_at(-1.0) == 0.0 and path.roll_at(5.0) == pytest.approx(roll[-1] - roll[0], abs=1e-12)
+    np.testing.assert_allclose(path.sample(1.0)[0], [0.0, 0.0, 0.1], atol=1e-15)  # the tip is read as before
+    plain = PathTrajectory.from_text("t,x,y,z\n0,0,0,0.1\n1,0,0,0.1\n")
+    assert plain.rolls is None and plain.roll_at(0.5) == 0.0
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [
@@ -86,6 +102,8 @@ def test_path_spline_interpolates_and_is_c2(tmp_path):
         ("t,x,y,z\n0,0,0,0.1\n1,a,0,0.1\n", "not numeric"),
         ("", "empty"),
         ("t,x,y,z\n0,0,0,0.1\n", "at least 2"),
+        ("t,x,y,z,roll\n0,0,0,0.1,0\n1,0,0,0.1\n", "expected 5 values"),
+        ("t,x,y,z,roll\n0,0,0,0.1,0\n1,0,0,0.1,inf\n", "NaN or inf"),
     ],
 )
 def test_path_csv_errors_name_the_problem(tmp_path, content, message):
