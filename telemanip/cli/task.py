@@ -82,6 +82,8 @@ def task_command(args: argparse.Namespace) -> int:
     else:
         print(score.format())
         print(score.format_trainer())
+        if score.format_ceiling():
+            print(score.format_ceiling())  # what the score shows: the start may cap it for every path
         if args.json_out:
             write_json_atomically(Path(args.json_out), finite_json(payload))
     return 0

@@ -31,7 +31,7 @@ import numpy as np
 from telemanip.errors import ConfigurationError
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.task_targets import TaskTarget
-from telemanip.tasks.trainer_metrics import TrainerMetrics, trainer_score
+from telemanip.tasks.trainer_metrics import THRESHOLDS, TrainerMetrics, score_ceiling, trainer_score
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,10 @@ class TaskScore:
         passed: per metric, whether it met its pass threshold.
         timed_out: the task ended idle (see :class:`TaskCriteria`).
         assisted_moves: moves the app made for the user (clicks that aimed the scope).
+        start_tilt_deg: the horizon tilt when the task started [deg] (NaN without a sample).
+        score_ceiling: the best score any path can reach from that start (0-100,
+            :func:`~telemanip.tasks.trainer_metrics.score_ceiling`): below 100 when the start's
+            tilt already fails the maximum's threshold.
     """
 
     targets: int
@@ -111,6 +115,8 @@ class TaskScore:
     passed: dict[str, bool] = field(default_factory=dict)
     timed_out: bool = False
     assisted_moves: int = 0
+    start_tilt_deg: float = float("nan")
+    score_ceiling: float = 100.0
 
     @property
     def finished(self) -> bool:
@@ -120,8 +126,9 @@ class TaskScore:
     def to_dict(self) -> dict:
         """JSON-ready record (a jerk not measured yet is null)."""
         record = {**asdict(self), "finished": self.finished}
-        if not np.isfinite(record["dimensionless_jerk"]):
-            record["dimensionless_jerk"] = None
+        for key in ("dimensionless_jerk", "start_tilt_deg"):
+            if not np.isfinite(record[key]):
+                record[key] = None
         return record
 
     def format(self) -> str:
@@ -131,6 +138,17 @@ class TaskScore:
             f"targets {self.completed}/{self.targets} ({times}); total {self.total_time_s:.2f} s; "
             f"path {self.path_length_mm:.1f} mm; max RCM error {self.max_rcm_error_mm:.3f} mm; "
             f"fixture hits {self.fixture_hits}; limit hits {self.limit_hits}"
+        )
+
+    def format_ceiling(self) -> str:
+        """What the score shows when the start caps it: one line, or "" when any score is within reach."""
+        if self.score_ceiling >= 100.0 - 1e-9:
+            return ""
+        limit = next(t.limit for t in THRESHOLDS if t.key == "horizon_tilt_deg_max")
+        return (
+            f"best score from this start {self.score_ceiling:.0f}/100: the horizon was tilted "
+            f"{self.start_tilt_deg:.0f} deg when the task started, so no path keeps its max within {limit:g} deg "
+            "(level it before starting)"
         )
 
     def format_trainer(self) -> str:
@@ -312,4 +330,6 @@ class CameraNavigationTask:
             passed=passed,
             timed_out=self.timed_out,
             assisted_moves=self.assisted_moves,
+            start_tilt_deg=metrics.start_tilt,
+            score_ceiling=score_ceiling(metrics.start_tilt),
         )

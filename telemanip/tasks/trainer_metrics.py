@@ -148,6 +148,9 @@ class TrainerMetrics:
         self._tilt_integral = 0.0
         self._tilt_time = 0.0
         self.tilt_max = 0.0
+        #: the horizon tilt at the first sample [deg] (NaN before it, or without a horizon): the max can
+        #: be no smaller, whatever the path does next
+        self.start_tilt = float("nan")
         self._last: tuple[float, np.ndarray, bool, float] | None = None
         #: the dimensionless jerk as :meth:`jerk` last computed it
         self.last_jerk = float("nan")
@@ -179,6 +182,8 @@ class TrainerMetrics:
                     self._tilt_time += dt
         if np.isfinite(tilt):
             self.tilt_max = max(self.tilt_max, tilt)
+        if self._last is None:
+            self.start_tilt = tilt
         self._last = (float(t), tip, bool(optimal), tilt)
         self.t.append(float(t))
         self.tip.append(tip)
@@ -258,3 +263,16 @@ def trainer_score(values: dict[str, float]) -> tuple[float, dict[str, bool]]:
             points.append(threshold.points(value))
         passed[threshold.key] = threshold.passed(value)
     return 100.0 * float(np.mean(points)), passed
+
+
+def score_ceiling(start_tilt_deg: float) -> float:
+    """The best 0-100 score a run can reach from a start whose horizon is tilted ``start_tilt_deg`` [deg].
+
+    The maximum tilt is at least the first sample's, whatever follows; every other metric can
+    pass on some path (levelling takes a second or two, so the mean can). A start tilted beyond
+    the maximum's threshold caps the score below 100 for every path.
+    """
+    ideal = {threshold.key: threshold.limit for threshold in THRESHOLDS}
+    if np.isfinite(start_tilt_deg):
+        ideal["horizon_tilt_deg_max"] = max(ideal["horizon_tilt_deg_max"], float(start_tilt_deg))
+    return trainer_score(ideal)[0]

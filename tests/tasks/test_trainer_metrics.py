@@ -6,7 +6,7 @@ import pytest
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.model.task_targets import TaskTarget
 from telemanip.tasks.camera_navigation import CameraNavigationTask
-from telemanip.tasks.trainer_metrics import Threshold, dimensionless_jerk, horizon_tilt_deg
+from telemanip.tasks.trainer_metrics import Threshold, dimensionless_jerk, horizon_tilt_deg, score_ceiling
 
 #: Hogan & Sternad's dimensionless jerk of one straight minimum-jerk movement: with
 #: x = A (10 s^3 - 15 s^4 + 6 s^5), int_0^D x'''^2 dt = 720 A^2 / D^5 and v_peak = 1.875 A / D.
@@ -93,6 +93,20 @@ def test_optimal_view_fraction_and_tilt_over_a_run():
     assert score.horizon_tilt_deg_max == pytest.approx(20.0, abs=1e-9)
     assert 0.0 <= score.score <= 100.0
     assert score.passed["horizon_tilt_deg_max"] and not score.passed["completed_fraction"]
+
+
+def test_a_start_tilted_beyond_the_max_tilts_threshold_caps_the_score_for_every_path():
+    # the max tilt is at least the first sample's: 61 deg (the home pose's) gets (90 - 61) / (90 - 30) of its
+    # point whatever follows, every other metric at most its full point
+    assert score_ceiling(61.0) == pytest.approx(100.0 * (5.0 + 29.0 / 60.0) / 6.0, abs=1e-9)
+    assert score_ceiling(30.0) == score_ceiling(0.0) == score_ceiling(float("nan")) == 100.0
+    # the task says so: from a start rolled 61 deg, whatever the run does next
+    score = run(lambda t: rolled(61.0 if t < 0.5 else 0.0, (0.0 if t < 0.5 else 0.02, 0.0, 0.10)), duration=2.0)
+    assert score.start_tilt_deg == pytest.approx(61.0, abs=1e-9) and score.score_ceiling == score_ceiling(61.0)
+    assert score.format_ceiling().startswith("best score from this start 91/100: the horizon was tilted 61 deg")
+    assert score.to_dict()["score_ceiling"] == score.score_ceiling
+    level = run(lambda t: rolled(0.0), duration=1.0)
+    assert level.score_ceiling == 100.0 and level.format_ceiling() == ""
 
 
 def test_a_threshold_gives_full_points_when_passed_and_none_at_its_zero():
