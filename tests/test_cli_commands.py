@@ -346,7 +346,7 @@ def test_task_without_a_path_runs_the_shipped_camera_task_and_completes_it(tmp_p
     assert main(["task", "--json", str(out), "--quiet"]) == 0
     score = json.loads(out.read_text())
     assert score["configuration"]["path"] == task_cli.DEFAULT_TASK_PATH
-    # each target centred 50 mm away and held 1.5 s, longer than the task's 1 s hold (task_path.py)
+    # each target centred 50 mm away and held until the task's 1 s hold has run, and a reaction time (task_path.py)
     assert score["finished"] and score["completed"] == score["targets"] == 5
     # aimed inside the master's limits and clear of the fixture's margin, at a speed under the limit
     assert score["fixture_hits"] == 0 and score["limit_hits"] == 0

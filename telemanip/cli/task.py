@@ -23,8 +23,10 @@ def add_parser(commands) -> None:
         "--path",
         default=None,
         metavar="FILE|NAME",
-        help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), or a shipped path's name "
-        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, each centred 50 mm away and held; "
+        help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), with an optional fifth column "
+        "roll [rad] (the scope's turn about its shaft since the first row), or a shipped path's name "
+        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, the horizon levelled, each centred "
+        "50 mm away and held; "
         "with --instruments: none, the scope holds still or follows on auto)",
     )
     task.add_argument(
