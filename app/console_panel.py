@@ -72,6 +72,17 @@ HINTS = {
     "turns on when control is free.",
 }
 
+#: What the picture does for this page, said when it starts looking through the scope: by role (a watcher
+#: cannot steer, so it is not told to click), and for the holder in trainer mode (a click does not aim).
+SCOPE_HINTS = {
+    "holder": "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
+    "the centre to roll, alt-drag a tool's tip to move it.",
+    "trainer": "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
+    "ctrl-drag around the centre to roll, alt-drag a tool's tip to move it.",
+    "free": "**Looking through the scope.** Press *Take control* to steer it from the picture.",
+    "watcher": "**Watching through the scope**: someone else steers it.",
+}
+
 
 class ConsolePanel:
     """The widgets of one page.
@@ -117,6 +128,8 @@ class ConsolePanel:
         self._message = ""
         self._hint_pending = True  # the hint shows (when nothing else is said) until the page's first drag
         self._control_role = "free"
+        self._in_scope = False  # the page looks through the scope (its hint is the picture's)
+        self._trainer = False
         self.take.on_click(lambda event: app.on_take(self, event))
         self.release.on_click(lambda event: app.on_release(self, event))
 
@@ -181,6 +194,26 @@ class ConsolePanel:
         """What the message line says (markdown)."""
         return self._message
 
+    def _view_hint(self, role: str | None = None) -> str:
+        """The hint for this page's view and ``role`` (its own role if None)."""
+        role = role or self._control_role
+        if not self._in_scope:
+            return HINTS[role]
+        return SCOPE_HINTS["trainer" if role == "holder" and self._trainer else role]
+
+    def set_view(self, in_scope: bool, trainer: bool = False) -> None:
+        """The page looks through the scope (``trainer``: trainer mode) or at the room: its hint follows.
+
+        Entering the scope always says what the picture does; leaving it takes that hint away (the room's
+        comes back while the page has not dragged yet), and a note said meanwhile stays.
+        """
+        before = self._view_hint()
+        self._in_scope, self._trainer = bool(in_scope), bool(trainer)
+        if in_scope:
+            self._show_message(self._view_hint())
+        elif self._message == before:
+            self._show_message(HINTS[self._control_role] if self._hint_pending else "")
+
     def found_the_handle(self) -> None:
         """The page dragged (the handle or the picture): the hint has done its job, and so has any note."""
         self._hint_pending = False
@@ -217,8 +250,10 @@ class ConsolePanel:
         self.release.visible = mine
         self.set_editable(mine)
         role = "holder" if mine else "free" if holder is None else "watcher"
-        if self._hint_pending and self._message in ("", HINTS[self._control_role]):
-            self._show_message(HINTS[role])  # the hint for this page's new role (a note stays)
+        if self._message == self._view_hint() and self._message:
+            self._show_message(self._view_hint(role))  # the hint for this page's new role (a note stays)
+        elif self._hint_pending and self._message in ("", HINTS[self._control_role]):
+            self._show_message(self._view_hint(role))
         self._control_role = role
 
     def set_editable(self, editable: bool) -> None:

@@ -78,5 +78,7 @@ class EngineSupervisor:
             panel.client.add_notification(
                 "Simulation engine restarted", "The arm holds at home. Take control again to move it.", color="green"
             )
+            # what the page said before (a refusal, a click's note) was about the engine that died
+            panel.say(f"**The simulation engine restarted** ({elapsed:.1f} s): the arm holds at home.")
         app.refresh_control()
         self.restarts += 1  # counted once the restart is complete: every page told, control open

@@ -19,17 +19,6 @@ from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.tabs.view_tab import optics_of
 
-#: What the picture does, said on the page's note line when it starts looking through the scope.
-SCOPE_HINT = (
-    "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
-    "the centre to roll, alt-drag a tool's tip to move it."
-)
-#: The same in trainer mode, where a click does not aim (telemanip_app.trainer_mode).
-SCOPE_HINT_TRAINER = (
-    "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
-    "ctrl-drag around the centre to roll, alt-drag a tool's tip to move it."
-)
-
 
 class ScopeViews:
     """Which pages look through the scope, with which optics, and what each one's view holds.
@@ -100,8 +89,8 @@ class ScopeViews:
         panel = app.panels[client.client_id]
         set_picture_scale(client, panel.resolution.value)
         app.arrows.update(client, False)  # the handle's arrows would float inside the picture
-        # in place of the room's hint (the orange ball is not this view's)
-        panel.say(SCOPE_HINT_TRAINER if app.values["trainer"] else SCOPE_HINT)
+        # in place of the room's hint (the orange ball is not this view's), worded for the page's role
+        panel.set_view(True, trainer=bool(app.values["trainer"]))
 
     def _leave(self, client: viser.ClientHandle) -> None:
         entry = self.overlays.pop(client.client_id, None)
@@ -112,6 +101,8 @@ class ScopeViews:
             overlay.remove()
             panel = self.app.panels.get(client.client_id)
             set_picture_scale(client, panel.resolution.value if panel else "auto", view="room")  # the room's again
+            if panel is not None:
+                panel.set_view(False)  # the picture's hint goes with the picture
         self.app.arrows.update(client, self.app.may_drag(client.client_id))
 
     def forget(self, client_id: int) -> None:

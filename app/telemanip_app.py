@@ -64,6 +64,7 @@ from telemanip_app.target_labels import ROOM_CAMERA
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 from telemanip_app.typed_text_flush import install_typed_text_flush
+from telemanip_app.upload_notice import say_received_on_upload
 from telemanip_app.values_in_use import initial_values
 from telemanip_app.viser_wakeups import install as install_viser_wakeup_fix
 
@@ -248,6 +249,7 @@ class TelemanipApp:
     def _on_connect(self, client: viser.ClientHandle) -> None:
         install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
         close_software_webgl_notice(client)
+        say_received_on_upload(client)
         trocar = self.session.trocar.origin
         client.camera.position = tuple(trocar + ROOM_CAMERA.offset)  # the camera the targets' callouts are laid for
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
@@ -375,8 +377,8 @@ class TelemanipApp:
 
         def load(event) -> None:
             if self.allowed(event.client_id, WHAT["upload"]):
-                run_tab.load_upload(self, panel, event.target.value)
-                panel.say("")
+                name = run_tab.load_upload(self, panel, event.target.value)
+                panel.say(f"**Replaying the uploaded path** {name}.")  # the word after viser's "received"
 
         self.safely("load the path", load)(event)
 

@@ -60,8 +60,11 @@ def apply(app, key: str, value) -> None:
         app.log("info", "scenario", f"scenario {value}")
 
 
-def load_upload(app, panel, upload) -> None:
-    """A path CSV arrived from ``panel``'s page: check it in memory, then replay it (the app checked control)."""
+def load_upload(app, panel, upload) -> str:
+    """A path CSV arrived from ``panel``'s page: check it in memory, then replay it (the app checked control).
+
+    Returns the file's name as the page shows it (quoted, at most 60 characters).
+    """
     name = repr(str(upload.name)[:60])
     content = upload.content
     if len(content) > MAX_UPLOAD_BYTES:
@@ -73,6 +76,7 @@ def load_upload(app, panel, upload) -> None:
     app.values["scenario"] = "path"
     app.show_everywhere("scenario", "path")
     app.log("info", "scenario", f"replaying the uploaded path {name}")
+    return name
 
 
 def press(app, key: str, panel) -> None:

@@ -358,6 +358,7 @@ def test_a_good_upload_replays_the_path(app):
     app.session.advance(10)
     assert app.session.scenario == "path"
     assert app.panels[WATCHER].inputs["scenario"].value == "path"
+    assert "Replaying the uploaded path" in app.panels[HOLDER].message_text  # the app's word after "received"
 
 
 def test_an_upload_from_a_watcher_is_refused_and_nothing_replays(app):
@@ -797,3 +798,25 @@ def test_the_scope_views_hint_says_a_click_does_not_aim_in_trainer_mode(app):
     app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/browser/test_task_browser.py)
     fire(panel.endoscope, True, HOLDER)
     assert "a click does not aim" in panel.message.content and "click a point" not in panel.message.content
+
+
+def test_a_watchers_scope_hint_says_it_watches_and_leaves_with_the_picture(app):
+    """A watcher cannot steer: it is not told to click; and the picture's hint goes when the picture does."""
+    from telemanip_app.console_panel import HINTS, SCOPE_HINTS
+
+    watcher = app.panels[WATCHER]
+    fire(watcher.endoscope, True, WATCHER)
+    assert watcher.message_text == SCOPE_HINTS["watcher"] and "click" not in watcher.message_text
+    fire(watcher.endoscope, False, WATCHER)
+    assert watcher.message_text == HINTS["watcher"]  # the room's hint again: the page has not dragged yet
+    holder = app.panels[HOLDER]
+    fire(holder.endoscope, True, HOLDER)
+    holder.found_the_handle()  # a drag in the picture: its hint is done with
+    fire(holder.endoscope, False, HOLDER)
+    fire(holder.endoscope, True, HOLDER)
+    assert holder.message_text == SCOPE_HINTS["holder"]  # entering the scope always says what the picture does
+    fire(holder.endoscope, False, HOLDER)
+    assert holder.message_text == ""  # and leaving takes it away
+    fire(watcher.endoscope, True, WATCHER)
+    app.on_release(holder, event(holder.release, HOLDER))  # control is free: the watcher's hint follows its role
+    assert watcher.message_text == SCOPE_HINTS["free"], watcher.message_text

@@ -76,6 +76,12 @@ def test_a_killed_engine_is_restarted_with_the_last_settings_and_control_must_be
         assert all(any("restarted" in t for t, _ in p.notifications) for p in pages.values())
         messages = [e.message for e in app.session.events]
         assert any("SIGKILL" in m and "restart" in m for m in messages), messages[-5:]
+        # the page's Events carry on from before the death, and its message line is about the new engine
+        # (the display loop redraws the box every third frame: 0.1 s; 30 s as the other waits)
+        assert wait_until(
+            lambda: "engine restarted" in app.events_html.content and "SIGKILL" in app.events_html.content
+        )
+        assert "engine restarted" in app.panels[HOLDER].message_text, app.panels[HOLDER].message_text
         take(app, HOLDER)
         assert app.lock.holder == HOLDER
         fire(app.panels[HOLDER].inputs["law"], "pd_ctc", HOLDER)  # the new engine obeys the new holder

@@ -28,6 +28,7 @@ from browser_support import (  # noqa: E402
 )
 
 from telemanip_app.picture_resolution import ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
+from telemanip_app.upload_notice import OUR_WORDS, VISER_WORDS  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -348,6 +349,9 @@ def test_bad_uploads_are_refused_one_after_another_with_their_reasons_and_the_en
         with page.expect_file_chooser() as chooser:
             click(page, "button", "Replay a path CSV...")
         chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
+        # viser's end-of-upload words ("uploaded successfully") became "received": the refusal is the word after
+        page.locator(f"text={OUR_WORDS} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
+        assert page.locator(f"text={VISER_WORDS} >> visible=true").count() == 0
         page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
         assert wait_until(lambda r=reason: any(e.kind == "refused" and r in e.message for e in app.session.events))
         assert app.session.latest.scenario == "teleoperation", name
