@@ -63,7 +63,10 @@ ROOM_AIDS = ("/master_ball", "/master_link", "/tip_command", "/tip_trail", "/tar
 
 #: What the inset costs where it hides something: the current target (or the arrow to it), a done
 #: target, a pending one. The inset goes to the corner that hides the least.
-HIDE_COST = {"current": 100.0, "pointer": 50.0, "done": 10.0, "pending": 1.0}
+HIDE_COST = {"current": 100.0, "tool": 80.0, "pointer": 50.0, "done": 10.0, "pending": 1.0}
+
+#: Clearance kept around a tool's tip in the picture [half heights]: its jaws and a little shaft.
+TOOL_TIP_CLEARANCE = 0.12
 
 #: Gestures the mask and the backdrop listen to: (button, modifier); what they do is PictureSteering's.
 GESTURES = (("left", None), ("left", "shift"), ("left", "cmd/ctrl"), ("left", "alt"))
@@ -139,15 +142,19 @@ class ScopeOverlay:
         self.field_of_view_deg = float(field_of_view_deg)
         self._out_of_tissue = -np.asarray(trocar.pose, float)[:3, 2]  # world: from the tissue towards the trocar
 
-    def follow(self, camera_pose: np.ndarray, progress: "TaskProgress | None" = None) -> None:
+    def follow(
+        self, camera_pose: np.ndarray, progress: "TaskProgress | None" = None, tool_tips: np.ndarray | None = None
+    ) -> None:
         """Put the mask and the backdrop in front of the camera (4x4 world pose, OpenCV axes).
 
-        With the task's ``progress``, also the targets' numbers, the arrow to the current target
-        and the inset's corner.
+        With the task's ``progress``, also the targets' numbers, the arrow to the current target;
+        with it or the tools' tips (world [m]), the inset's corner, which hides neither.
         """
         self.frame.wxyz = tuple(quaternion_wxyz(camera_pose[:3, :3]))
         self.frame.position = tuple(camera_pose[:3, 3])
         if progress is None:
+            if tool_tips is not None and len(tool_tips):
+                self.miniature.place(self.inset_corner(camera_pose, None, tool_tips))
             return
         self.targets.show_numbers(progress.positions, progress.numbers, self._out_of_tissue)
         current = progress.current
@@ -156,25 +163,34 @@ class ScopeOverlay:
             None if current is None else progress.positions[current],
             None if current is None else progress.numbers[current],
         )
-        self.miniature.place(self.inset_corner(camera_pose, progress))
+        self.miniature.place(self.inset_corner(camera_pose, progress, tool_tips))
 
-    def inset_corner(self, camera_pose: np.ndarray, progress: "TaskProgress") -> str:
-        """The inset's corner that hides the least of the targets the picture shows (and of the arrow)."""
-        seen = picture_points(camera_pose, progress.positions, self.field_of_view_deg)
-        states = [
-            "current" if k == progress.current else "done" if k < progress.done else "pending"
-            for k in range(len(progress.positions))
-        ]
+    def inset_corner(
+        self, camera_pose: np.ndarray, progress: "TaskProgress | None", tool_tips: np.ndarray | None = None
+    ) -> str:
+        """The inset's corner that hides the least of the targets the picture shows, the arrow and the tools' tips."""
         points, weights, margins = [], [], []
-        for k in np.flatnonzero(seen.shown):
-            points.append(seen.xy[k])
-            weights.append(HIDE_COST[states[k]])
-            margins.append(seen.radius[k])
-        arrow = self.targets.pointer_xy()
-        if arrow is not None:
-            points.append(arrow)
-            weights.append(HIDE_COST["pointer"])
-            margins.append(0.5 * ARROW_LENGTH)
+        if progress is not None:
+            seen = picture_points(camera_pose, progress.positions, self.field_of_view_deg)
+            states = [
+                "current" if k == progress.current else "done" if k < progress.done else "pending"
+                for k in range(len(progress.positions))
+            ]
+            for k in np.flatnonzero(seen.shown):
+                points.append(seen.xy[k])
+                weights.append(HIDE_COST[states[k]])
+                margins.append(seen.radius[k])
+            arrow = self.targets.pointer_xy()
+            if arrow is not None:
+                points.append(arrow)
+                weights.append(HIDE_COST["pointer"])
+                margins.append(0.5 * ARROW_LENGTH)
+        if tool_tips is not None and len(tool_tips):
+            tips = picture_points(camera_pose, np.asarray(tool_tips, float), self.field_of_view_deg)
+            for k in np.flatnonzero(tips.shown):
+                points.append(tips.xy[k])
+                weights.append(HIDE_COST["tool"])
+                margins.append(TOOL_TIP_CLEARANCE)
         if not points:
             return self.miniature.corner
         return choose_corner(np.array(points), np.array(weights), np.array(margins), self.miniature.corner)

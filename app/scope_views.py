@@ -120,6 +120,7 @@ class ScopeViews:
         with self.lock:
             origins = None
             clients = app.server.get_clients()
+            tool_tips = np.array([pose[:3, 3] for pose, _ in app.instruments.drawn().values()]).reshape(-1, 3)
             for client_id, optics in self.optics.items():
                 client = clients.get(client_id)
                 if optics is None or client is None:
@@ -127,7 +128,7 @@ class ScopeViews:
                 app.anatomy.look_through_scope(client, tip_pose, optics)
                 entry = self.overlays.get(client_id)
                 if entry is not None:
-                    entry[0].follow(app.anatomy.camera_pose(tip_pose, optics), progress)
+                    entry[0].follow(app.anatomy.camera_pose(tip_pose, optics), progress, tool_tips)
                     if origins is None:
                         origins = app.link_origins(q)
                     entry[0].miniature.update(

@@ -820,3 +820,24 @@ def test_a_watchers_scope_hint_says_it_watches_and_leaves_with_the_picture(app):
     fire(watcher.endoscope, True, WATCHER)
     app.on_release(holder, event(holder.release, HOLDER))  # control is free: the watcher's hint follows its role
     assert watcher.message_text == SCOPE_HINTS["free"], watcher.message_text
+
+
+def test_the_inset_leaves_the_corner_where_a_tools_tip_is(app):
+    """On auto the camera keeps the tools in the picture; the picture-in-picture must not cover a tip."""
+    from telemanip_app.room_miniature import CORNERS
+
+    fire(app.panels[HOLDER].endoscope, True, HOLDER)
+    overlay = app.scope_views.overlays[HOLDER][0]
+    tip_pose = app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
+    camera_pose = app.anatomy.camera_pose(tip_pose, 0.0)
+    assert overlay.miniature.corner == "lower left"
+    half = np.tan(0.5 * np.radians(app.anatomy.field_of_view_deg))
+    depth = 0.05  # [m] in front of the camera
+    x, y = CORNERS["lower left"]  # the card's centre, in half heights
+    tip_under_the_card = (
+        camera_pose[:3, :3] @ np.array([x * half * depth, y * half * depth, depth]) + camera_pose[:3, 3]
+    )
+    overlay.follow(camera_pose, None, np.array([tip_under_the_card]))
+    assert overlay.miniature.corner != "lower left"
+    overlay.follow(camera_pose, None, np.empty((0, 3)))  # no tools: the card stays where it went
+    assert overlay.miniature.corner != "lower left"
