@@ -26,11 +26,11 @@ COLORS = {"PSM1": (40, 110, 230), "PSM2": (30, 170, 90)}
 #: What the page calls them.
 LABELS = {"PSM1": "right tool (PSM1)", "PSM2": "left tool (PSM2)"}
 #: Where each ball's label hangs from it, world [m]: apart and below the scope handle's, so the three read.
-LABEL_OFFSETS = {"PSM1": (0.0, -0.05, -0.03), "PSM2": (0.0, 0.05, -0.03)}
+LABEL_OFFSETS = {"PSM1": (0.1, 0.0, -0.03), "PSM2": (-0.1, 0.0, -0.03)}
 #: The shafts' colour (steel).
 SHAFT_COLOR = (170, 175, 185)
 #: The handles' balls: radius [m], and the arrows' scale.
-BALL_RADIUS, ARROWS_SCALE = 0.012, 0.12
+BALL_RADIUS, ARROWS_SCALE = 0.012, 0.09
 #: Smallest tip motion or jaw change sent to the pages [m, rad]: a quarter pixel of the scope's picture at 50 mm.
 DEADBAND = 2e-5
 #: The scene node the handles' arrows hang under (hidden where a page may not drag them).

@@ -16,7 +16,7 @@ PLOT_POINTS = 250
 
 #: Height of every chart [px]: with the status, the control strip, the Master tab and the events, the panel
 #: fits 800 px (measured in chromium at 1280 x 800: the events box ends at 8xx px; 170 px charts ended it at 835).
-PLOT_HEIGHT = 150
+PLOT_HEIGHT = 133
 
 JOINT_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 

@@ -27,7 +27,7 @@ LINK_COLOR = (255, 120, 0)
 
 #: The ball's label and where it hangs from the ball's centre [m] (above it, clear of the ball).
 HANDLE_LABEL = "master handle"
-LABEL_OFFSET = (0.0, 0.0, 0.07)
+LABEL_OFFSET = (-0.08, 0.0, 0.08)
 
 
 def shaft_color(rcm_error_mm: float) -> tuple[int, int, int]:
@@ -92,7 +92,7 @@ class ArmScene:
             self.frames.append(frame)
         self.handle = scene.add_transform_controls(
             "/master_handle",
-            scale=0.22,
+            scale=0.3,
             line_width=4.0,
             disable_rotations=True,
             disable_sliders=True,  # arrows only: what the hint says to drag

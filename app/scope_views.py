@@ -15,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
+from telemanip.model import JAW_LENGTH
 from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.tabs.view_tab import optics_of
@@ -76,7 +77,7 @@ class ScopeViews:
             app.safely_async("steer the scope", app.steering.on_drag),
             app.session.trocar,
         )
-        overlay.follow(app.anatomy.camera_pose(tip_pose, optics), app.task.progress())
+        overlay.follow(app.anatomy.camera_pose(tip_pose, optics), app.task.progress(), self._tool_tips())
         overlay.miniature.update(
             app.link_origins(app.session.latest.snapshot.q),
             tip_pose[:3, 3],
@@ -105,6 +106,19 @@ class ScopeViews:
                 panel.set_view(False)  # the picture's hint goes with the picture
         self.app.arrows.update(client, self.app.may_drag(client.client_id))
 
+    def _tool_tips(self) -> np.ndarray:
+        """The instruments' jaws as drawn: each one's wrist, middle and end, world [m] ((0, 3) without them).
+
+        The inset keeps off them: the jaws reach :data:`~telemanip.model.JAW_LENGTH` beyond the tip
+        frame's origin along its z axis, and at 35 mm from the camera that is a third of the picture.
+        """
+        points = [
+            pose[:3, 3] + s * JAW_LENGTH * pose[:3, 2]
+            for pose, _ in self.app.instruments.drawn().values()
+            for s in (0.0, 0.5, 1.0)
+        ]
+        return np.array(points).reshape(-1, 3)
+
     def forget(self, client_id: int) -> None:
         """A page closed (its client-scoped nodes went with it). Call with :attr:`lock` held."""
         self.optics.pop(client_id, None)
@@ -120,7 +134,7 @@ class ScopeViews:
         with self.lock:
             origins = None
             clients = app.server.get_clients()
-            tool_tips = np.array([pose[:3, 3] for pose, _ in app.instruments.drawn().values()]).reshape(-1, 3)
+            tool_tips = self._tool_tips()
             for client_id, optics in self.optics.items():
                 client = clients.get(client_id)
                 if optics is None or client is None:

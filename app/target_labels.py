@@ -28,14 +28,15 @@ class RoomCamera:
         height_px: the picture's height [CSS px].
     """
 
-    offset: tuple[float, float, float] = (-0.6, -0.72, 0.44)
+    offset: tuple[float, float, float] = (0.15, -0.72, 0.43)
     vertical_fov_deg: float = 75.0
     height_px: float = 800.0
 
 
 #: The app's default room camera: telemanip_app's place for a new page (aimed at the trocar point,
-#: world z up) and viser's default field of view, in a 1280 x 800 window. 1.04 m from the trocar
-#: (it was 1.3 m: the orange ball, inside the patient, was a few pixels wide at load).
+#: world z up) and viser's default field of view, in a 1280 x 800 window. 0.85 m from the trocar, in
+#: front of the patient and to the right of the arm's base (it was 1.3 m: the orange ball was a few pixels
+#: wide at load; then 1.04 m from the base's side, where the PUMA filled the left half of the picture).
 ROOM_CAMERA = RoomCamera()
 
 #: The row's distance below the lowest target, and the labels' spacing in it [px at ROOM_CAMERA]:

@@ -27,7 +27,8 @@ def build(panel, values: dict) -> None:
     """The tab's widgets in ``panel``; the endoscope view's three go to the app's ``on_view``."""
     gui = panel.gui
     # the camera is each page's own: a watcher may look out of the endoscope too
-    panel.endoscope = gui.add_checkbox("Endoscope view", False, hint="look out of the endoscope tip")
+    # no hint: its tooltip, over the row above, covered the View tab right after the tick
+    panel.endoscope = gui.add_checkbox("Endoscope view", False)
     panel.optics = gui.add_dropdown("Optics", ("0 deg", "30 deg"), initial_value="0 deg")
     panel.resolution = gui.add_dropdown(
         "Picture resolution",

@@ -798,6 +798,7 @@ def test_the_scope_views_hint_says_a_click_does_not_aim_in_trainer_mode(app):
     app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/browser/test_task_browser.py)
     fire(panel.endoscope, True, HOLDER)
     assert "a click does not aim" in panel.message.content and "click a point" not in panel.message.content
+    assert panel.endoscope.hint is None  # its tooltip, over the row above, covered the View tab after the tick
 
 
 def test_a_watchers_scope_hint_says_it_watches_and_leaves_with_the_picture(app):
@@ -841,3 +842,41 @@ def test_the_inset_leaves_the_corner_where_a_tools_tip_is(app):
     assert overlay.miniature.corner != "lower left"
     overlay.follow(camera_pose, None, np.empty((0, 3)))  # no tools: the card stays where it went
     assert overlay.miniature.corner != "lower left"
+
+
+def test_the_first_views_labels_stand_apart_and_clear_of_the_handles_arrows(app):
+    """In the room camera a new page gets, the three labels (the master handle's, the tools') do not overlap
+    one another or the handle's arrow heads (they did: the tools' labels sat on the handle and on each other).
+
+    Label boxes as the page draws them at 1280 x 800: 12-px type, 5.5 px a character and 16 px tall
+    (measured on the page's screenshot: "left tool (PSM2)", 16 characters, is 85 px wide), centred on
+    their anchors; an arrow head is taken as a 14-px square.
+    """
+    from telemanip_app.instrument_view import LABEL_OFFSETS, LABELS
+    from telemanip_app.scene import HANDLE_LABEL, LABEL_OFFSET
+    from telemanip_app.target_labels import ROOM_CAMERA, camera_axes
+
+    app.session.advance(50)
+    app.draw(slow=True)
+    trocar = np.asarray(app.session.trocar.origin, float)
+    position = trocar + ROOM_CAMERA.offset
+    axes = camera_axes(position, trocar)
+    pixels = 0.5 * ROOM_CAMERA.height_px / np.tan(0.5 * np.radians(ROOM_CAMERA.vertical_fov_deg))
+
+    def screen(point):  # px from the picture's centre, x right, y up
+        local = (np.asarray(point, float) - position) @ axes
+        return pixels * local[:2] / local[2]
+
+    handle = np.asarray(app.scene.handle.position, float)
+    boxes = {HANDLE_LABEL: (screen(handle + LABEL_OFFSET), 5.5 * len(HANDLE_LABEL), 16.0)}
+    for name, (pose, _) in app.instruments.drawn().items():
+        boxes[LABELS[name]] = (screen(pose[:3, 3] + LABEL_OFFSETS[name]), 5.5 * len(LABELS[name]), 16.0)
+    scale = app.scene.handle.scale
+    for k, axis in enumerate(np.eye(3)):
+        boxes[f"arrow {k}"] = (screen(handle + scale * axis), 14.0, 14.0)
+    names = list(boxes)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (ca, wa, ha), (cb, wb, hb) = boxes[a], boxes[b]
+            apart = abs(ca[0] - cb[0]) >= 0.5 * (wa + wb) or abs(ca[1] - cb[1]) >= 0.5 * (ha + hb)
+            assert apart, (a, b, ca, cb)
