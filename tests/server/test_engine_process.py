@@ -115,6 +115,10 @@ BAD_COMMANDS = [
     ("set_master_link", (0.1, 0.0, 1.0), {}),
     ("add_roll", (float("inf"),), {}),
     ("add_roll", (10.0,), {}),
+    ("roll_by", (float("nan"),), {}),
+    ("roll_by", (10.0,), {}),  # over half a turn at once
+    ("aim_handle", ([0.0, float("inf"), 0.0],), {}),
+    ("aim_handle", ("there",), {}),
     ("set_camera_frame", (80.0,), {}),
     ("set_camera_frame", ("picture",), {}),
     ("set_instrument_target", ("PSM3", [0.0, 0.0, 0.1]), {}),
