@@ -46,6 +46,7 @@ from telemanip_app.drag_latency import DragLatency
 from telemanip_app.engine_supervisor import EngineSupervisor
 from telemanip_app.event_log import events_box
 from telemanip_app.follow_measures import FollowMeasures
+from telemanip_app.frame_rate import show_frame_rate
 from telemanip_app.handle_arrows import HandleArrows
 from telemanip_app.handle_drag import HandleDrag
 from telemanip_app.heap import configure_heap
@@ -54,6 +55,7 @@ from telemanip_app.instrument_view import InstrumentView
 from telemanip_app.live_plots import LivePlots
 from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
+from telemanip_app.render_pacing import pace_renders
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_views import ScopeViews
 from telemanip_app.software_webgl_notice import close_software_webgl_notice
@@ -248,6 +250,8 @@ class TelemanipApp:
     def _on_connect(self, client: viser.ClientHandle) -> None:
         install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
         close_software_webgl_notice(client)
+        pace_renders(client)  # software WebGL: draw what changed, and leave the page time between frames
+        show_frame_rate(client)  # ... and say how fast it draws
         trocar = self.session.trocar.origin
         client.camera.position = tuple(trocar + ROOM_CAMERA.offset)  # the camera the targets' callouts are laid for
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
