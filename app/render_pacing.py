@@ -17,13 +17,17 @@ request (``window.__viserMutable.requestRender``). Where the page's WebGL render
   batch, a pointer, a resize; and once more after :data:`SETTLE_MS`, for the asynchronous tails
   viser's settle window covered), or the camera or the canvas changed. viser's 1 Hz heartbeat and its
   settle frames with nothing new draw nothing: a page at rest renders no frames;
-* **paced**: a frame starts no sooner than :data:`IDLE_FACTOR` times the last frames' cost after the
-  one before (the idle part at most :data:`MAX_IDLE_MS`; at most :data:`MAX_FPS` frames a second), so
-  the page's main thread is free about half the time for the pointer, the panel and the server's
-  messages; a frame asked for meanwhile is drawn when it is due, with everything that arrived until then.
-  A page nobody uses at the moment (no pointer or key for :data:`ACTIVE_MS`: a watcher) draws at most
-  once a second and leaves more idle (:data:`PASSIVE_FACTOR`), so that it holds back less of the pages
-  in use (in one browser without a GPU, every page's WebGL is drawn by the same GPU process);
+* **paced**: while the pointer steers (a button held, or it moved in the last :data:`STEERING_MS`),
+  a frame starts no sooner than :data:`IDLE_FACTOR` times the last frames' cost after the one before
+  (the idle part at most :data:`MAX_IDLE_MS`), so the page's main thread is free about half the time
+  for the pointer, the panel and the server's messages; a frame asked for meanwhile is drawn when it
+  is due, with everything that arrived until then. Once released, a frame is drawn as soon as asked
+  for (at most :data:`MAX_FPS` a second): the picture catches up. A page nobody uses at the moment
+  (no pointer or key for :data:`ACTIVE_MS`: a watcher) draws at most once a second and leaves more
+  idle (:data:`PASSIVE_FACTOR`), so that it holds back less of the page in use (in one browser
+  without a GPU, every page's WebGL is drawn by the same GPU process);
+* **the resolution**: where the page's *Picture resolution* is *auto*, the render scale follows the
+  frames' cost (:mod:`telemanip_app.picture_resolution`'s ``AUTO_*``);
 * **measured**: each frame's cost is the time from its start to the next animation frame (the
   software render and the compositor's read-back), kept in ``window.__telemanipRender`` with the
   last frames' start times, which the frame-rate readout (:mod:`telemanip_app.frame_rate`) and the
@@ -45,13 +49,18 @@ SOFTWARE_RENDERERS = ("swiftshader", "llvmpipe", "softpipe", "software")
 #: Frames drawn at most per second in software [1/s].
 MAX_FPS = 10.0
 
-#: The gap from one frame's start to the next's, in units of the frame's cost (2: the main thread is
-#: free at least half the time).
-IDLE_FACTOR = 2.0
+#: While steering, the gap from one frame's start to the next's, in units of the frame's cost (2.5: the
+#: page's main thread is free 60 % of the time; with a watcher's frames at :data:`PASSIVE_FACTOR` the
+#: browser's one GPU process is busy about 57 %: at 2 and 4, 75 % and more, drags took 5-10 s).
+IDLE_FACTOR = 2.5
 
-#: The longest the page is left idle between two frames it has to draw [ms] (a slow frame, such as one
-#: that compiles the scope view's shaders, does not hold the next one back for as long again).
-MAX_IDLE_MS = 400.0
+#: The longest the page is left idle between two frames it has to draw [ms] (slow frames, such as those
+#: that compile the scope view's shaders, do not hold the next ones back for many times as long).
+MAX_IDLE_MS = 2000.0
+
+#: The idle between frames is left while a pointer button is held, or this long after the pointer moved
+#: [ms]; after the release the page draws as soon as :data:`MAX_FPS` allows (the picture catches up).
+STEERING_MS = 300.0
 
 #: A page counts as in use this long after its last pointer or key event [ms]; one that is not (a
 #: watcher, or a page left alone) draws at most one frame every :data:`PASSIVE_PERIOD_MS`, and leaves
@@ -59,10 +68,13 @@ MAX_IDLE_MS = 400.0
 #: page's WebGL is drawn by the same GPU process, so a watcher's frames hold the holder's back.
 ACTIVE_MS = 2000.0
 PASSIVE_PERIOD_MS = 1000.0
-PASSIVE_FACTOR = 4.0
+PASSIVE_FACTOR = 6.0
+
+#: The least time between two changes of the "auto" render scale [ms].
+SCALE_HOLD_MS = 1500.0
 
 #: Frames whose median cost paces the next ones.
-COST_FRAMES = 5
+COST_FRAMES = 3
 
 #: After a request, one more frame this long after it [ms] (viser's own settle window: texture
 #: uploads, worker replies and effects that land after the batch that caused them).
@@ -97,6 +109,8 @@ PACING_SCRIPT = """(() => {
     lastRequest: 0,     // [ms]
     lastStart: -1e9,    // [ms]
     lastInput: -1e9,    // the page's last pointer or key event [ms]
+    pressed: false,     // a pointer button is held (a drag)
+    scaleChanged: -1e9, // when "auto" last changed the render scale [ms]
     followUp: false,    // one more frame due after the settle window
     timer: null,
     signature: "",
@@ -132,6 +146,23 @@ PACING_SCRIPT = """(() => {
     camera.updateMatrixWorld();
     return size + camera.matrixWorld.elements.join(",") + camera.projectionMatrix.elements.join(",");
   };
+  // "auto" picture resolution in software (telemanip_app.picture_resolution): the scale follows the frames' cost
+  const adaptScale = () => {
+    const auto = window.__telemanipAutoScale;
+    const settings = window.__viserTestpoints && window.__viserTestpoints.devSettings;
+    const now = performance.now();
+    if (!auto || !settings || state.costs.length < 3 || now - state.scaleChanged < %(scale_hold_ms)s) return;
+    const step = Math.SQRT2;  // twice the pixels, or half (four times fewer when far too slow)
+    let scale = auto.scale;
+    if (state.costMs > 2 * auto.slowMs) scale = Math.max(auto.min, scale / 2);
+    else if (state.costMs > auto.slowMs) scale = Math.max(auto.min, scale / step);
+    else if (state.costMs < auto.fastMs) scale = Math.min(auto.max, scale * step);
+    if (Math.abs(scale - auto.scale) < 1e-9) return;
+    auto.scale = scale;
+    state.scaleChanged = now;
+    state.costs = [];  // the new scale's frames decide the next step
+    settings.set({ fixedDpr: scale * window.devicePixelRatio });
+  };
   const pace = (renderer) => {
     const render = renderer.render.bind(renderer);
     renderer.render = (scene, camera) => {
@@ -145,8 +176,12 @@ PACING_SCRIPT = """(() => {
       const changed = state.requested || state.followUp || signature !== state.signature;
       if (!changed) { state.skipped++; return; }
       const cost = state.costMs;
+      // steering (a button held, or the pointer just moved): leave the pointer time between frames;
+      // in use otherwise (just released): draw as soon as allowed, the picture should catch up now
+      const steering = state.pressed || now - state.lastInput < %(steering_ms)s;
       const active = now - state.lastInput < %(active_ms)s;
-      const idle = active ? Math.min(%(max_idle_ms)s, (%(idle_factor)s - 1) * cost) : (%(passive_factor)s - 1) * cost;
+      const idle = steering ? Math.min(%(max_idle_ms)s, (%(idle_factor)s - 1) * cost)
+        : active ? 0 : Math.min(%(max_idle_ms)s, (%(passive_factor)s - 1) * cost);
       const due = state.lastStart + Math.max(active ? 1000 / %(max_fps)s : %(passive_period_ms)s, cost + idle);
       if (now < due) { state.skipped++; wake(due - now); return; }
       // a request in the settle window before this frame: one more frame after the window
@@ -164,6 +199,7 @@ PACING_SCRIPT = """(() => {
         if (state.costs.length > %(cost_frames)s) state.costs.shift();
         const sorted = [...state.costs].sort((a, b) => a - b);
         state.costMs = sorted[Math.floor(sorted.length / 2)];
+        adaptScale();
       });
     };
   };
@@ -186,6 +222,16 @@ PACING_SCRIPT = """(() => {
   for (const type of ["pointerdown", "pointermove", "wheel", "keydown"]) {
     window.addEventListener(type, used, { capture: true, passive: true });
   }
+  window.addEventListener("pointerdown", () => { state.pressed = true; }, { capture: true, passive: true });
+  for (const type of ["pointerup", "pointercancel"]) {
+    window.addEventListener(type, () => {
+      state.pressed = false;
+      used();
+      // the frame waited for was paced for steering: look again now, the picture should catch up
+      if (state.timer !== null) { clearTimeout(state.timer); state.timer = null; wakeAt = Infinity; }
+      wake(0);
+    }, { capture: true, passive: true });
+  }
 })();"""
 
 #: The script with its numbers filled in.
@@ -196,6 +242,8 @@ SCRIPT = PACING_SCRIPT % {
     "max_idle_ms": MAX_IDLE_MS,
     "cost_frames": COST_FRAMES,
     "active_ms": ACTIVE_MS,
+    "steering_ms": STEERING_MS,
+    "scale_hold_ms": SCALE_HOLD_MS,
     "passive_factor": PASSIVE_FACTOR,
     "passive_period_ms": PASSIVE_PERIOD_MS,
     "settle_ms": SETTLE_MS,

@@ -243,13 +243,17 @@ def main() -> None:
                         if not np.isfinite(reached[i]):
                             reached[i] = followed(page, firsts[i], offsets[i], rest, up)
                     time.sleep(0.05)
+                costs = [
+                    p.evaluate("() => window.__telemanipRender ? window.__telemanipRender.costMs : null") for p in pages
+                ]
                 drags.append(moved - down)
                 arms.append(arm)
                 for i in range(len(pages)):
                     follows[i].append(reached[i])
                 print(
                     f"{k + 1:4d} {moved - down:7.2f} {up - moved:6.2f} {arm:6.2f} "
-                    + " ".join(f"{r:7.2f}" for r in reached),
+                    + " ".join(f"{r:7.2f}" for r in reached)
+                    + ("  frame ms " + " ".join("-" if c is None else f"{c:.0f}" for c in costs)),
                     flush=True,
                 )
                 time.sleep(rng.uniform(1.0, 2.0))  # the hand at rest
@@ -257,6 +261,10 @@ def main() -> None:
             counter.on = False
             stats = app.session.latest.stats
             frames = [p.evaluate("() => window.__frames.length") - f0 for p, f0 in zip(pages, frames0, strict=True)]
+            scales = [
+                p.evaluate("() => window.__telemanipAutoScale ? window.__telemanipAutoScale.scale : null")
+                for p in pages
+            ]
             readouts = [
                 p.evaluate(
                     "() => { const e = document.querySelector('[data-telemanip-frame-rate]'); "
@@ -276,7 +284,7 @@ def main() -> None:
             f"{percentiles(values)}"
         )
     print("renders/s per page over the drags: " + ", ".join(f"{n / wall:.2f}" for n in frames))
-    print(f"the pages' frame-rate readouts at the end: {readouts}")
+    print(f"the pages' frame-rate readouts at the end: {readouts}; their auto render scales: {scales}")
     total = sum(counter.counts.values())
     print(f"messages queued: {total / wall:.1f} /s, {counter.bytes / wall / 1e3:.1f} kB/s (repr size); top:")
     for (scope, name), n in counter.counts.most_common(12):
