@@ -41,10 +41,10 @@ SOFTWARE_SCALE = 0.25
 #: What "auto" picks for the room where WebGL runs in software (on a GPU the page keeps viser's own ratio).
 ROOM_SOFTWARE_SCALE = 0.5
 
-#: In software, "auto" starts at the scale above and then follows the page's own frame time
+#: In software, "auto" starts the scope's picture at the scale above and then follows the page's own frame time
 #: (:mod:`telemanip_app.render_pacing`): a step of twice fewer pixels when the last frames took over
 #: :data:`AUTO_SLOW_MS` each, twice more under :data:`AUTO_FAST_MS`, between :data:`AUTO_MIN_RATIO` and
-#: :data:`AUTO_MAX_RATIO` times the starting scale (the scope 1/16-1/2, the room 1/8-1/2). Why: on this
+#: :data:`AUTO_MAX_RATIO` times the starting scale (1/16-1/2; the room keeps its half). Why: on this
 #: machine a quarter-scale scope frame took 120 ms on a quiet host and 0.6-1.9 s beside other jobs
 #: (two pages, issue 40); what a frame costs is the host's, and the scale is the part the page decides.
 AUTO_MIN_RATIO = 0.25
@@ -73,7 +73,7 @@ _SCRIPT = """(() => {
     }
     scale = window.__telemanipSoftwareWebgl ? %(software_scale)s : %(hardware_scale)s;
     // in software the scale then follows the page's frame time (telemanip_app.render_pacing adapts it)
-    window.__telemanipAutoScale = window.__telemanipSoftwareWebgl
+    window.__telemanipAutoScale = window.__telemanipSoftwareWebgl && %(adapts)s
       ? { scale, min: scale * %(min_ratio)s, max: scale * %(max_ratio)s, slowMs: %(slow_ms)s, fastMs: %(fast_ms)s }
       : null;
   } else {
@@ -111,6 +111,7 @@ def scale_script(choice: str | None, view: str = "scope") -> str:
         "software": json.dumps(SOFTWARE_RENDERERS),
         "software_scale": software,
         "hardware_scale": hardware,
+        "adapts": "true" if view == "scope" else "false",
         "min_ratio": AUTO_MIN_RATIO,
         "max_ratio": AUTO_MAX_RATIO,
         "slow_ms": AUTO_SLOW_MS,

@@ -5,7 +5,17 @@ from pathlib import Path
 
 import pytest
 
-from telemanip_app.picture_resolution import CHOICES, ROOM_SOFTWARE_SCALE, SCALES, SOFTWARE_SCALE, scale_script
+from telemanip_app.picture_resolution import (
+    AUTO_FAST_MS,
+    AUTO_MAX_RATIO,
+    AUTO_MIN_RATIO,
+    AUTO_SLOW_MS,
+    CHOICES,
+    ROOM_SOFTWARE_SCALE,
+    SCALES,
+    SOFTWARE_SCALE,
+    scale_script,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -88,3 +98,24 @@ def test_the_rooms_script_halves_the_ratio_in_software_and_leaves_a_gpu_page_its
 def test_a_page_without_visers_settings_store_is_left_alone(page):
     """A viser release without the store: the script does nothing rather than throw in the page."""
     assert page.evaluate(f"() => {{ delete window.__viserTestpoints; {scale_script('auto')} return 1; }}") == 1
+
+
+@pytest.mark.parametrize(
+    ("renderer", "choice", "view", "adapts"),
+    [
+        (SWIFTSHADER, "auto", "scope", True),  # in software the picture's scale follows its frame time
+        (SWIFTSHADER, "auto", "room", False),  # the room keeps its half
+        (SWIFTSHADER, "1/4", "scope", False),  # a fixed choice stays fixed
+        (GPU, "auto", "scope", False),  # on a GPU: full, fixed
+    ],
+)
+def test_auto_in_software_lets_the_picture_follow_its_frame_time_between_bounds(page, renderer, choice, view, adapts):
+    page.evaluate(STUB_PAGE, [renderer, scale_script(choice, view)])
+    auto = page.evaluate("() => window.__telemanipAutoScale")
+    if not adapts:
+        assert auto is None
+        return
+    assert auto["scale"] == SOFTWARE_SCALE  # where it starts
+    assert auto["min"] == pytest.approx(AUTO_MIN_RATIO * SOFTWARE_SCALE)
+    assert auto["max"] == pytest.approx(AUTO_MAX_RATIO * SOFTWARE_SCALE)
+    assert (auto["fastMs"], auto["slowMs"]) == (AUTO_FAST_MS, AUTO_SLOW_MS)

@@ -27,7 +27,7 @@ from browser_support import (  # noqa: E402
     wait_until,
 )
 
-from telemanip_app.picture_resolution import ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
+from telemanip_app.picture_resolution import AUTO_MAX_RATIO, AUTO_MIN_RATIO, ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -385,7 +385,9 @@ def _canvas_pixels(page):
     # a screenshot of the page's region, not of the element: the element's waits for two animation
     # frames with the same box, which a page drawing a frame a second may not give in minutes
     box = page.locator("canvas").first.bounding_box()
-    shot = page.screenshot(clip=box, timeout=SHOWS_WITHIN_MS)
+    # without the frame-rate readout over the 3D view's corner (app/frame_rate.py): the picture's pixels alone
+    hide_readout = "[data-telemanip-frame-rate] { visibility: hidden !important; }"
+    shot = page.screenshot(clip=box, timeout=SHOWS_WITHIN_MS, style=hide_readout)
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
     panel_left = page.get_by_role("tab", name="Master").bounding_box()["x"] - 20
     return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
@@ -426,9 +428,11 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     def render_scale():
         return page.evaluate(RENDER_SCALE)
 
-    # software WebGL here: "auto" draws the picture at a quarter of the page's pixels (through
-    # viser's pixel-ratio setting, app/picture_resolution.py: this fails if a viser release moves it)
-    assert wait_until(lambda: abs(render_scale() - SOFTWARE_SCALE) < 0.01), render_scale()
+    # software WebGL here: "auto" draws the picture at a quarter of the page's pixels, then follows its
+    # frame time between a sixteenth and a half (through viser's pixel-ratio setting,
+    # app/picture_resolution.py: this fails if a viser release moves it)
+    low, high = AUTO_MIN_RATIO * SOFTWARE_SCALE - 0.01, AUTO_MAX_RATIO * SOFTWARE_SCALE + 0.01
+    assert wait_until(lambda: low <= render_scale() <= high), render_scale()
 
     def scope_picture():
         """The canvas, and where the scope's camera model puts target 1 in it (row, column) [px]."""
