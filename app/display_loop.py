@@ -26,6 +26,20 @@ HEAP_TRIM_PERIOD_S = 10.0
 #: 0.5 s to answer a click).
 PLOT_EVERY_FRAMES = 6
 
+#: The charts wait while a drag on the picture is held and this long after it ends [s]. Why (issue 40):
+#: with two software-rendered pages in the scope view, the charts' updates (five charts, 30 updates a
+#: second) took most of each page's frame: 200-450 ms a frame even at a sixteenth of the pixels, 120-200
+#: ms at a quarter without them (tools/bench_scope_drag.py, docs/app.md); the drag went through in
+#: 1.4 s (p50) with them and 1.0 s without, and the picture followed the release in 0.7 s and 0.4 s.
+#: The charts catch up with the whole window after it.
+PLOTS_QUIET_AFTER_DRAG_S = 1.0
+
+
+def drag_held(app) -> bool:
+    """A page holds a drag on the endoscope picture (pan, zoom, roll or an instrument)."""
+    # PictureSteering keeps each page's drag in flight from its start to its end
+    return bool(getattr(app.steering, "_drags", None))
+
 
 def run_display_loop(app, stop: threading.Event) -> None:
     """Draw each new state as it arrives from a remote engine (or at DISPLAY_HZ from a local one), until ``stop``.
@@ -38,6 +52,7 @@ def run_display_loop(app, stop: threading.Event) -> None:
     wait_for_state = getattr(app.session, "wait_for_state", None)
     frame = 0
     next_trim = time.monotonic() + HEAP_TRIM_PERIOD_S
+    plots_after = 0.0  # [s, monotonic]: no chart updates before (a drag was held until shortly before)
     while not stop.is_set():
         if app.client_left:
             # A closed page's websocket connection, its zlib streams and its panel sit in
@@ -55,7 +70,10 @@ def run_display_loop(app, stop: threading.Event) -> None:
             stop.wait(period)
         try:
             app.supervisor.check()
-            app.draw(slow=frame % 3 == 0, plots=frame % PLOT_EVERY_FRAMES == 0)
+            if drag_held(app):
+                plots_after = time.monotonic() + PLOTS_QUIET_AFTER_DRAG_S
+            plots = frame % PLOT_EVERY_FRAMES == 0 and time.monotonic() >= plots_after
+            app.draw(slow=frame % 3 == 0, plots=plots)
         except Exception as error:  # noqa: BLE001 - the display must never take the control loop down
             app.log("warning", "display", f"{type(error).__name__}: {error}")
             traceback.print_exc()  # where, on the server's console (the page's event line names no file)
