@@ -1,5 +1,6 @@
 """The page's render resolution, per page: full on a GPU; where WebGL runs in software, a quarter for the
-scope picture and a half for the room.
+scope picture (then following the page's own frame time, between a sixteenth and a half) and a half for
+the room.
 
 Why: a browser without a GPU draws WebGL in software (SwiftShader, llvmpipe), and there the
 picture is bound by its pixels. Measured on this project's 2-core machine, one chromium
