@@ -285,6 +285,12 @@ class PictureSteering:
         with self._lock:
             self._drags.pop(client_id, None)
 
+    @property
+    def dragging(self) -> bool:
+        """A page holds a drag on its picture (from its start to its end)."""
+        with self._lock:
+            return bool(self._drags)
+
 
 def _tissue_at(patient, point: np.ndarray, direction: np.ndarray) -> str:
     """The tissue a picked point lies on (the one just past it along the ray)."""
