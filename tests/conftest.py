@@ -1,5 +1,6 @@
 """Shared fixtures. Tests import the package from the checkout (installed editable)."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -7,6 +8,30 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # for the independent reference model dh_dynamics
+
+from browser_support import launch_chromium  # noqa: E402
+from waiting import log_page_waits  # noqa: E402
+
+try:
+    import playwright.sync_api as playwright_api
+except ImportError:  # a failure in CI, a skip on a machine without the test extra
+    if os.environ.get("CI", "").lower() == "true":
+        raise
+    playwright_api = None
+else:
+    log_page_waits(playwright_api.Locator)  # with TELEMANIP_WAIT_LOG set (tests/waiting.py)
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """The session's one chromium. Every test that drives it is marked ``browser``: one worker runs them, so a
+    second Playwright (its own event loop) never starts in a process where this one runs."""
+    if playwright_api is None:
+        pytest.skip("playwright is not installed (pip install -e '.[test]')")
+    with playwright_api.sync_playwright() as playwright:
+        chromium = launch_chromium(playwright)
+        yield chromium
+        chromium.close()
 
 
 @pytest.fixture(scope="session")

@@ -1,8 +1,5 @@
 """The page's render scale: the script each choice sends for each view, run in a page with a stated WebGL renderer."""
 
-import sys
-from pathlib import Path
-
 import pytest
 
 from telemanip_app.picture_resolution import (
@@ -17,9 +14,8 @@ from telemanip_app.picture_resolution import (
     scale_script,
 )
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from browser_support import launch_chromium  # noqa: E402
+#: the scripts run in the session's chromium: with the browser tests, on their one worker (tests/conftest.py)
+pytestmark = pytest.mark.browser
 
 #: A page with viser's dev-settings store and a WebGL whose renderer has the given name (devicePixelRatio 2).
 STUB_PAGE = """([name, script]) => {
@@ -51,15 +47,13 @@ def test_every_choice_has_a_script_and_an_unknown_one_is_refused_by_name():
 
 
 @pytest.fixture(scope="module")
-def page():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        browser = launch_chromium(playwright)
-        page = browser.new_page()
-        page.goto("about:blank")
-        yield page
-        browser.close()
+def page(browser):
+    """A blank page of the session's chromium (a Playwright of this module's own would start a second event
+    loop in the process: refused where the browser tests' one runs)."""
+    page = browser.new_page()
+    page.goto("about:blank")
+    yield page
+    page.close()
 
 
 @pytest.mark.parametrize(

@@ -1,34 +1,14 @@
 """The browser tests' shared set: one served app a module, one chromium for them all, pages closed after each test.
 
-The app is as ``telemanip serve`` runs it: the engine in its own process (a :class:`RemoteSession`).
-After each test its pages are closed, control is free again, and the arm is reset to home with
-trainer mode off and no task, so that no test depends on the one before it.
+The browser is the session's one (``browser`` in tests/conftest.py: every test that drives chromium
+shares it, on the one worker the ``browser`` mark sends them to). The app is as ``telemanip serve``
+runs it: the engine in its own process (a :class:`RemoteSession`). After each test its pages are
+closed, control is free again, and the arm is reset to home with trainer mode off and no task, so
+that no test depends on the one before it.
 """
 
-import os
-
 import pytest
-from browser_support import Pages, click, launch_chromium, take, wait_until
-from waiting import log_page_waits
-
-try:
-    import playwright.sync_api as playwright_api
-except ImportError:  # a failure in CI, a skip on a machine without the test extra
-    if os.environ.get("CI", "").lower() == "true":
-        raise
-    playwright_api = None
-else:
-    log_page_waits(playwright_api.Locator)  # with TELEMANIP_WAIT_LOG set (tests/waiting.py)
-
-
-@pytest.fixture(scope="session")
-def browser():
-    if playwright_api is None:
-        pytest.skip("playwright is not installed (pip install -e '.[test]')")
-    with playwright_api.sync_playwright() as playwright:
-        chromium = launch_chromium(playwright)
-        yield chromium
-        chromium.close()
+from browser_support import Pages, click, take, wait_until
 
 
 @pytest.fixture(scope="module")

@@ -244,7 +244,7 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     assert float(in_use) > 0.0
     box.fill("0")
     box.press("Enter")
-    page.get_by_text("must be positive").first.wait_for(timeout=SHOWS_WITHIN_MS)
+    page.get_by_text("is outside (0,").first.wait_for(timeout=SHOWS_WITHIN_MS)  # the gain's own refusal: 0 is out
     assert wait_until(lambda: box.input_value() == in_use)  # snapped back to the value in use
     box.fill("9e1")
     # the server has the keystrokes when the note asks for Enter: only then is "not applied" a finding
@@ -501,7 +501,10 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # the round field stop: the corners of the picture are black, its centre is not
     # (right of the centre, beyond the circle: no notification or axes widget there)
     rows, cols = np.mgrid[:h, : pixels.shape[1]]
-    beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (1.05 * h / 2) ** 2) & (cols > canvas_width / 2)
+    # the ring checked starts beyond the stop's edge by 5 % of its radius, or by two of the picture's own
+    # pixels where auto drew it coarser (1/16 at the most): the upscaled edge blends over one source pixel
+    ring = max(0.05 * h / 2, 2.0 / render_scale())  # [px]
+    beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (h / 2 + ring) ** 2) & (cols > canvas_width / 2)
     centre = pixels[h // 2 - 20 : h // 2 + 20, int(canvas_width) // 2 - 20 : int(canvas_width) // 2 + 20]
     assert beyond.sum() > 1000 and pixels[beyond].max() < 8 and centre.mean() > 20
     # the task has run with the arm at rest since its start (settled within its first second): idle
