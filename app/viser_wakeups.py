@@ -21,13 +21,24 @@ from viser.infra._async_message_buffer import AsyncMessageBuffer
 
 
 class LoopThreadEvent(asyncio.Event):
-    """An ``asyncio.Event`` whose ``set()`` acts only on a thread running an event loop."""
+    """An ``asyncio.Event`` whose ``set()`` acts only on the thread running its buffer's own event loop.
+
+    Args:
+        loop: the loop the buffer's waiters wait in (another thread may run a loop of its own: a test's
+            Playwright does, in the main thread; its ``set()`` must not walk these waiters either).
+    """
+
+    def __init__(self, loop: asyncio.AbstractEventLoop | None = None) -> None:
+        super().__init__()
+        self._owner = loop
 
     def set(self) -> None:
         try:
-            asyncio.get_running_loop()
+            running = asyncio.get_running_loop()
         except RuntimeError:
             return  # another thread: the loop is woken by the call_soon_threadsafe(set) that follows
+        if self._owner is not None and running is not self._owner:
+            return  # a thread running another loop: the same
         super().set()
 
 
@@ -36,7 +47,7 @@ _original_init = AsyncMessageBuffer.__init__
 
 def _init_with_loop_thread_event(self, *args, **kwargs) -> None:
     _original_init(self, *args, **kwargs)
-    self.message_event = LoopThreadEvent()
+    self.message_event = LoopThreadEvent(self.event_loop)
 
 
 def install() -> None:

@@ -30,6 +30,15 @@ def test_a_set_from_another_thread_leaves_the_waiters_to_the_loop_and_the_thread
         # and resolves their futures from this thread (unpatched, the future is done at once)
         buffer.message_event.set()
         assert not woken.wait(0.3) and all(not f.done() for f in buffer.message_event._waiters)
+        # and from a thread that runs an event loop of its own (a test's Playwright runs one in the main thread)
+        other = asyncio.new_event_loop()
+
+        async def set_from_another_loop():
+            buffer.message_event.set()
+
+        other.run_until_complete(set_from_another_loop())
+        other.close()
+        assert not woken.wait(0.3) and all(not f.done() for f in buffer.message_event._waiters)
         loop.call_soon_threadsafe(buffer.message_event.set)  # what push() does next
         assert woken.wait(10.0)
     finally:
