@@ -498,13 +498,17 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # a pending target (yellow) shows too
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
     assert yellow.sum() > 5
-    # the round field stop: the corners of the picture are black, its centre is not
-    # (right of the centre, beyond the circle: no notification or axes widget there)
+    # the round field stop: the corners of the picture are black, its centre is not (right of the centre,
+    # beyond the circle: no notification or axes widget there; and the half away from the picture-in-
+    # picture, which stands out past the circle where it keeps off a tool or a target)
     rows, cols = np.mgrid[:h, : pixels.shape[1]]
     # the ring checked starts beyond the stop's edge by 5 % of its radius, or by two of the picture's own
     # pixels where auto drew it coarser (1/16 at the most): the upscaled edge blends over one source pixel
     ring = max(0.05 * h / 2, 2.0 / render_scale())  # [px]
+    inset = next(iter(app.scope_views.overlays.values()))[0].miniature.corner
+    half = (rows < h / 2) if inset == "lower right" else (rows > h / 2) if inset == "upper right" else True
     beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (h / 2 + ring) ** 2) & (cols > canvas_width / 2)
+    beyond &= half
     centre = pixels[h // 2 - 20 : h // 2 + 20, int(canvas_width) // 2 - 20 : int(canvas_width) // 2 + 20]
     assert beyond.sum() > 1000 and pixels[beyond].max() < 8 and centre.mean() > 20
     # the task has run with the arm at rest since its start (settled within its first second): idle
