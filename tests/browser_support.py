@@ -83,15 +83,21 @@ def launch_chromium(playwright):
     return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
 
 
+#: The messages viser's page sends for a drag of a gizmo, and the pointer events a hand's drag makes (sent to
+#: the window only, where the page's render pacing listens, app/render_pacing.py: not to the canvas, whose
+#: camera controls would act on them): a page dragged this way counts as one a person is using.
 DRAG_SCRIPT = """
 async ([name, start, offset, steps]) => {
+  window.dispatchEvent(new PointerEvent("pointerdown"));
   window.__viserSend({ type: "TransformControlsDragStartMessage", name, owner: "" });
   for (let i = 1; i <= steps; i++) {
     const position = start.map((s, k) => s + offset[k] * i / steps);
+    window.dispatchEvent(new PointerEvent("pointermove"));
     window.__viserSend({ type: "TransformControlsUpdateMessage", name, wxyz: [1, 0, 0, 0], position, owner: "" });
     await new Promise((resolve) => setTimeout(resolve, 20));
   }
   window.__viserSend({ type: "TransformControlsDragEndMessage", name, owner: "" });
+  window.dispatchEvent(new PointerEvent("pointerup"));
 }
 """
 
