@@ -15,20 +15,10 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
+from telemanip.model import JAW_LENGTH
 from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.scope_overlay import ScopeOverlay
 from telemanip_app.tabs.view_tab import optics_of
-
-#: What the picture does, said on the page's note line when it starts looking through the scope.
-SCOPE_HINT = (
-    "**In the picture**: click a point to centre it; drag to pan, shift-drag to zoom, ctrl-drag around "
-    "the centre to roll, alt-drag a tool's tip to move it."
-)
-#: The same in trainer mode, where a click does not aim (telemanip_app.trainer_mode).
-SCOPE_HINT_TRAINER = (
-    "**In the picture** (trainer mode: a click does not aim): drag to pan, shift-drag to zoom, "
-    "ctrl-drag around the centre to roll, alt-drag a tool's tip to move it."
-)
 
 
 class ScopeViews:
@@ -87,7 +77,7 @@ class ScopeViews:
             app.safely_async("steer the scope", app.steering.on_drag),
             app.session.trocar,
         )
-        overlay.follow(app.anatomy.camera_pose(tip_pose, optics), app.task.progress())
+        overlay.follow(app.anatomy.camera_pose(tip_pose, optics), app.task.progress(), self._tool_tips())
         overlay.miniature.update(
             app.link_origins(app.session.latest.snapshot.q),
             tip_pose[:3, 3],
@@ -100,8 +90,8 @@ class ScopeViews:
         panel = app.panels[client.client_id]
         set_picture_scale(client, panel.resolution.value)
         app.arrows.update(client, False)  # the handle's arrows would float inside the picture
-        # in place of the room's hint (the orange ball is not this view's)
-        panel.say(SCOPE_HINT_TRAINER if app.values["trainer"] else SCOPE_HINT)
+        # in place of the room's hint (the orange ball is not this view's), worded for the page's role
+        panel.set_view(True, trainer=bool(app.values["trainer"]))
 
     def _leave(self, client: viser.ClientHandle) -> None:
         entry = self.overlays.pop(client.client_id, None)
@@ -112,7 +102,22 @@ class ScopeViews:
             overlay.remove()
             panel = self.app.panels.get(client.client_id)
             set_picture_scale(client, panel.resolution.value if panel else "auto", view="room")  # the room's again
+            if panel is not None:
+                panel.set_view(False)  # the picture's hint goes with the picture
         self.app.arrows.update(client, self.app.may_drag(client.client_id))
+
+    def _tool_tips(self) -> np.ndarray:
+        """The instruments' jaws as drawn: each one's wrist, middle and end, world [m] ((0, 3) without them).
+
+        The inset keeps off them: the jaws reach :data:`~telemanip.model.JAW_LENGTH` beyond the tip
+        frame's origin along its z axis, and at 35 mm from the camera that is a third of the picture.
+        """
+        points = [
+            pose[:3, 3] + s * JAW_LENGTH * pose[:3, 2]
+            for pose, _ in self.app.instruments.drawn().values()
+            for s in (0.0, 0.5, 1.0)
+        ]
+        return np.array(points).reshape(-1, 3)
 
     def forget(self, client_id: int) -> None:
         """A page closed (its client-scoped nodes went with it). Call with :attr:`lock` held."""
@@ -129,6 +134,7 @@ class ScopeViews:
         with self.lock:
             origins = None
             clients = app.server.get_clients()
+            tool_tips = self._tool_tips()
             for client_id, optics in self.optics.items():
                 client = clients.get(client_id)
                 if optics is None or client is None:
@@ -136,7 +142,7 @@ class ScopeViews:
                 app.anatomy.look_through_scope(client, tip_pose, optics)
                 entry = self.overlays.get(client_id)
                 if entry is not None:
-                    entry[0].follow(app.anatomy.camera_pose(tip_pose, optics), progress)
+                    entry[0].follow(app.anatomy.camera_pose(tip_pose, optics), progress, tool_tips)
                     if origins is None:
                         origins = app.link_origins(q)
                     entry[0].miniature.update(

@@ -46,6 +46,7 @@ from telemanip_app.drag_latency import DragLatency
 from telemanip_app.engine_supervisor import EngineSupervisor
 from telemanip_app.event_log import events_box
 from telemanip_app.follow_measures import FollowMeasures
+from telemanip_app.frame_rate import show_frame_rate
 from telemanip_app.handle_arrows import HandleArrows
 from telemanip_app.handle_drag import HandleDrag
 from telemanip_app.heap import configure_heap
@@ -54,6 +55,7 @@ from telemanip_app.instrument_view import InstrumentView
 from telemanip_app.live_plots import LivePlots
 from telemanip_app.picture_resolution import set_picture_scale
 from telemanip_app.picture_steering import PictureSteering
+from telemanip_app.render_pacing import pace_renders
 from telemanip_app.scene import ArmScene
 from telemanip_app.scope_views import ScopeViews
 from telemanip_app.software_webgl_notice import close_software_webgl_notice
@@ -64,6 +66,7 @@ from telemanip_app.target_labels import ROOM_CAMERA
 from telemanip_app.task_panel import TaskPanel
 from telemanip_app.telesurgery_display import DelayedDisplay
 from telemanip_app.typed_text_flush import install_typed_text_flush
+from telemanip_app.upload_notice import say_received_on_upload
 from telemanip_app.values_in_use import initial_values
 from telemanip_app.viser_wakeups import install as install_viser_wakeup_fix
 
@@ -248,6 +251,9 @@ class TelemanipApp:
     def _on_connect(self, client: viser.ClientHandle) -> None:
         install_typed_text_flush(client)  # what the page types reaches us before the Enter that commits it
         close_software_webgl_notice(client)
+        say_received_on_upload(client)
+        pace_renders(client)  # software WebGL: draw what changed, and leave the page time between frames
+        show_frame_rate(client)  # ... and say how fast it draws
         trocar = self.session.trocar.origin
         client.camera.position = tuple(trocar + ROOM_CAMERA.offset)  # the camera the targets' callouts are laid for
         client.camera.look_at = (trocar[0], trocar[1], trocar[2])
@@ -375,8 +381,8 @@ class TelemanipApp:
 
         def load(event) -> None:
             if self.allowed(event.client_id, WHAT["upload"]):
-                run_tab.load_upload(self, panel, event.target.value)
-                panel.say("")
+                name = run_tab.load_upload(self, panel, event.target.value)
+                panel.say(f"**Replaying the uploaded path** {name}.")  # the word after viser's "received"
 
         self.safely("load the path", load)(event)
 

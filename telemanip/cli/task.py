@@ -23,8 +23,10 @@ def add_parser(commands) -> None:
         "--path",
         default=None,
         metavar="FILE|NAME",
-        help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), or a shipped path's name "
-        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, each centred 50 mm away and held; "
+        help="CSV of t,x,y,z [s, m] in the trocar frame (the master's target), with an optional fifth column "
+        "roll [rad] (the scope's turn about its shaft since the first row), or a shipped path's name "
+        f"(default {DEFAULT_TASK_PATH}: a scripted visit of the five targets, the horizon levelled, each centred "
+        "50 mm away and held; "
         "with --instruments: none, the scope holds still or follows on auto)",
     )
     task.add_argument(
@@ -67,14 +69,15 @@ def task_command(args: argparse.Namespace) -> int:
     link = LinkSettings(latency=1e-3 * args.latency_ms, jitter=1e-3 * args.jitter_ms, loss=args.loss, seed=args.seed)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
         raise UsageError(f"--json {args.json_out!r}: its folder does not exist")
-    score = score_path(
-        path,
-        controller=args.controller,
-        plant=PlantSettings(seed=args.seed),
-        master_link=link,
-        optics_deg=args.optics,
-        progress=progress_printer(args.quiet),
-    )
+    with progress_printer(args.quiet) as say:  # on a terminal the line is erased before the score
+        score = score_path(
+            path,
+            controller=args.controller,
+            plant=PlantSettings(seed=args.seed),
+            master_link=link,
+            optics_deg=args.optics,
+            progress=say,
+        )
     payload = {**score.to_dict(), "configuration": {**vars(args), "command": "task"}}
     if args.json_out == "-":
         json.dump(finite_json(payload), sys.stdout, indent=2)
@@ -82,6 +85,8 @@ def task_command(args: argparse.Namespace) -> int:
     else:
         print(score.format())
         print(score.format_trainer())
+        if score.format_ceiling():
+            print(score.format_ceiling())  # what the score shows: the start may cap it for every path
         if args.json_out:
             write_json_atomically(Path(args.json_out), finite_json(payload))
     return 0
@@ -103,14 +108,15 @@ def _instrument_task(args: argparse.Namespace) -> int:
     scope_path = None if args.path is None else path_argument(args.path)
     if args.json_out not in (None, "-") and not Path(args.json_out).resolve().parent.is_dir():
         raise UsageError(f"--json {args.json_out!r}: its folder does not exist")
-    score = score_instruments(
-        instruments,
-        camera=camera,
-        scope_path=scope_path,
-        controller=args.controller,
-        plant=PlantSettings(seed=args.seed),
-        progress=progress_printer(args.quiet),
-    )
+    with progress_printer(args.quiet) as say:
+        score = score_instruments(
+            instruments,
+            camera=camera,
+            scope_path=scope_path,
+            controller=args.controller,
+            plant=PlantSettings(seed=args.seed),
+            progress=say,
+        )
     payload = {**score.to_dict(), "configuration": {**vars(args), "camera": camera, "command": "task"}}
     if args.json_out == "-":
         json.dump(finite_json(payload), sys.stdout, indent=2)

@@ -23,6 +23,7 @@ from telemanip.engine.control_authority import ControlAuthority, Grant
 from telemanip.engine.live_reference import TeleopReference
 from telemanip.engine.master import MasterLimits, MasterMapping
 from telemanip.engine.path_csv import parse_path_csv
+from telemanip.engine.planned_move import MovePlan, MovePlanner
 from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.program_arm import ProgramArm
 from telemanip.engine.realtime import RealTimeRunner
@@ -56,9 +57,6 @@ PUBLISH_RATE_HZ = 36.0
 #: Rows per second of the master-path recorder [Hz], and the most it keeps [s].
 RECORD_RATE_HZ = 50
 RECORD_MAX_SECONDS = 600.0
-
-#: Gains that close the feedback loop: a zero would leave the arm without it, so a live session refuses it.
-FEEDBACK_GAINS = frozenset({"lambda", "K_D", "Kp", "Kv", "Kd"})
 
 
 class TeleopSession:
@@ -97,6 +95,8 @@ class TeleopSession:
         }
         self.teleop_reference = TeleopReference(self.kinematics, dt, max_speed=max_tip_speed)
         self._master_lock = threading.Lock()
+        #: plans a click's re-aim and a roll button's turn inside the drives' limits (pages' threads)
+        self.planner = MovePlanner(self.nominal, self.trocar)
         self.mapping = MasterMapping(self.trocar, self.teleop_reference.target, limits=master_limits)
         self.handle_position = self.mapping.handle_on_tip()
         self.safety = SafetySupervisor(
@@ -104,6 +104,7 @@ class TeleopSession:
         )
         q0 = self.teleop_reference.initial_q
         law = self._controller(controller)
+        self._law_asked = law  # the law the commands sent now are for (set_controller changes it)
         plant = self._make_plant(self.plant_settings, q0)
         servo, estimator = make_servo(plant, ServoConfig(self.plant_settings.servo), law)
         self.simulation = Simulation(
@@ -283,6 +284,7 @@ class TeleopSession:
             control_kind=None if holder is None else holder.kind,
             operating_state=self.program.operating_state(),
             camera_mode=self.camera.mode,
+            camera_yield_s=self.camera.yielding_for() if self.camera.mode == "auto" else 0.0,
             instruments=()
             if self.instruments is None
             else tuple((arm.name, arm.pose(), arm.jaw) for arm in self.instruments.arms.values()),
@@ -313,11 +315,21 @@ class TeleopSession:
         if not isinstance(name, str):
             raise ConfigurationError(f"controller name {name!r} must be a string")
         controller = self._controller(name)  # validates now, in the caller's thread
-        self.submit(lambda: self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S))
+        self._law_asked = controller  # a gain set next is this law's, though the loop has not switched yet
+
+        def apply() -> None:
+            before = self.simulation.controller.name
+            self.simulation.set_controller(controller, blend_time=BUMPLESS_BLEND_S)
+            if before != controller.name:
+                blend = f"bumpless over {BUMPLESS_BLEND_S:g} s"
+                self.safety.log("info", "law", f"law {before} -> {controller.name} ({blend})")
+
+        self.submit(apply)
 
     def set_gain(self, name: str, value: float | np.ndarray) -> None:
-        """Change a gain of the active law (validated now)."""
-        controller = self.simulation.controller
+        """Change a gain of the law last asked for (validated now, by its :class:`Gain`: a feedback gain
+        refuses 0); the loop applies it after any law switch asked before it."""
+        controller = self._law_asked
         for gain in controller.gains_spec:
             if gain.name == name:
                 try:
@@ -325,17 +337,19 @@ class TeleopSession:
                 except (TypeError, ValueError):
                     raise ConfigurationError(f"gain {name} = {value!r} must be one number or six") from None
                 gain.validate(value)
-                if name in FEEDBACK_GAINS and np.any(value <= 0.0):
-                    raise ConfigurationError(
-                        f"gain {name} = {value.tolist()!r} must be positive: 0 removes the feedback"
-                    )
-                self.submit(lambda checked=value: controller.set_gain(name, checked))
+
+                def apply(checked=value, gain=gain) -> None:
+                    controller.set_gain(name, checked)
+                    shown = f"{float(checked):g}" if checked.ndim == 0 else ", ".join(f"{v:g}" for v in checked)
+                    self.safety.log("info", "gain", f"{controller.name} {name} = {shown} {gain.unit}")
+
+                self.submit(apply)
                 return
         raise ConfigurationError(f"{controller.name} has no gain {name!r}")
 
     def reset_adaptation(self) -> None:
-        """Forget the active law's learned state (an event says so: the session log's replay redoes it)."""
-        controller = self.simulation.controller
+        """Forget the learned state of the law last asked for (an event says so: the session log's replay redoes it)."""
+        controller = self._law_asked
 
         def apply() -> None:
             controller.reset()
@@ -525,6 +539,17 @@ class TeleopSession:
 
         Ignored while the arm holds after a fault or a scenario other than teleoperation runs.
         """
+        return self._handle_moved(position, bool(dragging), planned=False)[0]
+
+    def aim_handle(self, position: np.ndarray) -> MovePlan:
+        """The handle jumped to ``position`` (world frame) [m] (a click re-aims the scope): the tip goes on a
+        planned minimum-jerk path inside the arm's torque and speed limits (:mod:`telemanip.engine.planned_move`).
+
+        Returns the plan: its duration [s] and what bounds it (zero where the session ignores the handle).
+        """
+        return self._handle_moved(position, False, planned=True)[1]
+
+    def _handle_moved(self, position, dragging: bool, planned: bool) -> tuple[np.ndarray, MovePlan]:
         try:
             position = np.asarray(position, float)
         except (TypeError, ValueError):
@@ -532,13 +557,13 @@ class TeleopSession:
         if position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ConfigurationError(f"handle position {position!r} must be three finite numbers [m]")
         with self._master_lock:
-            fresh = self.safety.master_input(bool(dragging))
+            fresh = self.safety.master_input(dragging)
             self.handle_position = position.copy()
             if not fresh:
                 self.mapping.anchor(position)  # after a watchdog hold: continue from here, no jump
             if self.scenario != "teleoperation" or self.safety.fault is not None:
                 self.mapping.anchor(position)
-                return self.mapping.target
+                return self.mapping.target, MovePlan(0.0, "not steering")
             camera = self.camera
             if camera.mode == "auto":
                 camera.surgeon_input()  # the surgeon wins: the autocamera yields
@@ -546,8 +571,14 @@ class TeleopSession:
                 self.mapping.anchor(position, self.teleop_reference.target)  # on from where the camera went
                 camera.moved_by_rule = False
             target = self.mapping.update(position)
-            self.teleop_reference.set_target(target)
-            return target
+            reference = self.teleop_reference
+            if not planned:
+                reference.set_target(target)
+                return target, MovePlan(0.0, "a hand's move")
+            now = reference.current
+            plan = self.planner.tip_move(now.q, now.tip, target, reference.filter.max_speed)
+            reference.set_target(target, glide_steps=round(plan.duration / self.dt))
+            return target, plan
 
     def end_drag(self) -> None:
         """The drag ended (the watchdog stops watching)."""

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import viser
 
+from telemanip.engine.loop_window import WindowStats
 from telemanip.engine.patient_session import PatientSession
 from telemanip.engine.safety import SafetyEvent
 from telemanip.errors import ConfigurationError
@@ -174,8 +175,8 @@ def test_a_commit_sends_the_page_the_text_in_use_even_where_the_server_thinks_it
 @pytest.mark.parametrize(
     ("gain", "text", "reason"),
     [
-        ("K_D", "0", "positive"),
-        ("lambda", "0", "positive"),
+        ("K_D", "0", "0.0 N m s/rad at joint 1 is outside (0, 10000]"),
+        ("lambda", "0", "0.0 1/s at joint 1 is outside (0, 500]"),
         ("K_D", "abc", "not a number"),
         ("K_D", "1,2", "or 6"),
         ("K_D", "1e9", "outside"),
@@ -272,14 +273,15 @@ def test_status_shows_the_numbers_with_units_and_keeps_its_height(app):
         "mm",
         "RCM",
         "max ",
-        "lag p50/p99/p99.9 -/-/- ms",  # headless steps keep no lag: dashes, not NaN
+        "since start: late ",
+        "last 10 s: no steps",  # headless steps are not the real-time loop's: its window is empty
     ):
         assert piece in text
     assert "height:" in text and "overflow:hidden" in text
 
 
 def test_every_status_line_fits_the_panel_whatever_the_figures(app):
-    """The status clips a line that is too long (five fixed lines, no wrap): at the worst figures a line may
+    """The status clips a line that is too long (six fixed lines, no wrap): at the worst figures a line may
     take, each stays within the 68 characters the 1280 x 800 panel showed before its ellipsis (measured in
     chromium on the status as it was, whose fourth line was cut there)."""
     import html
@@ -294,6 +296,7 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         resyncs=9999,
         lag_percentiles_ms=(9.99, 251.19, 251.19),
         max_lag_ms=9999.9,
+        recent=WindowStats(10.0, 10_000, 1.0, 9999.9, (9.99, 251.19, 251.19)),
     )
     snapshot = SimpleNamespace(controller="fuzzy_smc_ctc", t=99_999.99, tip_error=0.09999, rcm_error=0.09999)
     state = SimpleNamespace(
@@ -306,13 +309,18 @@ def test_every_status_line_fits_the_panel_whatever_the_figures(app):
         fault=None,
         limits_acted=("fixture", "PSM1 insertion"),
         camera_mode="auto",
+        camera_yield_s=2.0,
     )
     app.values["clutch"] = True
     inner = re.search(r"'>(.*)</div>$", status_html(state, app.values, None)).group(1)
     lines = [html.unescape(re.sub("<[^>]+>", "", line)) for line in inner.split("<br>")]
-    assert len(lines) == 5
+    assert len(lines) == 6
     for line in lines:
         assert len(line) <= 68, line
+    state.limits_acted = ()  # the camera's pause then has the line to itself
+    inner = re.search(r"'>(.*)</div>$", status_html(state, app.values, None)).group(1)
+    last = html.unescape(re.sub("<[^>]+>", "", inner.split("<br>")[-1]))
+    assert last == "camera on auto, paused for your move: resumes in 2.0 s" and len(last) <= 68
 
 
 def test_the_recorder_sends_a_download_with_the_rows_and_writes_nothing(app, tmp_path, monkeypatch):
@@ -350,6 +358,7 @@ def test_a_good_upload_replays_the_path(app):
     app.session.advance(10)
     assert app.session.scenario == "path"
     assert app.panels[WATCHER].inputs["scenario"].value == "path"
+    assert "Replaying the uploaded path" in app.panels[HOLDER].message_text  # the app's word after "received"
 
 
 def test_an_upload_from_a_watcher_is_refused_and_nothing_replays(app):
@@ -789,3 +798,85 @@ def test_the_scope_views_hint_says_a_click_does_not_aim_in_trainer_mode(app):
     app.values["trainer"] = True  # as the Task tab's checkbox sets it (tests/app/browser/test_task_browser.py)
     fire(panel.endoscope, True, HOLDER)
     assert "a click does not aim" in panel.message.content and "click a point" not in panel.message.content
+    assert panel.endoscope.hint is None  # its tooltip, over the row above, covered the View tab after the tick
+
+
+def test_a_watchers_scope_hint_says_it_watches_and_leaves_with_the_picture(app):
+    """A watcher cannot steer: it is not told to click; and the picture's hint goes when the picture does."""
+    from telemanip_app.console_panel import HINTS, SCOPE_HINTS
+
+    watcher = app.panels[WATCHER]
+    fire(watcher.endoscope, True, WATCHER)
+    assert watcher.message_text == SCOPE_HINTS["watcher"] and "click" not in watcher.message_text
+    fire(watcher.endoscope, False, WATCHER)
+    assert watcher.message_text == HINTS["watcher"]  # the room's hint again: the page has not dragged yet
+    holder = app.panels[HOLDER]
+    fire(holder.endoscope, True, HOLDER)
+    holder.found_the_handle()  # a drag in the picture: its hint is done with
+    fire(holder.endoscope, False, HOLDER)
+    fire(holder.endoscope, True, HOLDER)
+    assert holder.message_text == SCOPE_HINTS["holder"]  # entering the scope always says what the picture does
+    fire(holder.endoscope, False, HOLDER)
+    assert holder.message_text == ""  # and leaving takes it away
+    fire(watcher.endoscope, True, WATCHER)
+    app.on_release(holder, event(holder.release, HOLDER))  # control is free: the watcher's hint follows its role
+    assert watcher.message_text == SCOPE_HINTS["free"], watcher.message_text
+
+
+def test_the_inset_leaves_the_corner_where_a_tools_tip_is(app):
+    """On auto the camera keeps the tools in the picture; the picture-in-picture must not cover a tip."""
+    from telemanip_app.room_miniature import CORNERS
+
+    fire(app.panels[HOLDER].endoscope, True, HOLDER)
+    overlay = app.scope_views.overlays[HOLDER][0]
+    tip_pose = app.session.nominal.frame_pose(app.session.latest.snapshot.q, "tip")
+    camera_pose = app.anatomy.camera_pose(tip_pose, 0.0)
+    assert overlay.miniature.corner == "lower left"
+    half = np.tan(0.5 * np.radians(app.anatomy.field_of_view_deg))
+    depth = 0.05  # [m] in front of the camera
+    x, y = CORNERS["lower left"]  # the card's centre, in half heights
+    tip_under_the_card = (
+        camera_pose[:3, :3] @ np.array([x * half * depth, y * half * depth, depth]) + camera_pose[:3, 3]
+    )
+    overlay.follow(camera_pose, None, np.array([tip_under_the_card]))
+    assert overlay.miniature.corner != "lower left"
+    overlay.follow(camera_pose, None, np.empty((0, 3)))  # no tools: the card stays where it went
+    assert overlay.miniature.corner != "lower left"
+
+
+def test_the_first_views_labels_stand_apart_and_clear_of_the_handles_arrows(app):
+    """In the room camera a new page gets, the three labels (the master handle's, the tools') do not overlap
+    one another or the handle's arrow heads (they did: the tools' labels sat on the handle and on each other).
+
+    Label boxes as the page draws them at 1280 x 800: 12-px type, 5.5 px a character and 16 px tall
+    (measured on the page's screenshot: "left tool (PSM2)", 16 characters, is 85 px wide), centred on
+    their anchors; an arrow head is taken as a 14-px square.
+    """
+    from telemanip_app.instrument_view import LABEL_OFFSETS, LABELS
+    from telemanip_app.scene import HANDLE_LABEL, LABEL_OFFSET
+    from telemanip_app.target_labels import ROOM_CAMERA, camera_axes
+
+    app.session.advance(50)
+    app.draw(slow=True)
+    trocar = np.asarray(app.session.trocar.origin, float)
+    position = trocar + ROOM_CAMERA.offset
+    axes = camera_axes(position, trocar)
+    pixels = 0.5 * ROOM_CAMERA.height_px / np.tan(0.5 * np.radians(ROOM_CAMERA.vertical_fov_deg))
+
+    def screen(point):  # px from the picture's centre, x right, y up
+        local = (np.asarray(point, float) - position) @ axes
+        return pixels * local[:2] / local[2]
+
+    handle = np.asarray(app.scene.handle.position, float)
+    boxes = {HANDLE_LABEL: (screen(handle + LABEL_OFFSET), 5.5 * len(HANDLE_LABEL), 16.0)}
+    for name, (pose, _) in app.instruments.drawn().items():
+        boxes[LABELS[name]] = (screen(pose[:3, 3] + LABEL_OFFSETS[name]), 5.5 * len(LABELS[name]), 16.0)
+    scale = app.scene.handle.scale
+    for k, axis in enumerate(np.eye(3)):
+        boxes[f"arrow {k}"] = (screen(handle + scale * axis), 14.0, 14.0)
+    names = list(boxes)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            (ca, wa, ha), (cb, wb, hb) = boxes[a], boxes[b]
+            apart = abs(ca[0] - cb[0]) >= 0.5 * (wa + wb) or abs(ca[1] - cb[1]) >= 0.5 * (ha + hb)
+            assert apart, (a, b, ca, cb)

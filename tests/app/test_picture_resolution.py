@@ -1,15 +1,21 @@
 """The page's render scale: the script each choice sends for each view, run in a page with a stated WebGL renderer."""
 
-import sys
-from pathlib import Path
-
 import pytest
 
-from telemanip_app.picture_resolution import CHOICES, ROOM_SOFTWARE_SCALE, SCALES, SOFTWARE_SCALE, scale_script
+from telemanip_app.picture_resolution import (
+    AUTO_FAST_MS,
+    AUTO_MAX_RATIO,
+    AUTO_MIN_RATIO,
+    AUTO_SLOW_MS,
+    CHOICES,
+    ROOM_SOFTWARE_SCALE,
+    SCALES,
+    SOFTWARE_SCALE,
+    scale_script,
+)
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from browser_support import launch_chromium  # noqa: E402
+#: the scripts run in the session's chromium: with the browser tests, on their one worker (tests/conftest.py)
+pytestmark = pytest.mark.browser
 
 #: A page with viser's dev-settings store and a WebGL whose renderer has the given name (devicePixelRatio 2).
 STUB_PAGE = """([name, script]) => {
@@ -41,15 +47,13 @@ def test_every_choice_has_a_script_and_an_unknown_one_is_refused_by_name():
 
 
 @pytest.fixture(scope="module")
-def page():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        browser = launch_chromium(playwright)
-        page = browser.new_page()
-        page.goto("about:blank")
-        yield page
-        browser.close()
+def page(browser):
+    """A blank page of the session's chromium (a Playwright of this module's own would start a second event
+    loop in the process: refused where the browser tests' one runs)."""
+    page = browser.new_page()
+    page.goto("about:blank")
+    yield page
+    page.close()
 
 
 @pytest.mark.parametrize(
@@ -88,3 +92,24 @@ def test_the_rooms_script_halves_the_ratio_in_software_and_leaves_a_gpu_page_its
 def test_a_page_without_visers_settings_store_is_left_alone(page):
     """A viser release without the store: the script does nothing rather than throw in the page."""
     assert page.evaluate(f"() => {{ delete window.__viserTestpoints; {scale_script('auto')} return 1; }}") == 1
+
+
+@pytest.mark.parametrize(
+    ("renderer", "choice", "view", "adapts"),
+    [
+        (SWIFTSHADER, "auto", "scope", True),  # in software the picture's scale follows its frame time
+        (SWIFTSHADER, "auto", "room", False),  # the room keeps its half
+        (SWIFTSHADER, "1/4", "scope", False),  # a fixed choice stays fixed
+        (GPU, "auto", "scope", False),  # on a GPU: full, fixed
+    ],
+)
+def test_auto_in_software_lets_the_picture_follow_its_frame_time_between_bounds(page, renderer, choice, view, adapts):
+    page.evaluate(STUB_PAGE, [renderer, scale_script(choice, view)])
+    auto = page.evaluate("() => window.__telemanipAutoScale")
+    if not adapts:
+        assert auto is None
+        return
+    assert auto["scale"] == SOFTWARE_SCALE  # where it starts
+    assert auto["min"] == pytest.approx(AUTO_MIN_RATIO * SOFTWARE_SCALE)
+    assert auto["max"] == pytest.approx(AUTO_MAX_RATIO * SOFTWARE_SCALE)
+    assert (auto["fastMs"], auto["slowMs"]) == (AUTO_FAST_MS, AUTO_SLOW_MS)

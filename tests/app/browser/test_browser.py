@@ -27,7 +27,8 @@ from browser_support import (  # noqa: E402
     wait_until,
 )
 
-from telemanip_app.picture_resolution import ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
+from telemanip_app.picture_resolution import AUTO_MAX_RATIO, AUTO_MIN_RATIO, ROOM_SOFTWARE_SCALE, SOFTWARE_SCALE  # noqa: E402
+from telemanip_app.upload_notice import OUR_WORDS, VISER_WORDS  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -243,7 +244,7 @@ def test_a_number_commits_on_enter_and_a_refused_one_snaps_back_with_its_reason(
     assert float(in_use) > 0.0
     box.fill("0")
     box.press("Enter")
-    page.get_by_text("must be positive").first.wait_for(timeout=SHOWS_WITHIN_MS)
+    page.get_by_text("is outside (0,").first.wait_for(timeout=SHOWS_WITHIN_MS)  # the gain's own refusal: 0 is out
     assert wait_until(lambda: box.input_value() == in_use)  # snapped back to the value in use
     box.fill("9e1")
     # the server has the keystrokes when the note asks for Enter: only then is "not applied" a finding
@@ -348,6 +349,9 @@ def test_bad_uploads_are_refused_one_after_another_with_their_reasons_and_the_en
         with page.expect_file_chooser() as chooser:
             click(page, "button", "Replay a path CSV...")
         chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
+        # viser's end-of-upload words ("uploaded successfully") became "received": the refusal is the word after
+        page.locator(f"text={OUR_WORDS} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
+        assert page.locator(f"text={VISER_WORDS} >> visible=true").count() == 0
         page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
         assert wait_until(lambda r=reason: any(e.kind == "refused" and r in e.message for e in app.session.events))
         assert app.session.latest.scenario == "teleoperation", name
@@ -385,7 +389,9 @@ def _canvas_pixels(page):
     # a screenshot of the page's region, not of the element: the element's waits for two animation
     # frames with the same box, which a page drawing a frame a second may not give in minutes
     box = page.locator("canvas").first.bounding_box()
-    shot = page.screenshot(clip=box, timeout=SHOWS_WITHIN_MS)
+    # without the frame-rate readout over the 3D view's corner (app/frame_rate.py): the picture's pixels alone
+    hide_readout = "[data-telemanip-frame-rate] { visibility: hidden !important; }"
+    shot = page.screenshot(clip=box, timeout=SHOWS_WITHIN_MS, style=hide_readout)
     pixels = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), float)
     panel_left = page.get_by_role("tab", name="Master").bounding_box()["x"] - 20
     return pixels[:, : int(min(panel_left, pixels.shape[1]))], pixels.shape
@@ -426,9 +432,11 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     def render_scale():
         return page.evaluate(RENDER_SCALE)
 
-    # software WebGL here: "auto" draws the picture at a quarter of the page's pixels (through
-    # viser's pixel-ratio setting, app/picture_resolution.py: this fails if a viser release moves it)
-    assert wait_until(lambda: abs(render_scale() - SOFTWARE_SCALE) < 0.01), render_scale()
+    # software WebGL here: "auto" draws the picture at a quarter of the page's pixels, then follows its
+    # frame time between a sixteenth and a half (through viser's pixel-ratio setting,
+    # app/picture_resolution.py: this fails if a viser release moves it)
+    low, high = AUTO_MIN_RATIO * SOFTWARE_SCALE - 0.01, AUTO_MAX_RATIO * SOFTWARE_SCALE + 0.01
+    assert wait_until(lambda: low <= render_scale() <= high), render_scale()
 
     def scope_picture():
         """The canvas, and where the scope's camera model puts target 1 in it (row, column) [px]."""
@@ -490,10 +498,17 @@ def test_the_endoscope_view_shows_tissue_and_the_targets_and_the_session_log_dow
     # a pending target (yellow) shows too
     yellow = (pixels[..., 0] > 150) & (pixels[..., 1] > 120) & (pixels[..., 2] < 0.5 * pixels[..., 1])
     assert yellow.sum() > 5
-    # the round field stop: the corners of the picture are black, its centre is not
-    # (right of the centre, beyond the circle: no notification or axes widget there)
+    # the round field stop: the corners of the picture are black, its centre is not (right of the centre,
+    # beyond the circle: no notification or axes widget there; and the half away from the picture-in-
+    # picture, which stands out past the circle where it keeps off a tool or a target)
     rows, cols = np.mgrid[:h, : pixels.shape[1]]
-    beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (1.05 * h / 2) ** 2) & (cols > canvas_width / 2)
+    # the ring checked starts beyond the stop's edge by 5 % of its radius, or by two of the picture's own
+    # pixels where auto drew it coarser (1/16 at the most): the upscaled edge blends over one source pixel
+    ring = max(0.05 * h / 2, 2.0 / render_scale())  # [px]
+    inset = next(iter(app.scope_views.overlays.values()))[0].miniature.corner
+    half = (rows < h / 2) if inset == "lower right" else (rows > h / 2) if inset == "upper right" else True
+    beyond = ((rows - h / 2) ** 2 + (cols - canvas_width / 2) ** 2 > (h / 2 + ring) ** 2) & (cols > canvas_width / 2)
+    beyond &= half
     centre = pixels[h // 2 - 20 : h // 2 + 20, int(canvas_width) // 2 - 20 : int(canvas_width) // 2 + 20]
     assert beyond.sum() > 1000 and pixels[beyond].max() < 8 and centre.mean() > 20
     # the task has run with the arm at rest since its start (settled within its first second): idle
