@@ -30,17 +30,19 @@ def test_a_set_from_another_thread_leaves_the_waiters_to_the_loop_and_the_thread
         # and resolves their futures from this thread (unpatched, the future is done at once)
         buffer.message_event.set()
         assert not woken.wait(0.3) and all(not f.done() for f in buffer.message_event._waiters)
-        # and from a thread that runs an event loop of its own (a test's Playwright runs one in the main thread)
-        other = asyncio.new_event_loop()
 
+        # and from a thread that runs an event loop of its own (a test's Playwright runs one in the main thread:
+        # here one of ours, in a thread of its own, since the main thread may be running Playwright's)
         async def set_from_another_loop():
             buffer.message_event.set()
 
-        other.run_until_complete(set_from_another_loop())
-        other.close()
+        other = threading.Thread(target=lambda: asyncio.run(set_from_another_loop()), daemon=True)
+        other.start()
+        other.join(10.0)
         assert not woken.wait(0.3) and all(not f.done() for f in buffer.message_event._waiters)
         loop.call_soon_threadsafe(buffer.message_event.set)  # what push() does next
         assert woken.wait(10.0)
     finally:
+        loop.call_soon_threadsafe(buffer.message_event.set)  # a failed check above leaves the waiter waiting
         thread.join(10.0)
         loop.close()
