@@ -30,7 +30,7 @@ LABEL_OFFSETS = {"PSM1": (0.1, 0.0, -0.03), "PSM2": (-0.1, 0.0, -0.03)}
 #: The shafts' colour (steel).
 SHAFT_COLOR = (170, 175, 185)
 #: The handles' balls: radius [m], and the arrows' scale.
-BALL_RADIUS, ARROWS_SCALE = 0.012, 0.09
+BALL_RADIUS, ARROWS_SCALE = 0.012, 0.12
 #: Smallest tip motion or jaw change sent to the pages [m, rad]: a quarter pixel of the scope's picture at 50 mm.
 DEADBAND = 2e-5
 #: The scene node the handles' arrows hang under (hidden where a page may not drag them).

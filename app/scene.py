@@ -92,7 +92,7 @@ class ArmScene:
             self.frames.append(frame)
         self.handle = scene.add_transform_controls(
             "/master_handle",
-            scale=0.3,
+            scale=0.22,
             line_width=4.0,
             disable_rotations=True,
             disable_sliders=True,  # arrows only: what the hint says to drag

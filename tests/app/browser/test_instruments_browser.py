@@ -15,6 +15,7 @@ pytestmark = pytest.mark.browser
 from browser_support import ARTIFACTS, SHOWS_WITHIN_MS, click, take, wait_until  # noqa: E402
 
 from telemanip.autocamera.rule import picture_coordinates  # noqa: E402
+from telemanip_app.instrument_view import ARROWS_SCALE  # noqa: E402
 
 #: The autocamera's promise, as the test holds it to: the tools' midpoint back inside its dead zone
 #: (0.25 of the half height) within this long of the drag's end [s]: the camera moves at 35 mm/s, a
@@ -22,13 +23,14 @@ from telemanip.autocamera.rule import picture_coordinates  # noqa: E402
 BACK_WITHIN_S = 8.0
 
 # where a scene node's centre and one of its parent's axes land on the page [CSS px]
-_NODE_ON_SCREEN = """([name, along]) => {
+_NODE_ON_SCREEN = """([name, along, axisIndex]) => {
   const m = window.__viserMutable;
   const node = m.nodeRefFromName[name];
   const Vector = node.position.constructor;
   const centre = new Vector();
   node.getWorldPosition(centre);
-  const axis = new Vector(0, 1, 0).transformDirection(node.parent.matrixWorld);
+  const unit = [0, 1, 2].map((k) => (k === axisIndex ? 1 : 0));
+  const axis = new Vector(...unit).transformDirection(node.parent.matrixWorld);
   const rect = m.canvas.getBoundingClientRect();
   const pixel = (p) => { const q = p.clone().project(m.camera);
     return [rect.x + (q.x + 1) / 2 * rect.width, rect.y + (1 - q.y) / 2 * rect.height]; };
@@ -75,9 +77,10 @@ def test_a_tool_dragged_with_the_mouse_is_brought_back_to_the_centre_by_the_auto
     page.get_by_role("option", name="auto", exact=True).click()
     assert wait_until(lambda: app.session.latest.camera_mode == "auto"), [e.message for e in app.session.events][-6:]
     assert wait_until(lambda: _midpoint_off_centre(app) < 0.1, 20.0)  # settled at once in every run seen
-    # the right tool's arrow (its y: across the patient), grabbed with the real mouse and pulled 45 px (about 40 mm)
+    # the right tool's x arrow (along the patient: across the new page's view, which looks along y), grabbed
+    # with the real mouse three quarters along and pulled 45 px (about 40 mm)
     time.sleep(2.0)  # the page has drawn the handle's arrows since it took control
-    spot = page.evaluate(_NODE_ON_SCREEN, ["/instrument_balls/PSM1", 0.09])
+    spot = page.evaluate(_NODE_ON_SCREEN, ["/instrument_balls/PSM1", 0.75 * ARROWS_SCALE, 0])
     before, scope_before = _tips(app)["PSM1"], _scope_pose(app)
     direction = np.subtract(spot["arrow"], spot["ball"])
     _drag_with_the_mouse(page, spot["arrow"], tuple(45.0 * direction / np.linalg.norm(direction)))
