@@ -28,7 +28,7 @@ The tip solve is the closed form (:meth:`TrocarKinematics.solve_report`): the sc
 moves without spinning about its shaft, and qd and qdd say the same.
 
 A step of the command (a click's re-aim, a roll button) may come as a :class:`Glide`
-(:mod:`telemanip.engine.planned_move`): the step is applied to the command at once, less an
+(:mod:`telemanip.sim.planned_move`): the step is applied to the command at once, less an
 offset that falls from the whole step to nothing on a minimum-jerk profile over the glide's
 steps, evaluated at each knot; a hand moving meanwhile keeps its own motion.
 
@@ -45,11 +45,11 @@ import numpy as np
 
 from telemanip.engine.fixture import VirtualFixture
 from telemanip.engine.interpolation_cycle import INTERPOLATION_STEPS, Knot, QuinticJointInterpolation, at_rest
-from telemanip.engine.planned_move import Glide
 from telemanip.engine.tip_filter import UNFILTERED_CUTOFF_HZ, TipFilter
 from telemanip.model.signals import JointReference
 from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.latency import DelayLine
+from telemanip.sim.planned_move import Glide
 from telemanip.sim.reference import ReferenceSource
 
 #: Roll speed limit of the scope [rad/s] (about 60 deg/s).

@@ -13,13 +13,13 @@ import numpy as np
 from telemanip.engine.instruments import Instruments
 from telemanip.engine.live_reference import MAX_ROLL_SPEED
 from telemanip.engine.patient import Patient, attach_patient, default_patient
-from telemanip.engine.planned_move import MovePlan
 from telemanip.engine.session import TeleopSession
 from telemanip.engine.session_logging import attach_session_recorder, session_log_bytes, spooled_session_record
 from telemanip.errors import ConfigurationError
 from telemanip.loop.session_log import SpooledRecord
 from telemanip.model.endoscope_camera import EndoscopeCamera
 from telemanip.sim.latency import LinkSettings
+from telemanip.sim.planned_move import MovePlan
 
 #: Largest fixture margin the app accepts [m] (the fixture's own range).
 MAX_FIXTURE_MARGIN = 0.03
@@ -119,7 +119,7 @@ class PatientSession(TeleopSession):
 
     def roll_by(self, angle: float) -> MovePlan:
         """Turn the scope about its shaft by ``angle`` [rad] on a planned minimum-jerk path inside the
-        arm's torque and speed limits (a button's turn; :mod:`telemanip.engine.planned_move`).
+        arm's torque and speed limits (a button's turn; :mod:`telemanip.sim.planned_move`).
 
         Returns the plan: its duration [s] and what bounds it.
         """

@@ -40,9 +40,9 @@ import numpy as np
 import pinocchio as pin
 
 from telemanip.crtk.messages import rotation_of
-from telemanip.engine.planned_move import MinimumJerkMove
 from telemanip.errors import ConfigurationError
 from telemanip.model.rotations import cross3, quaternion_xyzw
+from telemanip.sim.planned_move import MinimumJerkMove
 
 #: Largest distance of a ``servo_cp`` target from the current one [m].
 SERVO_JUMP_M = 0.02

@@ -23,7 +23,6 @@ from telemanip.engine.control_authority import ControlAuthority, Grant
 from telemanip.engine.live_reference import TeleopReference
 from telemanip.engine.master import MasterLimits, MasterMapping
 from telemanip.engine.path_csv import parse_path_csv
-from telemanip.engine.planned_move import MovePlan, MovePlanner
 from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.program_arm import ProgramArm
 from telemanip.engine.realtime import RealTimeRunner
@@ -36,6 +35,7 @@ from telemanip.model.trocar import default_trocar
 from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.sim.disturbance import Disturbance, parse_amplitude
 from telemanip.sim.history import History
+from telemanip.sim.planned_move import MovePlan, MovePlanner
 from telemanip.sim.plant import Plant, PlantConfig, SensorModel
 from telemanip.sim.reference import StreamingTrajectoryReference
 from telemanip.sim.servo import ServoConfig
@@ -543,7 +543,7 @@ class TeleopSession:
 
     def aim_handle(self, position: np.ndarray) -> MovePlan:
         """The handle jumped to ``position`` (world frame) [m] (a click re-aims the scope): the tip goes on a
-        planned minimum-jerk path inside the arm's torque and speed limits (:mod:`telemanip.engine.planned_move`).
+        planned minimum-jerk path inside the arm's torque and speed limits (:mod:`telemanip.sim.planned_move`).
 
         Returns the plan: its duration [s] and what bounds it (zero where the session ignores the handle).
         """

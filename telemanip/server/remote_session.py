@@ -32,7 +32,6 @@ import numpy as np
 
 from telemanip.controllers import DEFAULT_CONTROLLER
 from telemanip.engine.control_authority import Grant
-from telemanip.engine.planned_move import MovePlan
 from telemanip.engine.plant_settings import PlantSettings
 from telemanip.engine.safety import SafetyLimits
 from telemanip.engine.session import HISTORY_RATE_HZ, HISTORY_SECONDS, TeleopSession
@@ -45,6 +44,7 @@ from telemanip.model.trocar import default_trocar
 from telemanip.model.trocar_kinematics import TrocarKinematics
 from telemanip.server.engine_process import EngineSettings, engine_main
 from telemanip.sim.history import History
+from telemanip.sim.planned_move import MovePlan
 
 
 class EngineUnavailableError(TelemanipError):

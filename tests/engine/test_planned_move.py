@@ -5,7 +5,12 @@ import pytest
 
 from telemanip.controllers import CONTROLLERS
 from telemanip.engine.patient_session import PatientSession
-from telemanip.engine.planned_move import (
+from telemanip.engine.scope_aim import aim_at, pick_tissue
+from telemanip.engine.session_replay import replay_session
+from telemanip.loop.session_log import read_session_log
+from telemanip.model.dynamics import Dynamics
+from telemanip.model.endoscope_camera import EndoscopeCamera
+from telemanip.sim.planned_move import (
     SPEED_SHARE,
     TORQUE_SHARE,
     Glide,
@@ -13,11 +18,6 @@ from telemanip.engine.planned_move import (
     move_duration,
     tip_path,
 )
-from telemanip.engine.scope_aim import aim_at, pick_tissue
-from telemanip.engine.session_replay import replay_session
-from telemanip.loop.session_log import read_session_log
-from telemanip.model.dynamics import Dynamics
-from telemanip.model.endoscope_camera import EndoscopeCamera
 
 #: Points clicked in the picture, in half-heights from its centre (x right, y down): a person re-aiming
 #: across half the picture and back, each click followed by a roll button.

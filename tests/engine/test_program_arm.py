@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from telemanip.engine.patient_session import PatientSession
-from telemanip.engine.planned_move import MinimumJerkMove
 from telemanip.engine.program_arm import MOVE_SPEED, roll_about_shaft
 from telemanip.errors import ConfigurationError
 from telemanip.model.rotations import quaternion_xyzw
+from telemanip.sim.planned_move import MinimumJerkMove
 
 
 @pytest.fixture(scope="module")
