@@ -350,8 +350,11 @@ def test_bad_uploads_are_refused_one_after_another_with_their_reasons_and_the_en
             click(page, "button", "Replay a path CSV...")
         chooser.value.set_files(files=[{"name": name, "mimeType": "text/csv", "buffer": content}])
         # viser's end-of-upload words ("uploaded successfully") became "received": the refusal is the word after
+        # (an earlier upload's notice may still show ours: wait for viser's words of this one to go too). The page
+        # rewrites them at its next 100-ms poll; 2 s allows three of the slowest software frames measured (650 ms)
+        # to delay that poll, and is under the 4 s viser's notice takes to close itself: one never rewritten fails
         page.locator(f"text={OUR_WORDS} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
-        assert page.locator(f"text={VISER_WORDS} >> visible=true").count() == 0
+        page.locator(f"text={VISER_WORDS} >> visible=true").first.wait_for(state="hidden", timeout=2_000)
         page.locator(f"text={reason} >> visible=true").first.wait_for(timeout=SHOWS_WITHIN_MS)
         assert wait_until(lambda r=reason: any(e.kind == "refused" and r in e.message for e in app.session.events))
         assert app.session.latest.scenario == "teleoperation", name
