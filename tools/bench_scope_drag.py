@@ -40,7 +40,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_scope_session import click  # noqa: E402
+from bench_scope_session import enter_scope_view, open_page  # noqa: E402
 from browser_support import launch_chromium  # noqa: E402
 
 #: How near the rendered (or computed) camera must come to its resting position to count as followed [m].
@@ -196,21 +196,9 @@ def main() -> None:
     try:
         with sync_playwright() as playwright:
             browser = launch_chromium(playwright)
-            pages = [open_page_recorded(browser, app.url) for _ in range(args.pages)]
+            pages = [open_page(browser, app.url, FRAME_RECORDER, own_context=True) for _ in range(args.pages)]
             holder = pages[0]
-            click(holder, "button", "Take control")
-            while app.lock.holder is None:
-                time.sleep(0.05)
-            holder_id = app.lock.holder
-            for page in pages:
-                click(page, "tab", "View")
-                click(page, "checkbox", "Endoscope view")
-                if args.resolution != "auto":
-                    label = "Picture resolution"
-                    page.get_by_role("textbox", name=label).or_(page.get_by_label(label)).first.click(force=True)
-                    page.get_by_role("option", name=args.resolution, exact=True).click(force=True)
-            while len([v for v in app.scope_views.optics.values() if v is not None]) < args.pages:
-                time.sleep(0.1)
+            holder_id = enter_scope_view(app, pages, args.resolution)
             time.sleep(8.0)  # the pages settle into the picture
             optics = app.scope_views.optics[holder_id]
             offsets = [page_clock_offset_ms(p) for p in pages]
@@ -293,17 +281,6 @@ def main() -> None:
         f"engine over the drags: {steps} steps, {late} late ({100.0 * late / max(steps, 1):.3f} %), "
         f"{stats.resyncs - stats0.resyncs} resyncs; {wall:.0f} s"
     )
-
-
-def open_page_recorded(browser, url: str):
-    """A page as :func:`bench_scope_session.open_page` opens it, recording its renders (:data:`FRAME_RECORDER`)."""
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    context.add_init_script(FRAME_RECORDER)
-    page = context.new_page()
-    page.set_default_timeout(180_000)
-    page.goto(url)
-    page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for()
-    return page
 
 
 if __name__ == "__main__":

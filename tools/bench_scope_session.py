@@ -149,13 +149,37 @@ class Window:
         }
 
 
-def open_page(browser, url: str):
-    page = browser.new_page(viewport={"width": 1280, "height": 800}, accept_downloads=True)
+def open_page(browser, url: str, init_script: str = RENDER_COUNTER, own_context: bool = False):
+    """A 1280 x 800 page of the app with ``init_script`` run before the page's own (``own_context``: in a
+    browser context of its own, as a second person's browser window), once its panel says who holds control."""
+    if own_context:
+        page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+    else:
+        page = browser.new_page(viewport={"width": 1280, "height": 800}, accept_downloads=True)
     page.set_default_timeout(180_000)  # a software-rendered page on two shared cores is slow to come up
-    page.add_init_script(RENDER_COUNTER)
+    page.add_init_script(init_script)
     page.goto(url)
     page.get_by_text("Control is free", exact=False).or_(page.get_by_text("holds control")).first.wait_for()
     return page
+
+
+def enter_scope_view(app, pages: list, resolution: str) -> int:
+    """The first page takes control, every page ticks *Endoscope view* (at ``resolution`` unless auto);
+    returns once the app has every page in the scope view, with the holder's client id."""
+    holder = pages[0]
+    click(holder, "button", "Take control")
+    while app.lock.holder is None:
+        time.sleep(0.05)
+    for page in pages:
+        click(page, "tab", "View")
+        click(page, "checkbox", "Endoscope view")
+        if resolution != "auto":
+            label = "Picture resolution"
+            page.get_by_role("textbox", name=label).or_(page.get_by_label(label)).first.click(force=True)
+            page.get_by_role("option", name=resolution, exact=True).click(force=True)
+    while len([v for v in app.scope_views.optics.values() if v is not None]) < len(pages):
+        time.sleep(0.1)
+    return app.lock.holder
 
 
 def click(page, role: str, name: str) -> None:
@@ -206,18 +230,7 @@ def main() -> None:
             browser = launch_chromium(playwright)
             pages = [open_page(browser, app.url) for _ in range(args.pages)]
             holder = pages[0]
-            click(holder, "button", "Take control")
-            while app.lock.holder is None:
-                time.sleep(0.05)
-            for page in pages:
-                click(page, "tab", "View")
-                click(page, "checkbox", "Endoscope view")
-                if args.resolution != "auto":
-                    label = "Picture resolution"
-                    page.get_by_role("textbox", name=label).or_(page.get_by_label(label)).first.click(force=True)
-                    page.get_by_role("option", name=args.resolution, exact=True).click(force=True)
-            while len([v for v in app.scope_views.optics.values() if v is not None]) < args.pages:
-                time.sleep(0.1)
+            enter_scope_view(app, pages, args.resolution)
             time.sleep(5.0)  # the pages settle into the picture
             box = holder.locator("canvas").first.bounding_box()
             print(

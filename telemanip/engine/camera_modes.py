@@ -55,7 +55,7 @@ class CameraModes:
 
     def suspended(self) -> bool:
         """The surgeon moved the scope less than :data:`SURGEON_OVERRIDE_S` ago."""
-        return self.session.simulation.plant.t < self._suspended_until
+        return self.yielding_for() > 0.0
 
     def yielding_for(self) -> float:
         """How long the rule still yields to the surgeon [s of simulated time] (0 when it does not)."""

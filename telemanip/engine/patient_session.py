@@ -110,12 +110,17 @@ class PatientSession(TeleopSession):
     def add_roll(self, angle: float) -> None:
         """Turn the scope about its shaft by ``angle`` [rad] at once (a hand's roll, small increments; the
         roll filter smooths it). A button's turn is :meth:`roll_by`."""
+        angle = self._roll_step(angle)
+        self.teleop_reference.add_roll(angle)
+
+    def _roll_step(self, angle: float) -> float:
+        """``angle`` [rad] as a roll the session takes now, or a ConfigurationError saying why not."""
         angle = _finite(angle, "roll", "rad")
         if abs(angle) > MAX_ROLL_STEP:
             raise ConfigurationError(f"roll step {np.degrees(angle):g} deg must lie within +-180 deg")
         if self.scenario != "teleoperation" or self.safety.fault is not None:
             raise ConfigurationError("the scope rolls only in teleoperation, not on hold or during a scenario")
-        self.teleop_reference.add_roll(angle)
+        return angle
 
     def roll_by(self, angle: float) -> MovePlan:
         """Turn the scope about its shaft by ``angle`` [rad] on a planned minimum-jerk path inside the
@@ -123,11 +128,7 @@ class PatientSession(TeleopSession):
 
         Returns the plan: its duration [s] and what bounds it.
         """
-        angle = _finite(angle, "roll", "rad")
-        if abs(angle) > MAX_ROLL_STEP:
-            raise ConfigurationError(f"roll step {np.degrees(angle):g} deg must lie within +-180 deg")
-        if self.scenario != "teleoperation" or self.safety.fault is not None:
-            raise ConfigurationError("the scope rolls only in teleoperation, not on hold or during a scenario")
+        angle = self._roll_step(angle)
         reference = self.teleop_reference
         plan = self.planner.roll(reference.current.q, angle, MAX_ROLL_SPEED)
         reference.add_roll(angle, glide_steps=round(plan.duration / self.dt))
